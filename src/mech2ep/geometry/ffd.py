@@ -124,13 +124,18 @@ class FreeFormDeformation:
             b = [bernstein(blk[:, k], self.n - 1) for k in range(3)]
             db = [bernstein_derivative(blk[:, k], self.n - 1) for k in range(3)]
             # Column k of the Jacobian in normalised coordinates: ∂(Σ B P)/∂s_k.
-            cols = [_contract([db[k] if m == k else b[m] for m in range(3)], self.control) for k in range(3)]
+            cols = [
+                _contract([db[k] if m == k else b[m] for m in range(3)], self.control)
+                for k in range(3)
+            ]
             # det(diag(L) J_s diag(1/L)) = det(J_s)
             det[a : a + _CHUNK] = np.linalg.det(np.stack(cols, axis=-1))
         return det
 
 
-def _contract(basis: list[NDArray[np.float64]], control: NDArray[np.float64]) -> NDArray[np.float64]:
+def _contract(
+    basis: list[NDArray[np.float64]], control: NDArray[np.float64]
+) -> NDArray[np.float64]:
     """Σ_ijk basis0[p,i] basis1[p,j] basis2[p,k] control[i,j,k,:] for each point p."""
     n = control.shape[0]
     # One GEMM over k, then two batched mat-vecs over j and i (einsum does not use BLAS here).

@@ -30,9 +30,7 @@ from numpy.typing import NDArray
 from mech2ep.geometry.particles import Lattice
 
 # Lattice offsets of the 26-neighbourhood, used for least-squares gradients.
-_OFFSETS = np.array(
-    [o for o in itertools.product((-1, 0, 1), repeat=3) if any(o)], dtype=np.int64
-)
+_OFFSETS = np.array([o for o in itertools.product((-1, 0, 1), repeat=3) if any(o)], dtype=np.int64)
 # Below this |ê_L × ê_t| the circumferential direction is undefined (apex, flat base).
 _DEGENERATE = 0.1
 
@@ -56,7 +54,9 @@ def lattice_gradient(lattice: Lattice, u: NDArray[np.float64]) -> NDArray[np.flo
     return np.einsum("nij,nj->ni", np.linalg.pinv(a), b)
 
 
-def unit(v: NDArray[np.float64], fallback: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+def unit(
+    v: NDArray[np.float64], fallback: NDArray[np.float64] | None = None
+) -> NDArray[np.float64]:
     """Rows of v normalised to unit length; zero rows become ``fallback`` (default ê_x)."""
     norm = np.linalg.norm(v, axis=1, keepdims=True)
     out = v / np.where(norm > 0, norm, 1.0)

@@ -10,9 +10,9 @@ closed surface a user brings.
 from __future__ import annotations
 
 import dataclasses
-import json
-import os
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -50,6 +50,8 @@ THETA_SPAN_RANGE = (80.0, 120.0)  # θ_endo − θ_epi
 #: A deformation is rejected if det(∂x'/∂x) falls below this anywhere in the heart's box:
 #: at 0 it folds space; near 0 it crushes the wall to a sliver.
 MIN_JACOBIAN = 0.2
+#: Particles within this many spacings of the base surface form the base layer.
+BASE_DEPTH = 1.5
 #: FFD box margin around the template, as a fraction of its extent per axis.
 FFD_MARGIN = 0.1
 #: Spacing (mm) of the interior points where the Jacobian is checked, besides every vertex.
@@ -142,7 +144,7 @@ class Heart:
         if not (surface.labels > 0).any():
             surface = _label_nested(surface)
         info = {"source": str(path), "seed": _seed_of(rng), **angles}
-        heart = _build(surface, dp, angles, long_axis, info)
+        heart = _build(surface, dp, angles, long_axis, info, {})
         heart.info["seconds"] = round(time.perf_counter() - started, 3)
         return heart
 
@@ -194,8 +196,11 @@ def make_heart(
         raise Mech2epError(f"sigma_deform = {sigma}: must be ≥ 0 (paper: 0.05 to 0.3)")
 
     get_template(template)  # validates the number before the expensive work
-    base = template_surface(template, surface_spacing)
-    deformed, redraws, displacement = _deform(base, n, sigma, rng, max_redraws, template)
+    timings: dict[str, float] = {}
+    with _timed(timings, "template"):
+        base = template_surface(template, surface_spacing)
+    with _timed(timings, "deform_and_repair"):
+        deformed, redraws, displacement = _deform(base, n, sigma, rng, max_redraws, template)
     info = {
         "template": template,
         "seed": seed,
@@ -208,13 +213,18 @@ def make_heart(
             "max": round(float(displacement.max()), 3),
         },
     }
-    heart = _build(deformed, dp, angles, None, info)
+    heart = _build(deformed, dp, angles, None, info, timings)
     heart.info["seconds"] = round(time.perf_counter() - started, 3)
     return heart
 
 
 def _deform(
-    base: LabelledSurface, n: int, sigma: float, rng: np.random.Generator, max_redraws: int, template: int
+    base: LabelledSurface,
+    n: int,
+    sigma: float,
+    rng: np.random.Generator,
+    max_redraws: int,
+    template: int,
 ) -> tuple[LabelledSurface, int, NDArray[np.float64]]:
     """Randomly deform, redrawing folding deformations; returns surface, redraws, |u| per vertex."""
     lo, hi = base.vertices.min(axis=0), base.vertices.max(axis=0)
@@ -247,24 +257,33 @@ def _build(
     angles: dict[str, float],
     long_axis: NDArray[np.float64] | None,
     info: dict[str, Any],
+    timings: dict[str, float],
 ) -> Heart:
     """Particles, flags, regions, φ and fibres for a labelled closed surface."""
     from mech2ep import __version__
 
-    lattice, dropped = fill(surface, dp)
-    flags = surface_flags(lattice, surface)
-    x = lattice.positions
+    with _timed(timings, "particles"):
+        lattice, dropped = fill(surface, dp)
+        flags = surface_flags(lattice, surface)
+        x = lattice.positions
+        region = regions(x, surface, base_depth=BASE_DEPTH * dp)
     endo = has_flag(flags, ENDO_FLAGS)
     epi = has_flag(flags, SurfaceFlag.EPI)
-    if endo.any() and epi.any():
-        phi = transmural_coordinate(lattice, endo, epi)
-        transmural = _transmural_direction(lattice, phi, flags)
-    else:
-        phi = distance_coordinate(lattice)
-        transmural = fib.lattice_gradient(lattice, phi)
-    axis = _long_axis(surface, x) if long_axis is None else np.asarray(long_axis, np.float64)
-    axis = axis / np.linalg.norm(axis)
-    fiber, sheet = fib.fibres_and_sheets(phi, transmural, axis, angles["theta_epi"], angles["theta_endo"])
+    with _timed(timings, "transmural"):
+        if endo.any() and epi.any():
+            phi = transmural_coordinate(lattice, endo, epi)
+            transmural = _transmural_direction(lattice, phi, flags)
+        else:
+            phi = distance_coordinate(lattice)
+            transmural = fib.lattice_gradient(lattice, phi)
+    with _timed(timings, "fibres"):
+        axis = _long_axis(surface, x) if long_axis is None else np.asarray(long_axis, np.float64)
+        if not (np.isfinite(axis).all() and np.linalg.norm(axis) > 0):
+            raise Mech2epError(f"long axis {axis.tolist()}: must be a non-zero finite vector")
+        axis = axis / np.linalg.norm(axis)
+        fiber, sheet = fib.fibres_and_sheets(
+            phi, transmural, axis, angles["theta_epi"], angles["theta_endo"]
+        )
     info = {
         **info,
         "dp": dp,
@@ -272,11 +291,12 @@ def _build(
         "dropped_island_particles": dropped,
         "surface_volume_mm3": round(surface.volume, 1),
         "version": __version__,
+        "timings_s": {k: round(v, 3) for k, v in timings.items()},
     }
     return Heart(
         positions=x,
         volume=np.full(len(x), dp**3),
-        region=regions(x, surface, base_depth=1.5 * dp),
+        region=region,
         surface=flags,
         phi=phi,
         fiber=fiber,
@@ -288,7 +308,9 @@ def _build(
     )
 
 
-def _transmural_direction(lattice: Any, phi: NDArray[np.float64], flags: NDArray[np.uint8]) -> NDArray[np.float64]:
+def _transmural_direction(
+    lattice: Any, phi: NDArray[np.float64], flags: NDArray[np.uint8]
+) -> NDArray[np.float64]:
     """∇φ, except on the septal ridge where φ peaks and ∇φ vanishes.
 
     There the direction comes from ∇ψ, ψ harmonic with 0 on the LV and 1 on the RV
@@ -333,13 +355,25 @@ def _label_nested(surface: LabelledSurface) -> LabelledSurface:
     )
 
 
-def _draw_angles(rng: np.random.Generator, theta_epi: float | None, theta_endo: float | None) -> dict[str, float]:
+def _draw_angles(
+    rng: np.random.Generator, theta_epi: float | None, theta_endo: float | None
+) -> dict[str, float]:
     """θ_epi and θ_endo (degrees) from Table 3's ranges, overridden where given."""
     epi = float(rng.uniform(*THETA_EPI_RANGE))
     span = float(rng.uniform(*THETA_SPAN_RANGE))
     epi = epi if theta_epi is None else float(theta_epi)
     endo = epi + span if theta_endo is None else float(theta_endo)
     return {"theta_epi": epi, "theta_endo": endo}
+
+
+@contextmanager
+def _timed(timings: dict[str, float], step: str) -> Iterator[None]:
+    """Add the wall time (s) of a block to ``timings[step]``."""
+    start = time.perf_counter()
+    try:
+        yield
+    finally:
+        timings[step] = timings.get(step, 0.0) + time.perf_counter() - start
 
 
 def _check_dp(dp: float) -> None:

@@ -44,7 +44,7 @@ class Lattice:
     @property
     def positions(self) -> NDArray[np.float64]:
         """(N, 3) particle positions, mm."""
-        return (self.index + 0.5) * self.dp
+        return np.asarray((self.index + 0.5) * self.dp, dtype=np.float64)
 
     def neighbour(self, offset: NDArray[np.int64]) -> NDArray[np.int64]:
         """Particle number of each particle's neighbour at a lattice offset, or −1."""
@@ -139,7 +139,9 @@ def regions(
             return None
         return np.asarray(cKDTree(centres[mask]).query(positions)[0])
 
-    d_lv, d_rv, d_epi = (distance(k) for k in (SurfaceLabel.LV_ENDO, SurfaceLabel.RV_ENDO, SurfaceLabel.EPI))
+    d_lv, d_rv, d_epi = (
+        distance(k) for k in (SurfaceLabel.LV_ENDO, SurfaceLabel.RV_ENDO, SurfaceLabel.EPI)
+    )
     if d_lv is not None and d_rv is not None and d_epi is not None:
         farthest = np.argmax(np.stack([d_lv, d_rv, d_epi]), axis=0)
         code = np.array([Region.RV_FREE_WALL, Region.LV_FREE_WALL, Region.SEPTUM], dtype=np.uint8)

@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import dataclasses
+import logging
+import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -44,7 +48,9 @@ class LabelledSurface:
         return mesh
 
     @classmethod
-    def from_pyvista(cls, mesh: pv.PolyData, labels: NDArray[np.uint8] | None = None) -> LabelledSurface:
+    def from_pyvista(
+        cls, mesh: pv.PolyData, labels: NDArray[np.uint8] | None = None
+    ) -> LabelledSurface:
         """Wrap a triangulated pyvista mesh; labels default to its ``label`` cell array or 0."""
         tri = mesh.triangulate() if not mesh.is_all_triangles else mesh
         faces = np.asarray(tri.faces).reshape(-1, 4)[:, 1:].astype(np.int64)
@@ -118,7 +124,7 @@ def connected_components(surface: LabelledSurface) -> list[LabelledSurface]:
     region = np.asarray(conn.cell_data["RegionId"])
     parts = []
     for rid in np.unique(region):
-        part = conn.extract_cells(np.flatnonzero(region == rid)).extract_surface(algorithm=None)
+        part = conn.extract_cells(region == rid).extract_surface(algorithm=None)
         parts.append(LabelledSurface.from_pyvista(part.clean()))
     return sorted(parts, key=lambda s: -abs(s.volume))
 
@@ -138,14 +144,16 @@ def remesh(surface: LabelledSurface, spacing: float) -> LabelledSurface:
 
     n_clusters = max(int(2.0 * surface.area / (np.sqrt(3.0) * spacing**2)), 100)
     mesh = surface.to_pyvista()
-    clus = pyacvd.Clustering(mesh)
-    # pyacvd clusters mesh vertices: subdivide until there are several per cluster.
-    while clus.mesh.n_points < 2 * n_clusters:
-        clus.subdivide(2)
-    clus.cluster(n_clusters)
-    # Vertices at the area-weighted cluster centroids: pyacvd's projection back onto the
-    # surface (moveclus) moves them by ~h²/8R (0.01 mm here) and costs 14 s per heart.
-    new = LabelledSurface.from_pyvista(clus.create_mesh(moveclus=False).clean())
+    with warnings.catch_warnings():  # pyacvd 0.4 calls a pyvista API deprecated in 0.49
+        warnings.simplefilter("ignore", pv.core.errors.PyVistaDeprecationWarning)
+        clus = pyacvd.Clustering(mesh)
+        # pyacvd clusters mesh vertices: subdivide until there are several per cluster.
+        while clus.mesh.n_points < 2 * n_clusters:
+            clus.subdivide(2)
+        clus.cluster(n_clusters)
+        # Vertices at the area-weighted cluster centroids: pyacvd's projection back onto
+        # the surface (moveclus) moves them by ~h²/8R (0.01 mm here) and costs 14 s.
+        new = LabelledSurface.from_pyvista(clus.create_mesh(moveclus=False).clean())
     return transfer_labels(surface, new)
 
 
@@ -171,6 +179,19 @@ def repair(surface: LabelledSurface) -> LabelledSurface:
     return transfer_labels(surface, repaired) if len(faces) else repaired
 
 
+@contextmanager
+def _quiet_vtk() -> Iterator[None]:
+    """Silence VTK's own stderr logger and pyvista's log records while reading a file."""
+    logger = logging.getLogger()
+    level = logger.level
+    logger.setLevel(logging.CRITICAL)
+    try:
+        with pv.vtk_verbosity("off"):
+            yield
+    finally:
+        logger.setLevel(level)
+
+
 def read_surface(path: str | Path) -> LabelledSurface:
     """Read a closed triangle surface (STL, OBJ, PLY, VTK, VTP), with labels if it has them.
 
@@ -183,13 +204,15 @@ def read_surface(path: str | Path) -> LabelledSurface:
     if not path.is_file():
         raise Mech2epError(f"surface file not found: {path}")
     if path.suffix.lower() not in SURFACE_SUFFIXES:
-        raise Mech2epError(
-            f"{path}: unknown surface format {path.suffix!r} (use one of {', '.join(SURFACE_SUFFIXES)})"
-        )
+        kinds = ", ".join(SURFACE_SUFFIXES)
+        raise Mech2epError(f"{path}: unknown surface format {path.suffix!r} (use one of {kinds})")
     try:
-        mesh = pv.read(path)
+        with _quiet_vtk(), warnings.catch_warnings():
+            warnings.simplefilter("error")  # pyvista reports VTK reader errors as warnings
+            mesh = pv.read(path)
     except Exception as exc:  # VTK's readers raise many kinds; all mean "not readable"
-        raise Mech2epError(f"{path}: cannot read the surface ({type(exc).__name__}: {exc})") from None
+        reason = (str(exc).splitlines() or [""])[0].strip()
+        raise Mech2epError(f"{path}: cannot read the surface ({reason})") from None
     if not isinstance(mesh, pv.PolyData):
         try:
             mesh = mesh.extract_surface(algorithm=None)

@@ -44,9 +44,15 @@ def solve_laplace(
     free = ~fixed
     if not free.any():
         return u
-    a = laplacian[free][:, free].tocsc()
+    a = laplacian[free][:, free].tocsr()
     rhs = -laplacian[free][:, fixed] @ u[fixed]
-    u[free] = spla.spsolve(a, rhs)
+    # Symmetric positive definite (every part touches a fixed particle): conjugate gradients
+    # with a Jacobi preconditioner. Sparse LU fills in badly in 3-D (17 s for 59k unknowns).
+    jacobi = sp.diags(1.0 / a.diagonal())
+    solution, status = spla.cg(a, rhs, rtol=1e-10, atol=0.0, maxiter=20 * a.shape[0], M=jacobi)
+    if status != 0:
+        raise RuntimeError(f"Laplace solve did not converge (CG status {status})")
+    u[free] = solution
     return u
 
 

@@ -1,0 +1,48 @@
+"""Entry point of the ``mech2ep`` command and its error handling."""
+
+from __future__ import annotations
+
+import sys
+
+import typer
+
+from mech2ep import __version__
+from mech2ep.cli.geometry import geometry
+from mech2ep.errors import Mech2epError
+
+app = typer.Typer(
+    name="mech2ep",
+    help="Predict 3-D electrical waves in the heart from its motion (geometry → simulation → "
+    "dataset → network → analysis). Units: mm, ms, kPa, degrees.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+app.command(no_args_is_help=False)(geometry)
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"mech2ep {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def main(
+    version: bool = typer.Option(
+        False, "--version", callback=_version, is_eager=True, help="Print the version and exit."
+    ),
+) -> None:
+    """mech2ep: electrical waves from cardiac motion."""
+
+
+def run() -> None:
+    """Console-script entry: user errors become one line on stderr and exit status 1."""
+    try:
+        app(standalone_mode=True)
+    except Mech2epError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        sys.exit(1)
+    except KeyboardInterrupt:
+        typer.echo("interrupted", err=True)
+        sys.exit(130)
