@@ -18,7 +18,7 @@ $(STAMP): pyproject.toml constraints.txt
 	@touch $(STAMP)
 
 demo: install
-	$(BIN)/mech2ep geometry --template 1 --seed 0 --dp 2.0 \
+	$(BIN)/mech2ep geometry --template 1 --seed 116 --dp 2.0 \
 		--out demo-output/heart.vtu --png demo-output/heart.png
 
 test: install
