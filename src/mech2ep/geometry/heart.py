@@ -23,8 +23,15 @@ from numpy.typing import NDArray
 from mech2ep.errors import Mech2epError
 from mech2ep.geometry import fibres as fib
 from mech2ep.geometry.ffd import FreeFormDeformation
-from mech2ep.geometry.labels import ENDO_FLAGS, SurfaceFlag, SurfaceLabel
-from mech2ep.geometry.particles import fill, has_flag, regions, surface_flags
+from mech2ep.geometry.labels import ENDO_FLAGS, Region, SurfaceFlag, SurfaceLabel
+from mech2ep.geometry.particles import (
+    Lattice,
+    fill,
+    has_flag,
+    surface_flags,
+    wall_regions,
+    with_base_layer,
+)
 from mech2ep.geometry.surface import (
     LabelledSurface,
     connected_components,
@@ -266,15 +273,16 @@ def _build(
         lattice, dropped = fill(surface, dp)
         flags = surface_flags(lattice, surface)
         x = lattice.positions
-        region = regions(x, surface, base_depth=BASE_DEPTH * dp)
+        wall = wall_regions(x, surface)
+        region = with_base_layer(wall, x, surface, base_depth=BASE_DEPTH * dp)
     endo = has_flag(flags, ENDO_FLAGS)
     epi = has_flag(flags, SurfaceFlag.EPI)
     with _timed(timings, "transmural"):
         if endo.any() and epi.any():
             phi = transmural_coordinate(lattice, endo, epi)
-            transmural = _transmural_direction(lattice, phi, flags)
+            depth, transmural = _fibre_depth(lattice, phi, flags, wall == Region.SEPTUM)
         else:
-            phi = distance_coordinate(lattice)
+            phi = depth = distance_coordinate(lattice)
             transmural = fib.lattice_gradient(lattice, phi)
     with _timed(timings, "fibres"):
         axis = _long_axis(surface, x) if long_axis is None else np.asarray(long_axis, np.float64)
@@ -282,7 +290,7 @@ def _build(
             raise Mech2epError(f"long axis {axis.tolist()}: must be a non-zero finite vector")
         axis = axis / np.linalg.norm(axis)
         fiber, sheet = fib.fibres_and_sheets(
-            phi, transmural, axis, angles["theta_epi"], angles["theta_endo"]
+            depth, transmural, axis, angles["theta_epi"], angles["theta_endo"]
         )
     info = {
         **info,
@@ -308,23 +316,35 @@ def _build(
     )
 
 
-def _transmural_direction(
-    lattice: Any, phi: NDArray[np.float64], flags: NDArray[np.uint8]
-) -> NDArray[np.float64]:
-    """∇φ, except on the septal ridge where φ peaks and ∇φ vanishes.
+def _fibre_depth(
+    lattice: Lattice,
+    phi: NDArray[np.float64],
+    flags: NDArray[np.uint8],
+    septum: NDArray[np.bool_],
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Depth (0 … 1) and transmural direction that set the helix angle of each fibre.
 
-    There the direction comes from ∇ψ, ψ harmonic with 0 on the LV and 1 on the RV
-    endocardium: the normal across the septum. Sheets are axial, so its sign is immaterial.
+    In the free walls these are φ and ∇φ. Between the two endocardia φ is harmonic with 0 on
+    both sides, so it is ≈ 0 through the septum and ∇φ vanishes: there the septum is taken
+    as LV wall, with depth ψ and direction ∇ψ, ψ harmonic with 0 on the LV and 1 on the RV
+    endocardium. The septal fibres then rotate from θ_endo at the LV endocardium to θ_epi at
+    the RV endocardium in the LV's frame (= θ_endo in the RV's own frame when θ_endo ≈
+    −θ_epi), as in Bayer et al. (2012). Outside the septum, particles where ∇φ nearly
+    vanishes (< 10 % of its median) take the direction of ∇ψ as well.
     """
     grad = fib.lattice_gradient(lattice, phi)
+    depth = phi.copy()
     lv = has_flag(flags, SurfaceFlag.LV_ENDO)
     rv = has_flag(flags, SurfaceFlag.RV_ENDO)
+    if not (lv.any() and rv.any()):
+        return depth, grad
+    psi = solve_laplace(graph_laplacian(lattice), lv | rv, np.where(rv, 1.0, 0.0))
+    grad_psi = fib.lattice_gradient(lattice, psi)
     magnitude = np.linalg.norm(grad, axis=1)
     weak = magnitude < 0.1 * np.median(magnitude)
-    if weak.any() and lv.any() and rv.any():
-        psi = solve_laplace(graph_laplacian(lattice), lv | rv, np.where(rv, 1.0, 0.0))
-        grad[weak] = fib.lattice_gradient(lattice, psi)[weak]
-    return grad
+    grad[weak | septum] = grad_psi[weak | septum]
+    depth[septum] = psi[septum]
+    return depth, grad
 
 
 def _long_axis(surface: LabelledSurface, positions: NDArray[np.float64]) -> NDArray[np.float64]:

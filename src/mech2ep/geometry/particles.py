@@ -120,36 +120,46 @@ def surface_flags(lattice: Lattice, surface: LabelledSurface) -> NDArray[np.uint
     return flags
 
 
-def regions(
-    positions: NDArray[np.float64], surface: LabelledSurface, base_depth: float
-) -> NDArray[np.uint8]:
-    """:class:`Region` per particle from distances to the labelled surfaces.
+def wall_regions(positions: NDArray[np.float64], surface: LabelledSurface) -> NDArray[np.uint8]:
+    """LV free wall, RV free wall or septum per particle, from distances to labelled surfaces.
 
     A particle lies between the two nearest of {LV endocardium, RV endocardium, epicardium}:
     LV endo + RV endo is septum, LV endo + epi is LV free wall, RV endo + epi is RV free wall.
-    Particles within ``base_depth`` mm of the base surface form the base layer. Surfaces
-    without LV and RV endocardia give :attr:`Region.UNKNOWN` everywhere but the base.
+    Surfaces without LV and RV endocardia give :attr:`Region.UNKNOWN`.
     """
-    out = np.full(len(positions), int(Region.UNKNOWN), dtype=np.uint8)
-    centres = surface.face_centres
-
-    def distance(label: SurfaceLabel) -> NDArray[np.float64] | None:
-        mask = surface.labels == label
-        if not mask.any():
-            return None
-        return np.asarray(cKDTree(centres[mask]).query(positions)[0])
-
     d_lv, d_rv, d_epi = (
-        distance(k) for k in (SurfaceLabel.LV_ENDO, SurfaceLabel.RV_ENDO, SurfaceLabel.EPI)
+        _distance_to(surface, k, positions)
+        for k in (SurfaceLabel.LV_ENDO, SurfaceLabel.RV_ENDO, SurfaceLabel.EPI)
     )
-    if d_lv is not None and d_rv is not None and d_epi is not None:
-        farthest = np.argmax(np.stack([d_lv, d_rv, d_epi]), axis=0)
-        code = np.array([Region.RV_FREE_WALL, Region.LV_FREE_WALL, Region.SEPTUM], dtype=np.uint8)
-        out = code[farthest]
-    d_base = distance(SurfaceLabel.BASE)
+    if d_lv is None or d_rv is None or d_epi is None:
+        return np.full(len(positions), int(Region.UNKNOWN), dtype=np.uint8)
+    farthest = np.argmax(np.stack([d_lv, d_rv, d_epi]), axis=0)
+    code = np.array([Region.RV_FREE_WALL, Region.LV_FREE_WALL, Region.SEPTUM], dtype=np.uint8)
+    return code[farthest]
+
+
+def with_base_layer(
+    wall: NDArray[np.uint8],
+    positions: NDArray[np.float64],
+    surface: LabelledSurface,
+    base_depth: float,
+) -> NDArray[np.uint8]:
+    """Wall regions, with particles within ``base_depth`` mm of the base as :attr:`Region.BASE`."""
+    out = wall.copy()
+    d_base = _distance_to(surface, SurfaceLabel.BASE, positions)
     if d_base is not None:
         out[d_base <= base_depth] = int(Region.BASE)
     return out
+
+
+def _distance_to(
+    surface: LabelledSurface, label: SurfaceLabel, positions: NDArray[np.float64]
+) -> NDArray[np.float64] | None:
+    """Distance (mm) from each position to the nearest centroid of one label's triangles."""
+    mask = surface.labels == label
+    if not mask.any():
+        return None
+    return np.asarray(cKDTree(surface.face_centres[mask]).query(positions)[0])
 
 
 def has_flag(flags: NDArray[np.uint8], flag: SurfaceFlag) -> NDArray[np.bool_]:
