@@ -44,7 +44,7 @@ def main() -> None:
         rows.append(
             {
                 "dp_mm": dp,
-                "particles": heart.n_particles,
+                "n_particles": heart.n_particles,
                 **{s: t[s] for s in STEPS},
                 "total_s": heart.info["seconds"],
             }
@@ -56,7 +56,7 @@ def main() -> None:
     print(header)
     for r in rows:
         print(
-            f"{r['dp_mm']:6.1f} {r['particles']:9d} "
+            f"{r['dp_mm']:6.1f} {r['n_particles']:9d} "
             + " ".join(f"{r[s]:17.2f}" for s in STEPS)
             + f" {r['total_s']:8.2f}"
         )
