@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import io
 import os
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Final
@@ -18,6 +17,7 @@ from typing import TYPE_CHECKING, Any, Final
 import numpy as np
 from numpy.typing import NDArray
 
+from mech2ep._atomic import atomic_path
 from mech2ep.errors import Mech2epError
 
 if TYPE_CHECKING:
@@ -93,9 +93,7 @@ def render_fibres(
         If the suffix is not ``.png``, the window size or glyph length is not positive, or
         the heart has no particles.
     """
-    path = Path(path)
-    if path.suffix.lower() != ".png":
-        raise Mech2epError(f"{path}: the picture is written as PNG; use a .png file name")
+    path = check_png_path(path)
     width, height = _check_window_size(window_size)
     length = GLYPH_FACTOR * heart.dp if glyph_length is None else float(glyph_length)
     if not (np.isfinite(length) and length > 0):
@@ -105,6 +103,14 @@ def render_fibres(
 
     png = _render_png(heart, (width, height), length, show_boundary)
     _write_atomically(path, png)
+    return path
+
+
+def check_png_path(path: str | Path) -> Path:
+    """Refuse a picture name that does not end in .png (one-line :class:`Mech2epError`)."""
+    path = Path(path)
+    if path.suffix.lower() != ".png":
+        raise Mech2epError(f"{path}: the picture is written as PNG; use a .png file name")
     return path
 
 
@@ -353,19 +359,5 @@ def _check_window_size(window_size: tuple[int, int]) -> tuple[int, int]:
 
 def _write_atomically(path: Path, data: bytes) -> None:
     """Write bytes to a temporary file beside ``path``, then rename it over ``path``."""
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, temp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    except OSError as exc:
-        raise Mech2epError(f"{path}: cannot write the picture ({exc.strerror})") from None
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-            # mkstemp makes the file private; give it the usual mode of a picture.
-            os.fchmod(handle.fileno(), path.stat().st_mode & 0o777 if path.exists() else 0o644)
-        os.replace(temp, path)
-    except BaseException as exc:
-        Path(temp).unlink(missing_ok=True)
-        if isinstance(exc, OSError):
-            raise Mech2epError(f"{path}: cannot write the picture ({exc.strerror})") from None
-        raise
+    with atomic_path(path) as temp:
+        temp.write_bytes(data)

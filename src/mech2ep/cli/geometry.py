@@ -54,20 +54,31 @@ def geometry(
             typer.echo(line)
         return
 
-    from mech2ep.geometry import Heart, make_heart, save_heart
+    from rich.console import Console
 
-    if surface is not None:
-        heart = Heart.from_surface(surface, dp, seed, theta_epi=theta_epi, theta_endo=theta_endo)
-    else:
-        heart = make_heart(
-            template,
-            seed,
-            dp,
-            n_deform=n_deform,
-            sigma_deform=sigma_deform,
-            theta_epi=theta_epi,
-            theta_endo=theta_endo,
-        )
+    from mech2ep.geometry import Heart, check_heart_path, make_heart, save_heart
+
+    check_heart_path(out)  # refuse a bad --out before the work, not after
+    if png is not None:
+        from mech2ep.analysis.render import check_png_path
+
+        check_png_path(png)
+    source = surface if surface is not None else f"template {template}, seed {seed}"
+    with Console(stderr=True).status(f"building the heart ({source}, dp {dp:g} mm)"):
+        if surface is not None:
+            heart = Heart.from_surface(
+                surface, dp, seed, theta_epi=theta_epi, theta_endo=theta_endo
+            )
+        else:
+            heart = make_heart(
+                template,
+                seed,
+                dp,
+                n_deform=n_deform,
+                sigma_deform=sigma_deform,
+                theta_epi=theta_epi,
+                theta_endo=theta_endo,
+            )
     written = save_heart(heart, out)
     info = heart.info
     typer.echo(

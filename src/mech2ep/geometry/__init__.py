@@ -4,7 +4,7 @@ angles in degrees)."""
 
 from mech2ep.geometry.ffd import FreeFormDeformation
 from mech2ep.geometry.heart import Heart, make_heart
-from mech2ep.geometry.io import load_heart, save_heart
+from mech2ep.geometry.io import check_heart_path, load_heart, save_heart
 from mech2ep.geometry.labels import Region, SurfaceFlag, SurfaceLabel
 from mech2ep.geometry.surface import LabelledSurface, read_surface
 from mech2ep.geometry.templates import TEMPLATES, BiVentricularTemplate, get_template
@@ -26,6 +26,7 @@ __all__ = [
     "Region",
     "SurfaceFlag",
     "SurfaceLabel",
+    "check_heart_path",
     "get_template",
     "list_templates",
     "load_heart",

@@ -152,8 +152,7 @@ class Heart:
             surface = _label_nested(surface)
         info = {"source": str(path), "seed": _seed_of(rng), **angles}
         heart = _build(surface, dp, angles, long_axis, info, {})
-        heart.info["seconds"] = round(time.perf_counter() - started, 3)
-        return heart
+        return heart.replace(info={**heart.info, "seconds": _since(started)})
 
 
 def make_heart(
@@ -221,8 +220,7 @@ def make_heart(
         },
     }
     heart = _build(deformed, dp, angles, None, info, timings)
-    heart.info["seconds"] = round(time.perf_counter() - started, 3)
-    return heart
+    return heart.replace(info={**heart.info, "seconds": _since(started)})
 
 
 def _deform(
@@ -384,6 +382,11 @@ def _draw_angles(
     epi = epi if theta_epi is None else float(theta_epi)
     endo = epi + span if theta_endo is None else float(theta_endo)
     return {"theta_epi": epi, "theta_endo": endo}
+
+
+def _since(start: float) -> float:
+    """Seconds since a ``time.perf_counter()`` reading, rounded to ms."""
+    return round(time.perf_counter() - start, 3)
 
 
 @contextmanager

@@ -9,14 +9,13 @@ Both are written under a temporary name and renamed, so a reader never sees half
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pyvista as pv
 
+from mech2ep._atomic import atomic_path
 from mech2ep.errors import Mech2epError
 from mech2ep.geometry.heart import Heart
 from mech2ep.geometry.surface import LabelledSurface
@@ -29,11 +28,17 @@ def surface_path(vtu: str | Path) -> Path:
     return Path(vtu).with_suffix(".vtp")
 
 
-def save_heart(heart: Heart, path: str | Path) -> Path:
-    """Write ``path`` (.vtu) and its surface beside it (.vtp); returns the .vtu path."""
+def check_heart_path(path: str | Path) -> Path:
+    """Refuse an output name that is not a .vtu file (one-line :class:`Mech2epError`)."""
     path = Path(path)
     if path.suffix.lower() != ".vtu":
         raise Mech2epError(f"--out {path}: a heart is written as a .vtu file")
+    return path
+
+
+def save_heart(heart: Heart, path: str | Path) -> Path:
+    """Write ``path`` (.vtu) and its surface beside it (.vtp); returns the .vtu path."""
+    path = check_heart_path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     cells = {pv.CellType.VERTEX: np.arange(heart.n_particles).reshape(-1, 1)}
     grid = pv.UnstructuredGrid(cells, heart.positions.astype(np.float32))
@@ -83,17 +88,8 @@ def load_heart(path: str | Path) -> Heart:
 
 
 def _atomic_save(mesh: pv.DataSet, path: Path) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
-    os.close(fd)
-    try:
-        mesh.save(tmp)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; give the usual permissions
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_path(path) as temp:
+        mesh.save(temp)
 
 
 def _jsonable(value: Any) -> Any:
