@@ -3,10 +3,22 @@
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import pytest
 
 os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+# Compiled Warp kernels stay inside the checkout (tests write nowhere else).
+os.environ.setdefault(
+    "WARP_CACHE_PATH", str(Path(__file__).resolve().parents[1] / ".cache" / "warp")
+)
+
+
+def warp_devices() -> list[str]:
+    """Every Warp device here, for tests that run a kernel on each (CPU always, CUDA if lent)."""
+    from mech2ep.sim._warp import available_devices
+
+    return available_devices()
 
 
 @pytest.fixture(scope="session")

@@ -1,0 +1,43 @@
+"""Warp set-up shared by the simulator's kernels: initialisation and device choice."""
+
+from __future__ import annotations
+
+import os
+from functools import cache
+from typing import Any
+
+
+@cache
+def warp() -> Any:
+    """The initialised ``warp`` module (quiet; kernel cache from ``WARP_CACHE_PATH`` if set)."""
+    import warp as wp
+
+    wp.config.log_level = wp.LOG_WARNING  # no start-up greeting
+    wp.config.enable_backward = False  # forward kernels only: halves compile time
+    wp.init()
+    return wp
+
+
+def available_devices() -> list[str]:
+    """Warp devices on this machine: ``["cpu"]`` plus ``"cuda:0"``, … where present."""
+    return [str(d) for d in warp().get_devices()]
+
+
+def resolve_device(device: str | None) -> str:
+    """``None``/``"auto"`` → CUDA when present, else CPU; otherwise the name, checked."""
+    from mech2ep.errors import Mech2epError
+
+    devices = available_devices()
+    if device in (None, "auto"):
+        return next((d for d in devices if d.startswith("cuda")), "cpu")
+    name = "cuda:0" if device == "cuda" else device
+    if name not in devices:
+        raise Mech2epError(
+            f"--device {device}: not available here (available: {', '.join(devices)})"
+        )
+    return name
+
+
+def cache_dir_default() -> str | None:
+    """Where Warp keeps compiled kernels (None: Warp's own default)."""
+    return os.environ.get("WARP_CACHE_PATH")
