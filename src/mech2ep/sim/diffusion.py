@@ -21,7 +21,6 @@ symmetric and its stability is checked through its spectrum (see the tests).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cache
 
 import numpy as np
 import scipy.sparse as sp
@@ -177,7 +176,9 @@ class WarpDiffusion:
         self.weights = wp.array(
             operator.weights.astype(np.float32), dtype=wp.float32, device=device
         )
-        self._kernel = _diffusion_kernel()
+        from mech2ep.sim.kernels.diffusion import diffuse
+
+        self._kernel = diffuse
 
     def apply(self, u: object, out: object) -> None:
         """out ← L u (per ms)."""
@@ -190,27 +191,3 @@ class WarpDiffusion:
             outputs=[out],
             device=self.device,
         )
-
-
-@cache
-def _diffusion_kernel() -> object:
-    from mech2ep.sim._warp import warp
-
-    wp = warp()
-
-    @wp.kernel
-    def diffuse(
-        offsets: wp.array(dtype=wp.int32),
-        index: wp.array(dtype=wp.int32),
-        weights: wp.array(dtype=wp.float32),
-        u: wp.array(dtype=wp.float32),
-        out: wp.array(dtype=wp.float32),
-    ):
-        i = wp.tid()
-        ui = u[i]
-        total = wp.float32(0.0)
-        for k in range(offsets[i], offsets[i + 1]):
-            total += weights[k] * (u[index[k]] - ui)
-        out[i] = total
-
-    return diffuse
