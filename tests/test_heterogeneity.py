@@ -134,8 +134,10 @@ def test_scale_is_linear_in_xi_h(heart4):
     # the ξ_h ratio up to float64 rounding of 1 + ξ_h ξ (relative ~1e-15/(ξ_h·std ξ)).
     weak = make_heterogeneity(heart4.positions, 0.1, 0.0, rng=12)
     strong = make_heterogeneity(heart4.positions, 0.3, 0.0, rng=12)
-    for a, b in ((weak.diffusion_scale, strong.diffusion_scale), (weak.gate_scale,
-                                                                  strong.gate_scale)):
+    for a, b in (
+        (weak.diffusion_scale, strong.diffusion_scale),
+        (weak.gate_scale, strong.gate_scale),
+    ):
         assert np.std(b) / np.std(a) == pytest.approx(3.0, rel=1e-12)
         np.testing.assert_allclose((b - 1.0) / 0.3, (a - 1.0) / 0.1, rtol=0, atol=1e-13)
     none = make_heterogeneity(heart4.positions, 0.0, 0.0, rng=12)

@@ -8,6 +8,8 @@ import typer
 
 from mech2ep import __version__
 from mech2ep.cli.geometry import geometry
+from mech2ep.cli.simulate import simulate
+from mech2ep.cli.verify import verify_app
 from mech2ep.errors import Mech2epError
 
 app = typer.Typer(
@@ -19,6 +21,8 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 app.command(no_args_is_help=False)(geometry)
+app.command(no_args_is_help=False)(simulate)
+app.add_typer(verify_app, name="verify")
 
 
 def _version(value: bool) -> None:

@@ -1,0 +1,211 @@
+"""The simulation store: one Zarr v3 group per simulation (DESIGN.md).
+
+| array | shape | dtype | meaning |
+|---|---|---|---|
+| reference/positions | (N, 3) | f32 | reference positions, mm |
+| reference/fiber, reference/sheet | (N, 3) | f32 | unit fibre and sheet directions |
+| reference/scar | (N,) | bool | non-conducting, non-contracting tissue |
+| reference/region | (N,) | u8 | 0 LV, 1 RV, 2 septum, 3 base, 255 unknown |
+| frames/time | (T,) | f32 | ms |
+| frames/positions | (T, N, 3) | f32 | deformed positions, mm (only with mechanics) |
+| frames/voltage | (T, N) | f16 | normalised transmembrane voltage |
+
+Attributes hold the full configuration, seed, package version, status and wall time. A store
+is written under a temporary name beside its final one and renamed when complete, so a reader
+never sees half a simulation; an existing store is replaced only when asked to, and only once
+the new one is complete.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+import time
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mech2ep.errors import Mech2epError
+
+REFERENCE_ARRAYS = ("positions", "fiber", "sheet", "scar", "region")
+_DTYPES = {"positions": "f4", "fiber": "f4", "sheet": "f4", "scar": "bool", "region": "u1"}
+
+
+def _compressor() -> Any:
+    from zarr.codecs import BloscCodec
+
+    return BloscCodec(cname="zstd", clevel=3, shuffle="shuffle")
+
+
+class StoreWriter:
+    """Write one simulation store atomically: ``with StoreWriter(...) as w: w.frame(...)``.
+
+    Parameters
+    ----------
+    path : final store directory (``*.zarr``)
+    reference : arrays of the reference configuration (see the module table)
+    n_frames : number of frames that will be written
+    attrs : configuration and provenance (JSON-serialisable)
+    with_positions : whether frames carry deformed positions (mechanics runs)
+    overwrite : replace an existing store at ``path`` once the new one is complete
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        reference: dict[str, NDArray[Any]],
+        n_frames: int,
+        attrs: dict[str, Any],
+        *,
+        with_positions: bool = False,
+        overwrite: bool = False,
+    ) -> None:
+        import zarr
+
+        self.path = Path(path)
+        if self.path.exists() and not overwrite:
+            raise Mech2epError(f"{self.path} exists; choose another --out or pass --overwrite")
+        missing = [k for k in REFERENCE_ARRAYS if k not in reference]
+        if missing:
+            raise Mech2epError(f"store {self.path}: reference arrays missing: {', '.join(missing)}")
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.temp = Path(tempfile.mkdtemp(prefix=f".{self.path.name}.", dir=self.path.parent))
+        self.started = time.perf_counter()
+        self.attrs = dict(attrs)
+        n = len(reference["positions"])
+        self.group = zarr.open_group(self.temp, mode="w")
+        for name in REFERENCE_ARRAYS:
+            data = np.asarray(reference[name]).astype(_DTYPES[name])
+            arr = self.group.create_array(
+                f"reference/{name}", shape=data.shape, dtype=data.dtype, compressors=_compressor()
+            )
+            arr[...] = data
+        self.time = self.group.create_array("frames/time", shape=(n_frames,), dtype="f4")
+        self.voltage = self.group.create_array(
+            "frames/voltage",
+            shape=(n_frames, n),
+            chunks=(1, n),
+            dtype="f2",
+            compressors=_compressor(),
+        )
+        self.positions = (
+            self.group.create_array(
+                "frames/positions",
+                shape=(n_frames, n, 3),
+                chunks=(1, n, 3),
+                dtype="f4",
+                compressors=_compressor(),
+            )
+            if with_positions
+            else None
+        )
+        self.n_frames = n_frames
+        self.written = 0
+        self.finished: Path | None = None
+
+    def frame(
+        self, index: int, t: float, voltage: NDArray[Any], positions: NDArray[Any] | None = None
+    ) -> None:
+        """Write frame ``index`` at time t (ms)."""
+        if not 0 <= index < self.n_frames:
+            raise IndexError(f"frame {index} outside 0..{self.n_frames - 1}")
+        self.time[index] = t
+        self.voltage[index] = np.asarray(voltage, dtype=np.float16)
+        if self.positions is not None:
+            if positions is None:
+                raise ValueError("this store records positions in every frame")
+            self.positions[index] = np.asarray(positions, dtype=np.float32)
+        self.written = max(self.written, index + 1)
+
+    def __enter__(self) -> StoreWriter:
+        return self
+
+    def __exit__(
+        self,
+        kind: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        if kind is not None:
+            if self.finished is None:
+                shutil.rmtree(self.temp, ignore_errors=True)
+            return
+        if self.finished is None:
+            self.finish()
+
+    def finish(self, **extra: Any) -> Path:
+        """Record status and wall time, then move the store to its final name (once)."""
+        if self.finished is not None:
+            return self.finished
+        if self.written != self.n_frames:
+            shutil.rmtree(self.temp, ignore_errors=True)
+            raise Mech2epError(
+                f"{self.path}: only {self.written} of {self.n_frames} frames written"
+            )
+        self.group.attrs.update(
+            {
+                **self.attrs,
+                **extra,
+                "status": "complete",
+                "wall_s": round(time.perf_counter() - self.started, 3),
+            }
+        )
+        old = None
+        if self.path.exists():
+            old = self.path.with_name(f".{self.path.name}.old-{os.getpid()}")
+            os.replace(self.path, old)
+        os.replace(self.temp, self.path)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+        self.finished = self.path
+        return self.path
+
+
+class SimulationStore:
+    """Read access to a complete store (local path or fsspec URL)."""
+
+    def __init__(self, group: Any, where: str) -> None:
+        self.group = group
+        self.where = where
+
+    @property
+    def attrs(self) -> dict[str, Any]:
+        """Configuration and provenance."""
+        return dict(self.group.attrs)
+
+    def reference(self, name: str) -> NDArray[Any]:
+        """A reference array (positions, fiber, sheet, scar, region)."""
+        return np.asarray(self.group[f"reference/{name}"][...])
+
+    @property
+    def time(self) -> NDArray[np.float32]:
+        """(T,) frame times, ms."""
+        return np.asarray(self.group["frames/time"][...])
+
+    def voltage(self, frames: slice | int = slice(None)) -> NDArray[np.float16]:
+        """Normalised voltage, (T, N) or one frame."""
+        return np.asarray(self.group["frames/voltage"][frames])
+
+    @property
+    def has_positions(self) -> bool:
+        """Whether frames carry deformed positions."""
+        return "positions" in self.group["frames"]
+
+
+def open_store(path: str | Path) -> SimulationStore:
+    """Open a complete simulation store for reading; a half-written one is refused."""
+    import zarr
+
+    try:
+        group = zarr.open_group(str(path), mode="r")
+    except Exception:
+        raise Mech2epError(f"{path}: not a simulation store") from None
+    if group.attrs.get("status") != "complete":
+        raise Mech2epError(
+            f"{path}: the store is incomplete (status {group.attrs.get('status')!r})"
+        )
+    return SimulationStore(group, str(path))

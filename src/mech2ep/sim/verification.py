@@ -1,0 +1,284 @@
+"""Checks users run to trust the electrophysiology solver (``mech2ep verify ep``).
+
+- single cell, per model: resting state, peak and APD90 of one beat from rest;
+- conduction velocity of a planar wave along and across fibres in a particle slab at several
+  spacings, extrapolated to dp → 0 and compared with a fine 1-D finite-difference cable of
+  the same model and, for AP and MS, with the analytic front speed;
+- scar fraction and heterogeneity statistics against their targets on a heart.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mech2ep.sim.ep import ActivationTimes, EPConfig, EPSimulation
+from mech2ep.sim.protocols import Protocol, Site
+
+#: Slab for planar waves, mm: long along the direction of travel, a few spacings across.
+SLAB_LENGTH, SLAB_WIDTH = 20.0, 3.0
+#: Conduction velocity is fitted where the front is established: away from both ends.
+FIT_WINDOW = (6.0, 14.0)
+
+
+@dataclass(frozen=True)
+class PlanarCV:
+    """A measured conduction velocity (mm/ms) at one spacing."""
+
+    model: str
+    dp_mm: float
+    d_iso: float
+    d_ratio: float
+    along_mm_per_ms: float
+    across_mm_per_ms: float
+
+    def as_dict(self) -> dict[str, float | str]:
+        """JSON-ready fields, named as in ``verify ep``'s documented keys (D_iso, D_ratio)."""
+        row = asdict(self)
+        row["D_iso"], row["D_ratio"] = row.pop("d_iso"), row.pop("d_ratio")
+        return row
+
+
+def slab(dp: float, length: float = SLAB_LENGTH, width: float = SLAB_WIDTH) -> NDArray[np.float64]:
+    """Lattice particles of a slab [0, length] × [0, width]² (at least 3 across), mm."""
+    along = (np.arange(round(length / dp)) + 0.5) * dp
+    across = (np.arange(max(round(width / dp), 3)) + 0.5) * dp
+    return np.stack(np.meshgrid(along, across, across, indexing="ij"), -1).reshape(-1, 3)
+
+
+def planar_wave_speed(
+    model: str, dp: float, d_iso: float, d_ratio: float, fibre: tuple[float, float, float]
+) -> float:
+    """Speed (mm/ms) of a plane wave started at x = 0 and travelling along +x.
+
+    The slab's fibres point along ``fibre``; the speed is the slope of position against
+    activation time (voltage rising through ½) over the middle of the slab.
+    """
+    x = slab(dp)
+    n = len(x)
+    expected = analytic_speed(model, d_iso * (d_ratio if fibre[0] else 1.0)) or 0.6
+    duration = 1.3 * FIT_WINDOW[1] / max(expected, 0.05) + 20.0
+    config = EPConfig(
+        model=model,
+        protocol="S1",
+        d_iso=d_iso,
+        d_ratio=d_ratio,
+        duration=duration,
+        dt_save=0.25,
+        seed=0,
+    )
+    plane = Site("S1", np.flatnonzero(x[:, 0] < 1.0), start=0.0)
+    sim = EPSimulation(
+        x,
+        np.full(n, dp**3),
+        np.tile(np.asarray(fibre, float), (n, 1)),
+        dp,
+        config,
+        Protocol("S1", 2.0, [plane]),
+    )
+    sim.fixed_protocol = Protocol("S1", sim.pulse_ms, [plane])
+    times = ActivationTimes(n)
+    sim.run([times])
+    window = (x[:, 0] > FIT_WINDOW[0]) & (x[:, 0] < FIT_WINDOW[1]) & np.isfinite(times.times)
+    if window.sum() < 5:
+        return float("nan")  # the wave did not propagate through the window
+    return float(np.polyfit(times.times[window], x[window, 0], 1)[0])
+
+
+def analytic_speed(model: str, diffusivity: float) -> float | None:
+    """Front speed (mm/ms) where it is known in closed form, for diffusivity in mm²/ms.
+
+    AP: c = √(k D_m / 2)(1 − 2a) in model units, D_m = 12.9 D, time unit 12.9 ms.
+    MS: c = √(D / (2 τ_in)) (u₂ − 2u₁), u₁,₂ = (1 ∓ √(1 − 4 τ_in/τ_out))/2.
+    (MODELS.md; both assume the recovery variable frozen ahead of the front.)
+    """
+    name = model.upper()
+    if name == "AP":
+        k, a, scale = 8.0, 0.2, 12.9
+        return math.sqrt(k * diffusivity * scale / 2.0) * (1.0 - 2.0 * a) / scale
+    if name == "MS":
+        tau_in, tau_out = 0.3, 6.0
+        root = math.sqrt(1.0 - 4.0 * tau_in / tau_out)
+        u1, u2 = (1.0 - root) / 2.0, (1.0 + root) / 2.0
+        return math.sqrt(diffusivity / (2.0 * tau_in)) * (u2 - 2.0 * u1)
+    return None
+
+
+def conduction_velocity(model: str, dp: float, d_iso: float, d_ratio: float) -> PlanarCV:
+    """Along- and cross-fibre planar conduction velocity at one spacing."""
+    along = planar_wave_speed(model, dp, d_iso, d_ratio, (1.0, 0.0, 0.0))
+    across = planar_wave_speed(model, dp, d_iso, d_ratio, (0.0, 1.0, 0.0))
+    return PlanarCV(model, dp, d_iso, d_ratio, along, across)
+
+
+def extrapolate(dps: NDArray[np.float64], values: NDArray[np.float64]) -> tuple[float, float]:
+    """Richardson extrapolation of v(dp) = v₀ + C dp^p from three spacings halving or not.
+
+    Returns (v₀, p). With three points the order is fitted; with two, p = 1 is assumed.
+    """
+    dps = np.asarray(dps, float)
+    values = np.asarray(values, float)
+    order = np.argsort(dps)
+    dps, values = dps[order], values[order]
+    if len(dps) >= 3:
+        d1, d2 = values[1] - values[0], values[2] - values[1]
+        ratio = dps[1] / dps[0]
+        if d1 != 0 and d2 / d1 > 0:
+            p = math.log(abs(d2 / d1)) / math.log(ratio)
+            p = min(max(p, 0.5), 4.0)
+        else:
+            p = 1.0
+    else:
+        p = 1.0
+    # Fit v = v0 + C dp^p by least squares.
+    a = np.stack([np.ones_like(dps), dps**p], axis=1)
+    v0, _ = np.linalg.lstsq(a, values, rcond=None)[0]
+    return float(v0), float(p)
+
+
+def single_cell(model: str, duration: float = 1000.0) -> dict[str, float]:
+    """One beat from rest: the model's default stimulus at t = 0, step = its ``max_dt``.
+
+    Returns the resting u, the peak of the normalised voltage, and APD90 (ms): the time the
+    normalised voltage spends above 10 % of its peak.
+    """
+    from mech2ep.sim.ionic import get_model
+
+    m = get_model(model)
+    state = m.initial_state(1)
+    amplitude, pulse = m.stimulus
+    dt = m.max_dt
+    times = np.arange(0.0, duration + dt / 2, dt)
+    trace = np.empty(len(times))
+    one = np.ones(1)
+    for k, t in enumerate(times):
+        trace[k] = m.voltage(state)[0]
+        stim = np.full(1, amplitude if t < pulse else 0.0)
+        m.react(state, dt, stim, one)
+    peak = float(trace.max())
+    above = np.flatnonzero(trace > 0.1 * peak)
+    apd = float(times[above[-1]] - times[above[0]]) if len(above) else 0.0
+    return {"rest_u": float(m.rest_state()[0]), "peak": peak, "apd90_ms": apd, "dt_ms": dt}
+
+
+def cable_speed(model: str, diffusivity: float, dx: float = 0.05, length: float = 20.0) -> float:
+    """Front speed (mm/ms) in a fine 1-D finite-difference cable of the same ionic model.
+
+    Three-point Laplacian, no-flux ends, Strang splitting like the particle solver but with
+    an explicit step 0.2 dx²/D; the first 1.5 mm start excited. An independent check of the
+    particle discretisation (the reaction is shared).
+    """
+    from mech2ep.sim.ionic import get_model
+
+    m = get_model(model)
+    n = round(length / dx)
+    x = (np.arange(n) + 0.5) * dx
+    state = m.initial_state(n)
+    dt = min(0.2 * dx * dx / diffusivity, m.max_dt)
+    amplitude, pulse = m.stimulus
+    expected = analytic_speed(model, diffusivity) or 0.6
+    t_end = 1.3 * FIT_WINDOW[1] / expected + 20.0
+    times = ActivationTimes(n)
+    stim = np.where(x < 1.5, amplitude * 3.0, 0.0)
+    none = np.zeros(n)
+    gate = np.ones(n)
+    t = 0.0
+    while t < t_end:
+        times(t, m.voltage(state))
+        m.react(state, dt / 2, stim if t < pulse else none, gate)
+        u = state[0]
+        lap = np.empty(n)
+        lap[1:-1] = u[2:] - 2 * u[1:-1] + u[:-2]
+        lap[0], lap[-1] = u[1] - u[0], u[-2] - u[-1]
+        state[0] = u + dt * diffusivity * lap / dx**2
+        m.react(state, dt / 2, stim if t < pulse else none, gate)
+        t += dt
+    window = (x > FIT_WINDOW[0]) & (x < FIT_WINDOW[1]) & np.isfinite(times.times)
+    return float(np.polyfit(times.times[window], x[window], 1)[0])
+
+
+def tissue_statistics(seed: int = 0, xi_h: float = 0.3, p_scar: float = 0.1) -> dict[str, float]:
+    """Scar fraction and heterogeneity moments on template 1 at dp = 3 mm vs their targets."""
+    from mech2ep.geometry import make_heart
+    from mech2ep.sim.heterogeneity import make_heterogeneity
+
+    heart = make_heart(1, seed=seed, dp=3.0)
+    het = make_heterogeneity(heart.positions, xi_h, p_scar, seed, volume=heart.volume)
+    scar = float(heart.volume[het.scar].sum() / heart.volume.sum())
+    return {
+        "particles": heart.n_particles,
+        "p_scar_target": p_scar,
+        "p_scar": scar,
+        "one_particle": float(heart.volume.max() / heart.volume.sum()),
+        "xi_h": xi_h,
+        "diffusion_scale_mean": float(het.diffusion_scale.mean()),
+        "diffusion_scale_min": float(het.diffusion_scale.min()),
+        "diffusion_scale_max": float(het.diffusion_scale.max()),
+        "gate_scale_mean": float(het.gate_scale.mean()),
+    }
+
+
+def verify_ep(
+    quick: bool = False,
+    models: tuple[str, ...] = ("AP", "FK", "MS", "BOCF"),
+    d_iso: float = 0.1,
+    d_ratio: float = 3.0,
+    progress: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
+    """Run the electrophysiology checks; returns the JSON document of ``verify ep``.
+
+    ``quick`` uses spacings 1 and 0.5 mm (the extrapolation then assumes first order);
+    the full run adds 0.25 mm.
+    """
+    dps = (1.0, 0.5) if quick else (1.0, 0.5, 0.25)
+    out: dict[str, Any] = {"models": {}, "settings": {"quick": quick, "dp_mm": list(dps)}}
+    for name in models:
+        if progress:
+            progress(f"{name}: single cell")
+        entry: dict[str, Any] = single_cell(name)
+        rows = []
+        for dp in dps:
+            if progress:
+                progress(f"{name}: planar waves at dp = {dp} mm")
+            rows.append(conduction_velocity(name, dp, d_iso, d_ratio).as_dict())
+        entry["cv"] = rows
+        along = np.array([r["along_mm_per_ms"] for r in rows])
+        across = np.array([r["across_mm_per_ms"] for r in rows])
+        entry["cv_extrapolated"] = {
+            "along_mm_per_ms": extrapolate(np.array(dps), along)[0],
+            "across_mm_per_ms": extrapolate(np.array(dps), across)[0],
+            "order_along": extrapolate(np.array(dps), along)[1],
+        }
+        if progress:
+            progress(f"{name}: 1-D cable reference")
+        reference: dict[str, Any] = {
+            "cable_along_mm_per_ms": cable_speed(name, d_iso * d_ratio),
+            "cable_across_mm_per_ms": cable_speed(name, d_iso),
+        }
+        exact_along = analytic_speed(name, d_iso * d_ratio)
+        if exact_along is not None:
+            reference["analytic_along_mm_per_ms"] = exact_along
+            reference["analytic_across_mm_per_ms"] = analytic_speed(name, d_iso)
+        entry["reference_cv"] = reference
+        entry["agreement_percent"] = {
+            "along_vs_cable": 100
+            * (
+                entry["cv_extrapolated"]["along_mm_per_ms"] / reference["cable_along_mm_per_ms"] - 1
+            ),
+            "across_vs_cable": 100
+            * (
+                entry["cv_extrapolated"]["across_mm_per_ms"] / reference["cable_across_mm_per_ms"]
+                - 1
+            ),
+        }
+        out["models"][name] = entry
+    if progress:
+        progress("scar and heterogeneity statistics")
+    out["tissue"] = tissue_statistics()
+    out["reentry"] = {"status": "not yet part of verify ep (see docs/electrophysiology.md)"}
+    return out
