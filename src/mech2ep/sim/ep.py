@@ -73,6 +73,13 @@ class EPConfig:
     n_s2: int | None = None
 
     def __post_init__(self) -> None:
+        from mech2ep.sim.ionic import get_model
+
+        get_model(self.model)  # an unknown name fails here, before any heavy work
+        if self.protocol.upper().replace("-", "") not in ("S1", "S1S2"):
+            raise Mech2epError(f"--protocol {self.protocol}: use S1 (focal) or S1S2 (reentry)")
+        if not (np.isfinite(self.d_iso) and self.d_iso > 0):
+            raise Mech2epError(f"--d-iso {self.d_iso}: D_iso must be a positive number of mm²/ms")
         if not (self.duration > 0 and self.dt_save > 0):
             raise Mech2epError("--duration and --dt-save must be positive (ms)")
         if not 0 <= self.p_scar <= 1:
