@@ -122,3 +122,27 @@ def test_simulate_bad_input_is_one_line_error(tmp_path, args, message) -> None:
     lines = [line for line in result.stderr.strip().splitlines() if "CUDA" not in line]
     assert len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0], result.stderr
     assert not list(tmp_path.glob("*.zarr")) and not list(tmp_path.glob(".*"))
+
+
+def test_simulate_refuses_a_heart_without_fibres(tmp_path, heart3) -> None:
+    import pyvista as pv
+
+    from mech2ep.geometry import save_heart
+
+    path = save_heart(heart3, tmp_path / "heart.vtu")
+    grid = pv.read(path)
+    del grid.point_data["fiber"]
+    grid.save(path)
+    result = mech2ep(
+        "simulate",
+        "--no-mechanics",
+        "--heart",
+        str(path),
+        "--duration",
+        "10",
+        "--out",
+        str(tmp_path / "s.zarr"),
+    )
+    assert result.returncode == 1
+    assert result.stderr.strip().startswith("error: ") and "fiber" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
