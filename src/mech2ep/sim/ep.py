@@ -219,11 +219,7 @@ class EPSimulation:
                     observe(t, v)
             if step == n_steps:
                 return n_steps
-            if (
-                cfg.protocol.upper().startswith("S1S2")
-                and not protocol.pending()
-                and v.max() < CEASED
-            ):
+            if protocol.kind == "S1S2" and not protocol.pending() and v.max() < CEASED:
                 return None
             stim[:] = 0.0
             stim[protocol.active(t, v)] = self.amplitude
