@@ -47,7 +47,7 @@ class EPConfig:
     dt_save : interval between saved frames [ms]
     seed : seed of every random choice (heterogeneity, scar, stimulus sites, timing)
     stimulus_radius : S1 site radius [mm]
-    s2_radius : S2 site radius [mm]
+    s2_radius : S2 site radius [mm] (≥ 20 mm keeps the blocked S2 wave's ends apart)
     max_restarts : S1S2 restarts allowed when all excitation ceases early
     stimulus_scale : tissue pulses carry this many times the charge of the model's
         single-cell threshold pulse (amplitude and duration each × √scale), so that a small
@@ -66,7 +66,7 @@ class EPConfig:
     dt_save: float = 20.0
     seed: int = 0
     stimulus_radius: float = 3.0
-    s2_radius: float = 10.0
+    s2_radius: float = 20.0
     max_restarts: int = 20
     stimulus_scale: float = 3.0
     interval: float | None = None
@@ -176,6 +176,7 @@ class EPSimulation:
             s2_radius=self.config.s2_radius,
             interval=self.config.interval,
             n_s2=self.config.n_s2,
+            model=self.config.model,
         )
         return state, protocol
 

@@ -7,48 +7,64 @@ S2 sites fire), drawn from the rng it is given, so a seed fixes the whole protoc
 - **S1 (focal)**: pulses at a random site (all particles within ``radius`` of a random
   non-scar particle) every ``interval`` ms, interval drawn from [500, 1300] ms (paper).
 - **S1–S2 (reentry)**: one S1 pulse at a random site at t = 0, then one or two S2 sites (balls
-  of ``s2_radius`` mm around other random particles) that each fire once, inside their own
-  *vulnerable window*, as described below.
+  of ``s2_radius`` mm around other random particles, more than ``2 s2_radius`` from the S1
+  site) that each fire one pulse inside their own *vulnerable window*, as below.
 
-S2 timing: probing the tail of the S1 wave
-------------------------------------------
+S2 timing: the site straddles the back of the S1 wave
+-----------------------------------------------------
 Reentry needs unidirectional block: when the S2 pulse comes, part of its site must be
-excitable again while the rest is still refractory, so the S2 wave can only leave towards the
-recovered tissue behind the S1 wave, and its two free ends curl into the refractory part as
-that recovers (wavebreak, a pair of counter-rotating rotors or scroll waves). The normalised
-voltage alone cannot tell when tissue is excitable again: after repolarisation the models stay
-refractory for very different times (measured in a cable with D = 0.1 mm²/ms, a 6 mm S2 after a
-single S1 from rest, until a wave propagates back from the S2 site: about 70 ms after the
-voltage falls below 0.2 for AP, 10 ms for MS, 30 ms for BOCF, and already 20 ms *before* for
-FK), so a rule "fire when half the site has repolarised" fires too early for AP (nothing
-captures) and a fixed delay after repolarisation fires too late for MS (the whole site has
-recovered: no block). Instead each S2 site asks the tissue itself:
+excitable again while the rest is still refractory. The S2 wave then leaves only through the
+recovered part (the side the S1 wave came from), is blocked on the other, and its two free ends
+curl into the refractory part as that recovers: wavebreak and a pair of counter-rotating
+rotors (figure-of-eight reentry; scroll waves in 3-D). Each S2 site therefore follows its own
+particles' voltage, and fires at the first step at which
 
-1. **Wait** until the S1 wave has excited the site (v > ``EXCITED``) and some of it has
-   repolarised again (v < ``REPOLARISED``): the back of the S1 wave is crossing the site.
-2. **Probe**: apply a test pulse (the ordinary stimulus, ``pulse_ms`` long) to the whole site
-   every ``pulse_ms + s2_settle`` ms. ``s2_settle`` ms after each test pulse ends, the pulse
-   has *captured* the particles that were repolarised (v < ``REPOLARISED``) when it began and
-   are excited (v > ``EXCITED``) now: there the tissue was excitable and fired an action
-   potential, while in refractory tissue the pulse's depolarisation has decayed again.
-3. **Fire**: the first test pulse that captures at least ``s2_capture`` of the site (a
-   fraction) is the S2 stimulus; its start is the site's firing time and probing stops. The
-   uncaptured rest of the site was refractory at that moment, so the S2 stimulus fell inside
-   the vulnerable window by construction: the recovered part is the earliest-activated side of
-   the site, the S2 wave leaves through it and is blocked on the other side.
+    at least ``s2_fraction`` of the site has been *recovered*,
 
-Earlier test pulses captured less than ``s2_capture`` of the site (mostly nothing: refractory
-tissue), which is why the S2 needs no per-model recovery time and no fixed coupling interval:
-slower conduction, a longer action potential or a longer post-repolarisation refractory period
-all delay the firing time by just that much. Probing gives up, and the site never fires, only
-if the tissue falls silent (all v < ``QUIET``) before the S1 wave's back reached the site (a
-site the S1 wave cannot reach, e.g. behind scar); the simulator then restarts with fresh
-sites. Everything random (sites, the number of S2 sites) comes from the rng; the timing is
-deterministic given the voltage.
+where a particle is recovered once ``s2_recovery`` ms have passed since its voltage fell below
+``REPOLARISED`` = 0.2 after its latest excitation (v > ``EXCITED`` = 0.5). So the S2 comes
+``s2_recovery`` ms after the ``s2_fraction``-quantile of the site's repolarisation times: it
+follows the S1 wave wherever and whenever that arrives (slower conduction, a longer action
+potential, a site reached late all move it by just that much), never a fixed delay after S1.
+With ``s2_fraction`` = ½ the boundary between the recovered and the refractory part runs
+through the site's middle, so the blocked wave's free ends lie a whole site diameter apart.
 
-Sustained reentry additionally needs tissue larger than the wavelength (conduction velocity ×
-refractory period) of the re-entering wave; with D_iso = 0.1 mm²/ms that is a few cm for AP
-and about 10 cm for MS along fibres (see tests/test_reentry.py for measured slab runs).
+*Why a per-model recovery time.* The normalised voltage does not show when tissue can conduct
+again: after repolarisation the models stay refractory for very different times while their
+voltage is already back at rest (the voltage tail carries no trace of it: v falls from 0.2 to
+0.01 within 15–40 ms for every model). Measured in a 40 × 40 × 3 mm slab, dp = 1 mm,
+D_iso = 0.1 mm²/ms, ratio 2.5, after one planar S1 from rest, a 10 mm S2 ball starts a wave
+back towards the S1 side once the ball's centre has been repolarised (v < 0.2) for about
+50–60 ms with AP, −20–10 ms with MS, −20–−10 ms with FK and 0–20 ms with BOCF (along/across
+the fibres). So "half the site repolarised" fires too early for AP (nothing propagates) and
+any single lag long enough for AP fires too late for the others (the whole site has
+recovered: no block). ``S2_RECOVERY_MS`` holds each model's lag plus a margin, chosen by
+whether S1–S2 runs in slabs were still reentrant at 2 s: AP 70 ms failed (3/3), 100 and
+130 ms worked; MS 0 ms failed (2/2), 20 and 40 ms worked; BOCF 40 ms gives unidirectional block
+(reentry in 2 of 10 attempts, see below); FK recovers before its voltage reaches 0.2, so its
+entry is 0 (the rule cannot fire earlier than "half repolarised"), and no sustained FK reentry
+was obtained (see below). ``DEFAULT_S2_RECOVERY_MS`` is used for a model not in the table
+(pass ``model`` to :func:`make_protocol`).
+
+An S2 site the S1 wave never reaches (e.g. walled off by scar) gives up once all tissue is
+silent (v < ``QUIET``) with less than ``s2_fraction`` of it ever excited: the protocol then has
+nothing pending and the simulator restarts with fresh sites.
+
+*Size.* The two free ends must be far enough apart not to meet and annihilate. In slabs
+(dp = 1 mm, 3 mm thick, D_iso = 0.1 mm²/ms, ratio 2.5–4, counting each restart as an attempt):
+MS in 80–100 mm slabs held reentry to 2 s in 13 of 15 attempts with ``s2_radius`` = 20 mm,
+1 of 3 with 15 mm and 0 of 13 with 10 mm (the ends collide and the wave closes); AP in 60 mm
+slabs in 10 of 13 attempts with 10 mm and 5 of 8 with 20 mm. Sustained reentry also needs
+tissue larger than the rotor: AP holds one rotor of ≈ 0.7 s period in a 60 mm slab, MS a
+rotor pair of ≈ 0.23 s period in an 80 mm slab (its single-beat wavelength is ≈ 10 cm). FK and
+BOCF waves are longer still (≈ 0.7 mm/ms along fibres at dp = 1 mm). BOCF in 100 mm slabs: the
+S2 waves broke and curled every time, and in 2 of 10 attempts the rotors lasted to 2 s
+(≈ 0.26 s period); otherwise they drifted into the slab's edge after one or two turns (and the
+simulator's restart draws new sites). FK in 100–150 mm slabs (10 attempts, recovery 0–10 ms
+after v < 0.2 or 20 ms after v < 0.5, S2 radius 20 mm): never alive past 1.1 s — the S2 pulse
+re-excites the still-depolarised half of the site (FK's slow inward current) and the S2 wave
+closes around that island instead of breaking; stimulating only the repolarised half lets
+the wave invade the other half at once (FK conducts again before v < 0.2).
 """
 
 from __future__ import annotations
@@ -65,11 +81,22 @@ from mech2ep.errors import Mech2epError
 S1_INTERVAL_RANGE = (500.0, 1300.0)
 #: Normalised voltage above which a particle counts as excited, below which as repolarised.
 EXCITED, REPOLARISED = 0.5, 0.2
-#: Below this normalised voltage everywhere, the tissue is silent (as the simulator's CEASED).
+#: Below this normalised voltage everywhere the tissue is silent (as the simulator's CEASED).
 QUIET = 0.05
-#: Defaults of the S2 rule: delay from the end of a test pulse to its evaluation (ms), and
-#: the fraction of the site a test pulse must capture to count as the S2 stimulus.
-S2_SETTLE_MS, S2_CAPTURE = 8.0, 0.1
+#: Time after repolarisation (v < REPOLARISED) from which tissue counts as recovered, per
+#: ionic model, ms (see the module docstring for the measurements behind each value).
+S2_RECOVERY_MS: dict[str, float] = {"AP": 100.0, "MS": 20.0, "FK": 0.0, "BOCF": 40.0}
+#: Recovery time for a model without an entry, ms.
+DEFAULT_S2_RECOVERY_MS = 50.0
+#: Fraction of an S2 site that must have recovered when it fires.
+S2_FRACTION = 0.5
+
+
+def s2_recovery_ms(model: str | None) -> float:
+    """The S2 recovery time (ms) of an ionic model name (AP, FK, MS, BOCF; else the default)."""
+    if model is None:
+        return DEFAULT_S2_RECOVERY_MS
+    return S2_RECOVERY_MS.get(model.upper(), DEFAULT_S2_RECOVERY_MS)
 
 
 @dataclass
@@ -81,22 +108,21 @@ class Site:
     label : "S1" or "S2"
     particles : indices of the stimulated particles
     start : start of the site's (first) pulse, ms; None until decided
-    excited : (len(particles),) which particles the S1 wave has excited so far (S2 sites)
-    probes : start times of the S2 site's test pulses so far, ms (the last one fired it)
-    down : (len(particles),) particles repolarised when the latest test pulse began
-    captured : fraction of the site the firing test pulse captured (NaN before)
-    given_up : True if the site will never fire (the tissue fell silent first)
+    excited : (len(particles),) S2 bookkeeping: which particles have been excited
+    repolarised_at : (len(particles),) S2 bookkeeping: when each particle last fell below
+        ``REPOLARISED`` after an excitation, ms (inf: not since its latest excitation)
+    recovered : fraction of the site recovered when it fired (NaN before)
+    given_up : True if the site will never fire (the tissue fell silent before the S1 wave
+        had excited enough of it)
     """
 
     label: str
     particles: NDArray[np.int64]
     start: float | None = None
     excited: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, bool))
-    probes: list[float] = field(default_factory=list)
-    down: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, bool))
-    captured: float = float("nan")
+    repolarised_at: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+    recovered: float = float("nan")
     given_up: bool = False
-    t_rep: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
 
 
 @dataclass
@@ -106,30 +132,27 @@ class Protocol:
     Attributes
     ----------
     kind : "S1" or "S1S2"
-    pulse_ms : duration of each pulse (and of each S2 test pulse), ms
-    sites : the stimulus sites; S1 sites fire every ``interval`` ms from ``start``
+    pulse_ms : duration of each pulse, ms
+    sites : the stimulus sites; S1 sites fire every ``interval`` ms from ``start``, S2 sites
+        (label "S2", ``start`` None) once, when their vulnerable window opens
     interval : S1 pacing interval, ms (inf for a single S1)
-    s2_settle : delay from the end of an S2 test pulse to its evaluation, ms
-    s2_capture : fraction of an S2 site a test pulse must capture to fire the site
+    s2_recovery : time after repolarisation from which a particle counts as recovered, ms
+    s2_fraction : fraction of an S2 site that must have recovered when it fires, in (0, 1]
     """
 
     kind: str
     pulse_ms: float
     sites: list[Site]
     interval: float = float("inf")
-    s2_settle: float = S2_SETTLE_MS
-    s2_capture: float = S2_CAPTURE
-    s2_recovery: float = 0.0
-    s2_fraction: float = 0.5
+    s2_recovery: float = DEFAULT_S2_RECOVERY_MS
+    s2_fraction: float = S2_FRACTION
 
     def active(self, t: float, voltage: NDArray[np.float64]) -> NDArray[np.int64]:
         """Particles stimulated at time t (ms), given the normalised voltage now."""
         on: list[NDArray[np.int64]] = []
         for site in self.sites:
-            if site.label == "S2":
-                if self._s2_on(site, t, voltage):
-                    on.append(site.particles)
-                continue
+            if site.label == "S2" and site.start is None:
+                self._update_s2(site, t, voltage)
             if site.start is None or t < site.start:
                 continue
             since = t - site.start
@@ -150,40 +173,41 @@ class Protocol:
         return {f"{s.label}#{k}": s.start for k, s in enumerate(self.sites)}
 
     def s2_report(self) -> list[dict[str, float | int | bool | None]]:
-        """Per S2 site: firing time (ms), test pulses applied, fraction captured, gave up."""
+        """Per S2 site: firing time (ms), particles, fraction recovered at firing, gave up."""
         return [
             {
                 "start": s.start,
-                "probes": len(s.probes),
-                "captured": s.captured,
-                "given_up": s.given_up,
                 "particles": len(s.particles),
+                "recovered": s.recovered,
+                "given_up": s.given_up,
             }
             for s in self.sites
             if s.label == "S2"
         ]
 
-    def _s2_on(self, site: Site, t: float, voltage: NDArray[np.float64]) -> bool:
-        """Advance an S2 site's rule to time t; whether the site is stimulated now."""
+    def _update_s2(self, site: Site, t: float, voltage: NDArray[np.float64]) -> None:
+        """Follow an undecided S2 site's recovery to time t; set ``start`` once it fires."""
         if site.given_up:
-            return False
-        if site.start is not None:
-            return t - site.start < self.pulse_ms
+            return
         v = voltage[site.particles]
         if site.excited.size != v.size:
             site.excited = np.zeros(v.size, dtype=bool)
-            site.t_rep = np.full(v.size, np.inf)
-        if len(v) == 0 or (t > 2 * self.pulse_ms and voltage.max() < QUIET):
-            site.given_up = True
-            return False
-        site.excited |= v > EXCITED
-        new = site.excited & (v < REPOLARISED) & np.isinf(site.t_rep)
-        site.t_rep[new] = t
-        recovered = site.t_rep <= t - self.s2_recovery
-        if recovered.mean() >= self.s2_fraction:
-            site.start, site.captured = t, float(recovered.mean())
-            return True
-        return False
+            site.repolarised_at = np.full(v.size, np.inf)
+        up = v > EXCITED
+        site.excited |= up
+        site.repolarised_at[up] = np.inf  # (re-)excited: refractory again
+        down = site.excited & (v < REPOLARISED) & np.isinf(site.repolarised_at)
+        site.repolarised_at[down] = t
+        if v.size == 0 or (
+            t > 2 * self.pulse_ms
+            and voltage.max() < QUIET
+            and site.excited.mean() < self.s2_fraction
+        ):
+            site.given_up = True  # nothing to stimulate, or the S1 wave never reached it
+            return
+        recovered = float(np.mean(site.repolarised_at <= t - self.s2_recovery))
+        if recovered >= self.s2_fraction:
+            site.start, site.recovered = t, recovered
 
 
 def make_protocol(
@@ -194,13 +218,12 @@ def make_protocol(
     *,
     excitable: NDArray[np.bool_] | None = None,
     radius: float = 3.0,
-    s2_radius: float = 10.0,
+    s2_radius: float = 20.0,
     interval: float | None = None,
     n_s2: int | None = None,
-    s2_settle: float = S2_SETTLE_MS,
-    s2_capture: float = S2_CAPTURE,
-    s2_recovery: float = 0.0,
-    s2_fraction: float = 0.5,
+    model: str | None = None,
+    s2_recovery: float | None = None,
+    s2_fraction: float = S2_FRACTION,
 ) -> Protocol:
     """Draw a protocol's sites and timing from ``rng``.
 
@@ -211,26 +234,32 @@ def make_protocol(
     pulse_ms : pulse duration, ms (the ionic model's default stimulus duration)
     excitable : (N,) particles that may be stimulated (not scar); default all
     radius : S1 site radius, mm
-    s2_radius : S2 site radius, mm: large enough to straddle the S1 wave's back
+    s2_radius : S2 site radius, mm: large enough to straddle the S1 wave's back with the
+        blocked wave's free ends far enough apart (see the module docstring)
     interval : S1 pacing interval, ms (default: drawn from [500, 1300]; S1S2 uses one S1)
     n_s2 : number of S2 sites (default: 1 or 2, drawn)
-    s2_settle : delay from the end of an S2 test pulse to its evaluation, ms
-    s2_capture : fraction (0, 1) of an S2 site a test pulse must capture to fire the site
+    model : ionic model name, for its S2 recovery time (``S2_RECOVERY_MS``)
+    s2_recovery : time after repolarisation from which tissue counts as recovered, ms
+        (default: the model's entry in ``S2_RECOVERY_MS``)
+    s2_fraction : fraction of an S2 site recovered when it fires, in (0, 1]
 
     Returns
     -------
     Protocol
-        For S1S2, the S1 site fires at t = 0; each S2 site's centre is a random excitable
-        particle more than ``2 s2_radius`` from the S1 site (any if none is that far).
+        For S1S2 the S1 site fires at t = 0; each S2 site's centre is a random excitable
+        particle more than ``2 s2_radius`` from the S1 site's centre (if none is that far,
+        one of those at least ¾ of the largest distance).
     """
     kind = kind.upper().replace("-", "").replace("_", "")
     if kind not in ("S1", "S1S2"):
         raise Mech2epError(f"--protocol {kind}: use S1 (focal) or S1S2 (reentry)")
     if not (radius > 0 and s2_radius > 0 and pulse_ms > 0):
         raise Mech2epError("stimulus radius and pulse duration must be positive (mm, ms)")
-    if not (s2_settle >= 0 and 0 < s2_capture < 1):
+    recovery = s2_recovery_ms(model) if s2_recovery is None else float(s2_recovery)
+    if not (recovery >= 0 and 0 < s2_fraction <= 1):
         raise Mech2epError(
-            f"S2 settle {s2_settle} ms and capture {s2_capture}: need settle >= 0, 0 < capture < 1"
+            f"S2 recovery {recovery} ms and fraction {s2_fraction}:"
+            " need recovery >= 0 and 0 < fraction <= 1"
         )
     n = len(positions)
     candidates = np.flatnonzero(np.ones(n, bool) if excitable is None else excitable)
@@ -255,14 +284,6 @@ def make_protocol(
     count = int(rng.integers(1, 3)) if n_s2 is None else int(n_s2)
     gap = np.linalg.norm(positions[candidates] - positions[s1.particles].mean(axis=0), axis=1)
     far = candidates[gap > 2 * s2_radius]
-    pool = far if len(far) else candidates
+    pool = far if len(far) else candidates[gap >= 0.75 * gap.max()]
     sites = [s1] + [site_at("S2", int(rng.choice(pool)), s2_radius) for _ in range(count)]
-    return Protocol(
-        "S1S2",
-        pulse_ms,
-        sites,
-        s2_settle=s2_settle,
-        s2_capture=s2_capture,
-        s2_recovery=s2_recovery,
-        s2_fraction=s2_fraction,
-    )
+    return Protocol("S1S2", pulse_ms, sites, s2_recovery=recovery, s2_fraction=s2_fraction)
