@@ -145,3 +145,13 @@ def test_bad_diffusion_parameters_are_refused(kwargs, message) -> None:
     args = {"fiber": _fibres(4, (1, 0, 0)), "d_iso": 0.1, "d_ratio": 2.0, **kwargs}
     with pytest.raises(Mech2epError, match=message):
         diffusion_tensors(**args)
+
+
+def test_csr_application_equals_the_pair_sum() -> None:
+    x, volume = _block(0.1)
+    rng = np.random.default_rng(4)
+    op = DiffusionOperator.build(
+        x, volume, DP, diffusion_tensors(_fibres(len(x), (1, 1, 1)), 0.2, 3)
+    )
+    u = rng.uniform(0, 1, len(x))
+    assert np.allclose(op.apply(u), op.apply_pairs(u), rtol=1e-12, atol=1e-14)

@@ -46,7 +46,10 @@ def simulate(
         3.0, "--d-ratio", help="Fibre/cross-fibre diffusivity ratio (paper: 2-4)."
     ),
     device: str = typer.Option(
-        "cpu", "--device", help="cpu (NumPy reference path; Warp kernels: next)."
+        "auto",
+        "--device",
+        help="auto (CUDA if present, else numpy), numpy (float64 SciPy path, fastest on CPU), "
+        "cpu (Warp on the CPU), cuda.",
     ),
     out: Path = typer.Option(
         Path("sim.zarr"), "--out", "-o", help="Output simulation store (a .zarr directory)."
@@ -62,8 +65,10 @@ def simulate(
         raise Mech2epError(
             "mechanics are not implemented yet: run with --no-mechanics (voltage frames only)"
         )
-    if device != "cpu":
-        raise Mech2epError(f"--device {device}: only the cpu path runs the time loop so far")
+    if device not in ("numpy", "auto"):
+        from mech2ep.sim._warp import resolve_device
+
+        resolve_device(device)  # an unavailable device fails before any work
     if out.suffix != ".zarr":
         raise Mech2epError(f"--out {out}: a simulation store is a .zarr directory")
     if out.exists() and not overwrite:

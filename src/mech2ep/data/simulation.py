@@ -25,23 +25,42 @@ def simulate_ep_to_store(
     overwrite: bool = False,
     progress: Progress | None = None,
     extra_attrs: dict[str, Any] | None = None,
+    device: str = "auto",
 ) -> Path:
     """Electrophysiology only: voltage frames every ``dt_save`` ms into a new store.
 
     The store is complete or absent: it is written under a temporary name and renamed at the
     end; an error or interrupt removes the temporary store. ``progress(t, duration)`` is
-    called at every saved frame.
+    called at every saved frame. ``device``: "numpy" (the float64 NumPy/SciPy path), a Warp
+    device ("cpu", "cuda", "cuda:N"), or "auto": CUDA when present, else "numpy" — on one
+    CPU core the SciPy path takes 2.2 ms per step on 20k particles and Warp's CPU backend
+    3.9 ms (benchmarks/ep_step.py).
     """
     from mech2ep import __version__
 
     started = time.perf_counter()
-    sim = EPSimulation(heart.positions, heart.volume, heart.fiber, heart.dp, config)
+    args = (heart.positions, heart.volume, heart.fiber, heart.dp, config)
+    if device == "auto":
+        from mech2ep.sim._warp import resolve_device
+
+        device = resolve_device("auto")
+        device = device if device.startswith("cuda") else "numpy"
+    if device == "numpy":
+        sim: Any = EPSimulation(*args)
+        backend = "numpy"
+    else:
+        from mech2ep.sim._warp import resolve_device
+        from mech2ep.sim.ep_warp import WarpEPSimulation
+
+        backend = resolve_device(device)
+        sim = WarpEPSimulation(*args, device=backend)
+    het = sim.reference.het if backend != "numpy" else sim.het
     n_frames = math.floor(config.duration / config.dt_save + 1e-9) + 1
     reference = {
         "positions": heart.positions,
         "fiber": heart.fiber,
         "sheet": heart.sheet,
-        "scar": sim.het.scar,
+        "scar": het.scar,
         "region": heart.region,
     }
     attrs = {
@@ -49,8 +68,9 @@ def simulate_ep_to_store(
         "seed": config.seed,
         "version": __version__,
         "heart": heart.info,
-        "heterogeneity": sim.het.provenance(),
+        "heterogeneity": het.provenance(),
         "dt_ms": sim.dt,
+        "backend": backend,
         **(extra_attrs or {}),
     }
     with StoreWriter(out, reference, n_frames, attrs, overwrite=overwrite) as writer:

@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import os
+import sys
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from functools import cache
 from typing import Any
 
@@ -14,8 +18,32 @@ def warp() -> Any:
 
     wp.config.log_level = wp.LOG_WARNING  # no start-up greeting
     wp.config.enable_backward = False  # forward kernels only: halves compile time
-    wp.init()
+    with _without_expected_cuda_warning():
+        wp.init()
     return wp
+
+
+@contextmanager
+def _without_expected_cuda_warning() -> Iterator[None]:
+    """Drop the native "no CUDA driver" line Warp prints on machines without a GPU.
+
+    It is expected there and would be the only stderr output of a clean CLI run; every other
+    line written to stderr during initialisation is passed through.
+    """
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile(mode="w+b") as capture:
+        os.dup2(capture.fileno(), 2)
+        try:
+            yield
+        finally:
+            sys.stderr.flush()
+            os.dup2(saved, 2)
+            os.close(saved)
+            capture.seek(0)
+            for line in capture.read().decode(errors="replace").splitlines(keepends=True):
+                if "Could not find or load the NVIDIA CUDA driver" not in line:
+                    sys.stderr.write(line)
 
 
 def available_devices() -> list[str]:

@@ -17,6 +17,11 @@ def diffuse(
     i = wp.tid()
     ui = u[i]
     total = wp.float32(0.0)
-    for k in range(offsets[i], offsets[i + 1]):
+    # A while loop: Warp's CPU code for range() supports any step sign and costs 1.3-1.5x
+    # more per pair here (measured in benchmarks/ep_step.py); same summation order.
+    k = offsets[i]
+    end = offsets[i + 1]
+    while k < end:
         total += weights[k] * (u[index[k]] - ui)
+        k += 1
     out[i] = total

@@ -1,0 +1,316 @@
+"""The monodomain EP time loop of :mod:`mech2ep.sim.ep` on a Warp device (float32).
+
+Set-up is the NumPy path's: a :class:`~mech2ep.sim.ep.EPSimulation` is built for the
+heterogeneity, scar, diffusion operator, time step and protocol (so one seed gives the same
+tissue and the same protocol on both paths), and only the state is integrated on the device.
+One step is the reference's, kernel by kernel:
+
+    stimulus → react ½dt → Heun diffusion over dt → react ½dt → scar particles reset to rest
+
+with ``react_warp`` of the ionic model, :class:`~mech2ep.sim.diffusion.WarpDiffusion` for L u
+and the small kernels of :mod:`mech2ep.sim.kernels.ep` for the Heun combination and the scar
+reset.
+
+Host ↔ device traffic
+---------------------
+The state (n_states × N), stimulus (N), gate scale (N), scar indices, rest state and the
+diffusion temporaries (rate and Heun predictor, N each) live on the device in float32; the
+pair weights and indices are uploaded once by ``WarpDiffusion``. Per step:
+
+- **stimulus**: the protocol is consulted every step on the host (it is host state), but the
+  stimulus array is uploaded only when the set of stimulated particles changes, i.e. when a
+  pulse starts or ends;
+- **voltage** (N floats, device → host) is downloaded only at save frames (for the
+  observers) and at steps where an S2 site has neither fired nor given up (its firing time is
+  read from the voltage, see :class:`~mech2ep.sim.protocols.Protocol`). Otherwise the
+  protocol does not read the voltage, and it is passed the last downloaded one;
+- **ceased check** (S1S2 only, once no pulse is pending): the reference tests
+  ``v.max() < CEASED`` every step. Here a kernel sets a device flag per step if any particle
+  is still excited, and the flags of all steps since the last frame (a few int32) are read
+  at the next save frame (or the last step). If one step had ceased, the attempt is
+  abandoned there, before that frame is observed: observers see the same frames as on the
+  NumPy path, and the restart (fresh sites from the same rng) is the same.
+
+On CPU the kernels run serially, so a run is bit-for-bit reproducible for a given seed. On
+CUDA the launches are asynchronous; the downloads above are the only synchronisation points.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mech2ep.errors import Mech2epError
+from mech2ep.sim.ep import CEASED, EPConfig, EPResult, EPSimulation, Observer
+from mech2ep.sim.protocols import Protocol
+
+if TYPE_CHECKING:
+    from mech2ep.sim.ionic import IonicModel
+
+
+class WarpEPSimulation:
+    """Monodomain EP on the particles of a heart, on a Warp device (float32).
+
+    Same constructor semantics and :meth:`run` as :class:`~mech2ep.sim.ep.EPSimulation`
+    (see the module docstring for what moves between host and device).
+
+    Parameters
+    ----------
+    positions, volume, fiber : (N, 3) mm, (N,) mm³, (N, 3) unit — the reference configuration
+    dp : particle spacing, mm
+    config : the parameters
+    protocol : a fixed stimulation protocol (e.g. a plane for conduction-velocity tests);
+        default: drawn from ``config.protocol`` and the seed
+    device : Warp device ("cpu", "cuda", "cuda:0", …; "auto" or None: CUDA when present)
+
+    Attributes
+    ----------
+    reference : the NumPy simulation used for set-up (heterogeneity, operator, dt, protocol)
+    device : the resolved Warp device name
+    uploads, downloads, device_checks : host ↔ device traffic of the last attempt: stimulus
+        uploads, voltage downloads and device-side ceased checks
+    """
+
+    def __init__(
+        self,
+        positions: NDArray[np.float64],
+        volume: NDArray[np.float64],
+        fiber: NDArray[np.float64],
+        dp: float,
+        config: EPConfig,
+        protocol: Protocol | None = None,
+        device: str | None = "cpu",
+    ) -> None:
+        from mech2ep.sim._warp import resolve_device, warp
+        from mech2ep.sim.diffusion import WarpDiffusion
+
+        self.device = resolve_device(device)
+        self.reference = EPSimulation(positions, volume, fiber, dp, config, protocol)
+        wp = warp()
+        ref, n, where = self.reference, self.reference.n, self.device
+        n_states = ref.model.n_states
+        rest = ref.model.rest_state()
+        self._u_rest = float(rest[0])
+        self._scar_index = np.flatnonzero(~ref.excitable).astype(np.int32)
+        self._state = wp.zeros((n_states, n), dtype=wp.float32, device=where)
+        self._u = self._state[0]  # a 1-D view of row 0 (u), contiguous
+        self._stim = wp.zeros(n, dtype=wp.float32, device=where)
+        self._gate = wp.array(
+            np.broadcast_to(ref.het.gate_scale, (n,)).astype(np.float32),
+            dtype=wp.float32,
+            device=where,
+        )
+        self._rest = wp.array(rest.astype(np.float32), dtype=wp.float32, device=where)
+        self._scar = wp.array(self._scar_index, dtype=wp.int32, device=where)
+        self._rate = wp.zeros(n, dtype=wp.float32, device=where)
+        self._first = wp.zeros(n, dtype=wp.float32, device=where)
+        steps_per_save = round(config.dt_save / ref.dt)
+        self._flags = wp.zeros(max(steps_per_save, 1), dtype=wp.int32, device=where)
+        self._diffusion = WarpDiffusion(ref.operator, where)
+        self._launches: list[Any] | None = None  # the step's recorded launches, see _step
+        # Traffic of the last attempt (for tests and benchmarks): stimulus uploads, voltage
+        # downloads and device-side ceased checks (each followed by a few bytes at a frame).
+        self.uploads = self.downloads = self.device_checks = 0
+
+    # The set-up lives in the reference; these read (and, for the protocol, write) it.
+    @property
+    def config(self) -> EPConfig:
+        """The parameters."""
+        return self.reference.config
+
+    @property
+    def n(self) -> int:
+        """Number of particles."""
+        return self.reference.n
+
+    @property
+    def dt(self) -> float:
+        """Time step, ms (the reference's: dividing ``dt_save``, within both stability bounds)."""
+        return self.reference.dt
+
+    @property
+    def model(self) -> IonicModel[Any]:
+        """The ionic model."""
+        return self.reference.model
+
+    @property
+    def excitable(self) -> NDArray[np.bool_]:
+        """(N,) bool, False on scar."""
+        return self.reference.excitable
+
+    @property
+    def amplitude(self) -> float:
+        """Stimulus current, u per ms."""
+        return self.reference.amplitude
+
+    @property
+    def pulse_ms(self) -> float:
+        """Stimulus pulse duration, ms."""
+        return self.reference.pulse_ms
+
+    @property
+    def fixed_protocol(self) -> Protocol | None:
+        """The fixed protocol, if any (settable, as on the NumPy path)."""
+        return self.reference.fixed_protocol
+
+    @fixed_protocol.setter
+    def fixed_protocol(self, protocol: Protocol | None) -> None:
+        self.reference.fixed_protocol = protocol
+
+    def run(self, observers: list[Observer] | tuple[Observer, ...] = ()) -> EPResult:
+        """Integrate to ``duration``; call each observer with (t, voltage) every ``dt_save``.
+
+        ``voltage`` is a float64 NumPy array (converted from the device's float32 state).
+        For S1S2, if all excitation ceases before the end with no pulse pending, the run
+        restarts from rest with fresh sites drawn from the rng (observers see time restart
+        at 0; callers that record should reset on t = 0).
+        """
+        cfg = self.config
+        restarts = 0
+        while True:
+            state, protocol = self.reference._fresh()
+            result = self._integrate(state, protocol, observers)
+            if result is not None:
+                return EPResult(restarts, result, self.dt, protocol.firing_times())
+            restarts += 1
+            if restarts > cfg.max_restarts:
+                raise Mech2epError(
+                    f"S1S2: excitation ceased before {cfg.duration} ms in {restarts} attempts; "
+                    "try a larger heart, a lower D_iso or another seed"
+                )
+
+    def voltage(self) -> NDArray[np.float64]:
+        """The normalised voltage now (float64, 0 on scar): one device → host copy of u."""
+        u = np.array(self._u.numpy(), dtype=np.float64)  # a copy, also on CPU
+        v = self.model.voltage(u[None, :])
+        v[~self.excitable] = 0.0
+        self.downloads += 1
+        return np.asarray(v, dtype=np.float64)
+
+    def _integrate(
+        self, state: NDArray[np.float64], protocol: Protocol, observers: Any
+    ) -> int | None:
+        """Steps taken, or None if excitation ceased early (S1S2 only)."""
+        from mech2ep.sim._warp import warp
+
+        wp = warp()
+        cfg, ref = self.config, self.reference
+        steps_per_save = round(cfg.dt_save / self.dt)
+        n_steps = math.ceil(cfg.duration / self.dt - 1e-9)
+        s1s2 = cfg.protocol.upper().startswith("S1S2")
+        self._state.assign(state.astype(np.float32))
+        self._flags.zero_()
+        self.uploads = self.downloads = self.device_checks = 0
+        stim_host = np.zeros(self.n, dtype=np.float32)
+        on: NDArray[np.int64] | None = None  # particles stimulated now (None: not yet set)
+        checks = 0  # device ceased-checks since the last frame
+        inv_range = 1.0 / (self.model.u_peak - self._u_rest)
+        v = np.zeros(self.n)
+        for step in range(n_steps + 1):
+            t = step * self.dt
+            frame = step % steps_per_save == 0
+            if checks and (frame or step == n_steps):
+                flags = self._flags.numpy()[:checks]
+                if np.any(flags == 0):
+                    return None  # excitation ceased at a step since the last frame
+                self._flags.zero_()
+                checks = 0
+            if frame or _reads_voltage(protocol):
+                v = self.voltage()
+            if frame:
+                for observe in observers:
+                    observe(t, v)
+            if step == n_steps:
+                return n_steps
+            if s1s2 and not protocol.pending():  # so no S2 site is waiting either
+                if frame:
+                    if v.max() < CEASED:
+                        return None
+                else:
+                    wp.launch(
+                        _kernels().flag_excited,
+                        dim=self.n,
+                        inputs=[self._u, self._u_rest, inv_range, CEASED, self._flags, checks],
+                        device=self.device,
+                    )
+                    checks += 1
+                    self.device_checks += 1
+            # v is stale unless downloaded this step; if stale, no site reads it.
+            active = protocol.active(t, v)
+            if on is None or not np.array_equal(active, on):
+                stim_host[:] = 0.0
+                stim_host[active] = ref.amplitude
+                self._stim.assign(stim_host)
+                self.uploads += 1
+                on = active
+            self._step()
+        return n_steps
+
+    def _step(self) -> None:
+        """One step on the device: react ½dt, Heun diffusion over dt, react ½dt, scar reset."""
+        if self._launches is None:
+            self._launches = self._record_step()
+        for command in self._launches:
+            command.launch()
+
+    def _record_step(self) -> list[Any]:
+        """The launches of one step, recorded once (``wp.Launch``) and replayed every step.
+
+        Through ``react_warp``, ``WarpDiffusion.apply`` and ``wp.launch`` a step cost about
+        0.6 ms of Python (argument packing and checks, ≈ 100 µs per launch; measured on a
+        192-particle slab), a replayed launch costs about 2 µs. Every argument is fixed for
+        the whole run (the arrays are updated in place), so the step's launches are recorded
+        once: the launches of ``IonicModel.react_warp`` (after its checks) and of
+        ``WarpDiffusion.apply``, with the same kernels and arguments.
+        """
+        from mech2ep.sim._warp import warp
+        from mech2ep.sim.ionic._base import _warp_params
+        from mech2ep.sim.kernels.diffusion import diffuse
+
+        wp = warp()
+        k, where, dt, n = _kernels(), self.device, self.dt, self.n
+        half = 0.5 * dt
+        model = self.model
+        model._check_step(self._state, half)
+        react_kernel, struct = model._warp_kernel()
+        params = _warp_params(struct, model.params)
+        op = self._diffusion
+
+        def record(kernel: Any, dim: Any, inputs: list[Any]) -> Any:
+            return wp.launch(kernel, dim=dim, inputs=inputs, device=where, record_cmd=True)
+
+        react = record(react_kernel, n, [self._state, half, self._stim, self._gate, params])
+        launches = [
+            react,
+            record(diffuse, n, [op.offsets, op.index, op.weights, self._u, self._rate]),
+            record(k.heun_predict, n, [self._u, self._rate, dt, self._first]),
+            record(diffuse, n, [op.offsets, op.index, op.weights, self._first, self._rate]),
+            record(k.heun_correct, n, [self._u, self._first, self._rate, dt]),
+            react,
+        ]
+        if len(self._scar_index):
+            launches.append(
+                record(
+                    k.reset_particles,
+                    (model.n_states, len(self._scar_index)),
+                    [self._state, self._scar, self._rest],
+                )
+            )
+        return launches
+
+
+def _reads_voltage(protocol: Protocol) -> bool:
+    """Whether ``protocol.active`` reads the voltage at this step: while a site (an S2 site)
+    has neither fired nor given up, its rule watches the tissue; fired sites and S1 pacing
+    follow the clock alone."""
+    return any(site.start is None and not site.given_up for site in protocol.sites)
+
+
+def _kernels() -> Any:
+    """The kernel module (imported late: importing it initialises Warp)."""
+    from mech2ep.sim.kernels import ep
+
+    return ep
