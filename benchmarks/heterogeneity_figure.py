@@ -84,8 +84,13 @@ def draw_figure(heart: Heart, het: Heterogeneity, out: Path) -> None:
             image, extent = tiles(p, values[mask], heart.dp)
             scar_panel = col == 2
             im = ax.imshow(
-                image, origin="lower", extent=extent, cmap=cmap, interpolation="nearest",
-                vmin=0.0 if scar_panel else 1 - span, vmax=1.0 if scar_panel else 1 + span,
+                image,
+                origin="lower",
+                extent=extent,
+                cmap=cmap,
+                interpolation="nearest",
+                vmin=0.0 if scar_panel else 1 - span,
+                vmax=1.0 if scar_panel else 1 + span,
             )
             if not scar_panel:
                 fig.colorbar(im, ax=ax, shrink=0.8, extend="both")
@@ -113,8 +118,10 @@ def noise_statistics(rng: np.random.Generator) -> list[tuple[str, str]]:
     rows = [
         ("ξ mean (4·10⁵ points)", f"{xi.mean():+.4f}"),
         ("ξ standard deviation", f"{xi.std():.3f}"),
-        ("max of abs(ξ) sampled; its 99.9 % quantile", f"{np.abs(xi).max():.3f}; "
-                                              f"{np.quantile(np.abs(xi), 0.999):.3f}"),
+        (
+            "max of abs(ξ) sampled; its 99.9 % quantile",
+            f"{np.abs(xi).max():.3f}; {np.quantile(np.abs(xi), 0.999):.3f}",
+        ),
     ]
     lags = np.arange(0.05, 1.01, 0.05)
     r = np.array([np.corrcoef(xi, perlin_noise(x + h * e, 1.0, 1))[0, 1] for h in lags])
@@ -123,8 +130,10 @@ def noise_statistics(rng: np.random.Generator) -> list[tuple[str, str]]:
     zero = np.interp(0.0, [r[r < 0][0], r[r >= 0][-1]], [lags[r < 0][0], lags[r >= 0][-1]])
     r_at = {h: np.corrcoef(xi, perlin_noise(x + h * e, 1.0, 1))[0, 1] for h in (0.25, 1.0, 2.0)}
     rows += [
-        ("correlation at lag 0.25 / 1 / 2 blocks",
-         " / ".join(f"{r_at[h]:.3f}" for h in (0.25, 1.0, 2.0))),
+        (
+            "correlation at lag 0.25 / 1 / 2 blocks",
+            " / ".join(f"{r_at[h]:.3f}" for h in (0.25, 1.0, 2.0)),
+        ),
         ("lag where correlation = 0.5; = 0 (blocks)", f"{half:.2f}; {zero:.2f}"),
     ]
     return rows
@@ -154,10 +163,14 @@ def heart_statistics(heart: Heart, draws: int = 20) -> list[tuple[str, str]]:
         ("min over draws of min(c, gate)", f"{min(min_c):.3f} (bound 1 − ξ_h = {1 - XI_H:.1f})"),
         ("Pearson r diffusion–gate (mean ± sd)", f"{np.mean(r_dg):+.3f} ± {np.std(r_dg):.3f}"),
         ("Pearson r diffusion–scar noise", f"{np.mean(r_ds):+.3f} ± {np.std(r_ds):.3f}"),
-        ("scar volume fraction − p_scar (largest)", f"{max(f - P_SCAR for f in frac):.1e} "
-                                                f"(one particle = {one_particle:.1e})"),
-        ("scar patches holding 90 % of the scar", f"{np.mean(patches):.1f} "
-                                                  f"({min(patches)}–{max(patches)})"),
+        (
+            "scar volume fraction − p_scar (largest)",
+            f"{max(f - P_SCAR for f in frac):.1e} (one particle = {one_particle:.1e})",
+        ),
+        (
+            "scar patches holding 90 % of the scar",
+            f"{np.mean(patches):.1f} ({min(patches)}–{max(patches)})",
+        ),
     ]
 
 
@@ -185,8 +198,10 @@ def main() -> None:
     draw_figure(heart, het, args.out)
     rows = noise_statistics(np.random.default_rng(0))
     rows += heart_statistics(heart)
-    print(f"heart: {heart.n_particles} particles, {heart.total_volume / 1000:.0f} mL; "
-          f"ξ_h = {XI_H}, p_scar = {P_SCAR}; figure: {args.out}")
+    print(
+        f"heart: {heart.n_particles} particles, {heart.total_volume / 1000:.0f} mL; "
+        f"ξ_h = {XI_H}, p_scar = {P_SCAR}; figure: {args.out}"
+    )
     print("| quantity | measured |\n|---|---|")
     for name, value in rows:
         print(f"| {name} | {value} |")
