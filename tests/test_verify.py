@@ -42,7 +42,8 @@ def test_verify_ep_quick_writes_the_documented_json(tmp_path) -> None:
         abs(doc["tissue"]["p_scar"] - doc["tissue"]["p_scar_target"])
         <= doc["tissue"]["one_particle"]
     )
-    assert "reentry" in doc
+    ap_reentry = doc["reentry"]["AP"]
+    assert ap_reentry["alive_at_end"] and ap_reentry["reentrant"], ap_reentry
 
 
 def test_single_cell_beat_from_rest() -> None:

@@ -74,6 +74,13 @@ def verify_ep_command(
         f" in [{tissue['diffusion_scale_min']:.3f}, {tissue['diffusion_scale_max']:.3f}]"
         f" (xi_h {tissue['xi_h']})"
     )
+    for name, run in result["reentry"].items():
+        typer.echo(
+            f"reentry {name}: S1-S2 in a {run['slab_mm']:g} mm slab, S2 at {run['s2_ms']} ms, "
+            f"alive at {run['duration_ms']:g} ms: {'yes' if run['alive_at_end'] else 'NO'}, "
+            f"re-entrant: {'yes' if run['reentrant'] else 'NO'}, cycle length "
+            f"{run['cycle_length_ms'] or float('nan'):.0f} ms, restarts {run['restarts']}"
+        )
     if json_path is not None:
         from mech2ep._atomic import atomic_path
 

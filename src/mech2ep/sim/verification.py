@@ -10,6 +10,7 @@
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -223,6 +224,67 @@ def tissue_statistics(seed: int = 0, xi_h: float = 0.3, p_scar: float = 0.1) -> 
     }
 
 
+#: Slabs in which S1–S2 sustains reentry (docs/electrophysiology.md): size (mm), S2 radius.
+REENTRY_SLABS = {"AP": (60.0, 10.0), "MS": (80.0, 20.0)}
+
+
+def sustained_reentry(model: str, duration: float = 2000.0, seed: int = 0) -> dict[str, Any]:
+    """S1–S2 in a thin slab (size × size × 3 mm, dp 1 mm, fibres along x, D_iso 0.1, ratio
+    2.5): is excitation alive in the last 200 ms, and re-entrant — some particle activated
+    at least twice after the last stimulus (one stimulated wave activates each particle once,
+    so a second activation with no further pulse means the wave came back)?"""
+    size, s2_radius = REENTRY_SLABS[model.upper()]
+    axes = [(np.arange(round(n)) + 0.5) for n in (size, size, 3.0)]
+    x = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+    n = len(x)
+    config = EPConfig(
+        model=model,
+        protocol="S1S2",
+        d_iso=0.1,
+        d_ratio=2.5,
+        duration=duration,
+        dt_save=2.0,
+        seed=seed,
+        s2_radius=s2_radius,
+    )
+    sim = EPSimulation(x, np.ones(n), np.tile([1.0, 0.0, 0.0], (n, 1)), 1.0, config)
+    onsets: list[list[float]] = [[] for _ in range(n)]
+    state: dict[str, Any] = {"prev": None, "last": -1.0}
+
+    def watch(t: float, v: NDArray[np.float64]) -> None:
+        if t == 0.0:  # a restart begins again
+            for row in onsets:
+                row.clear()
+            state["prev"], state["last"] = None, -1.0
+        if state["prev"] is not None:
+            for i in np.flatnonzero((state["prev"] < 0.5) & (v >= 0.5)):
+                onsets[i].append(t)
+        if v.max() > 0.5:
+            state["last"] = t
+        state["prev"] = v.copy()
+
+    started = time.perf_counter()
+    result = sim.run([watch])
+    s2_times = [t for k, t in result.protocol.items() if k.startswith("S2") and t is not None]
+    after = max(s2_times) if s2_times else 0.0
+    counts = np.array([sum(1 for t in row if t > after) for row in onsets])
+    gaps = [np.diff([t for t in row if t > after]) for row in onsets]
+    kept = [g for g in gaps if len(g)]
+    cycles: NDArray[np.float64] = np.concatenate(kept) if kept else np.zeros(0)
+    return {
+        "model": model.upper(),
+        "slab_mm": size,
+        "s2_radius_mm": s2_radius,
+        "duration_ms": duration,
+        "s2_ms": s2_times,
+        "restarts": result.restarts,
+        "alive_at_end": bool(state["last"] >= duration - 200.0),
+        "reentrant": bool(counts.max(initial=0) >= 2),
+        "cycle_length_ms": float(np.median(cycles)) if len(cycles) else None,
+        "wall_s": round(time.perf_counter() - started, 2),
+    }
+
+
 def verify_ep(
     quick: bool = False,
     models: tuple[str, ...] = ("AP", "FK", "MS", "BOCF"),
@@ -280,5 +342,9 @@ def verify_ep(
     if progress:
         progress("scar and heterogeneity statistics")
     out["tissue"] = tissue_statistics()
-    out["reentry"] = {"status": "not yet part of verify ep (see docs/electrophysiology.md)"}
+    out["reentry"] = {}
+    for name in [m for m in ("AP", "MS") if m in models][: 1 if quick else 2]:
+        if progress:
+            progress(f"{name}: S1-S2 reentry in a slab, 2 s")
+        out["reentry"][name] = sustained_reentry(name)
     return out
