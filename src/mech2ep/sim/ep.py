@@ -187,19 +187,7 @@ class EPSimulation:
         restarts from rest with fresh sites drawn from the rng (observers see time restart
         at 0; callers that record should reset on t = 0).
         """
-        cfg = self.config
-        restarts = 0
-        while True:
-            state, protocol = self._fresh()
-            result = self._integrate(state, protocol, observers)
-            if result is not None:
-                return EPResult(restarts, result, self.dt, protocol.firing_times())
-            restarts += 1
-            if restarts > cfg.max_restarts:
-                raise Mech2epError(
-                    f"S1S2: excitation ceased before {cfg.duration} ms in {restarts} attempts; "
-                    "try a larger heart, a lower D_iso or another seed"
-                )
+        return run_with_restarts(self.config, self.dt, self._fresh, self._integrate, observers)
 
     def _integrate(
         self, state: NDArray[np.float64], protocol: Protocol, observers: Any
@@ -236,6 +224,33 @@ class EPSimulation:
         first = u + self.dt * self.operator.apply(u)
         second = first + self.dt * self.operator.apply(first)
         state[0] = 0.5 * (u + second)
+
+
+def run_with_restarts(
+    config: EPConfig,
+    dt: float,
+    fresh: Callable[[], tuple[Any, Protocol]],
+    integrate: Callable[[Any, Protocol, Any], int | None],
+    observers: Any,
+) -> EPResult:
+    """Attempts from rest until one reaches the end; S1S2 restarts when excitation ceased.
+
+    Shared by the NumPy and Warp loops: ``fresh()`` gives a resting state and a protocol
+    (fresh draws from the rng), ``integrate`` returns the steps taken or None if excitation
+    ceased early.
+    """
+    restarts = 0
+    while True:
+        state, protocol = fresh()
+        result = integrate(state, protocol, observers)
+        if result is not None:
+            return EPResult(restarts, result, dt, protocol.firing_times())
+        restarts += 1
+        if restarts > config.max_restarts:
+            raise Mech2epError(
+                f"S1S2: excitation ceased before {config.duration} ms in {restarts} attempts; "
+                "try a larger heart, a lower D_iso or another seed"
+            )
 
 
 def _step_size(dt_save: float, limit: float) -> float:

@@ -43,8 +43,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mech2ep.errors import Mech2epError
-from mech2ep.sim.ep import CEASED, EPConfig, EPResult, EPSimulation, Observer
+from mech2ep.sim.ep import (
+    CEASED,
+    EPConfig,
+    EPResult,
+    EPSimulation,
+    Observer,
+    run_with_restarts,
+)
 from mech2ep.sim.protocols import Protocol
 
 if TYPE_CHECKING:
@@ -168,19 +174,9 @@ class WarpEPSimulation:
         restarts from rest with fresh sites drawn from the rng (observers see time restart
         at 0; callers that record should reset on t = 0).
         """
-        cfg = self.config
-        restarts = 0
-        while True:
-            state, protocol = self.reference._fresh()
-            result = self._integrate(state, protocol, observers)
-            if result is not None:
-                return EPResult(restarts, result, self.dt, protocol.firing_times())
-            restarts += 1
-            if restarts > cfg.max_restarts:
-                raise Mech2epError(
-                    f"S1S2: excitation ceased before {cfg.duration} ms in {restarts} attempts; "
-                    "try a larger heart, a lower D_iso or another seed"
-                )
+        return run_with_restarts(
+            self.config, self.dt, self.reference._fresh, self._integrate, observers
+        )
 
     def voltage(self) -> NDArray[np.float64]:
         """The normalised voltage now (float64, 0 on scar): one device → host copy of u."""
