@@ -73,7 +73,7 @@ def test_mitchell_schaeffer_speed_approaches_analytic_as_dp_shrinks() -> None:
 @pytest.mark.parametrize("model", ["AP", "MS"])
 def test_conduction_velocity_converges_to_analytic(model: str) -> None:
     """dp = 1, 0.5, 0.25 mm: the Richardson-extrapolated along-fibre speed is within 1.5 %
-    of the analytic front speed (measured: AP 0.3 %, MS 0.5 %)."""
+    of the analytic front speed (measured: AP −0.6 %, MS −0.7 %)."""
     dps = np.array([1.0, 0.5, 0.25])
     speeds = np.array([planar_wave_speed(model, dp, 0.1, 3.0, (1.0, 0.0, 0.0)) for dp in dps])
     v0, order = extrapolate(dps, speeds)

@@ -52,6 +52,8 @@ class EPConfig:
     stimulus_scale : tissue pulses carry this many times the charge of the model's
         single-cell threshold pulse (amplitude and duration each × √scale), so that a small
         site still excites while diffusion drains it
+    dt_max : cap on the time step [ms] (default: none; convergence studies fix it so that
+        the time-step error does not change with dp)
     interval : S1 pacing interval [ms] (default: drawn from [500, 1300])
     n_s2 : number of S2 sites (default: 1 or 2, drawn)
     """
@@ -69,6 +71,7 @@ class EPConfig:
     s2_radius: float = 20.0
     max_restarts: int = 20
     stimulus_scale: float = 3.0
+    dt_max: float | None = None
     interval: float | None = None
     n_s2: int | None = None
 
@@ -155,7 +158,9 @@ class EPSimulation:
         tensors = diffusion_tensors(fiber, config.d_iso, config.d_ratio, self.het.diffusion_scale)
         self.operator = DiffusionOperator.build(positions, volume, dp, tensors, self.excitable)
         self.positions = positions
-        self.dt = _step_size(config.dt_save, min(self.model.max_dt * 2, self.operator.stable_dt()))
+        cap = float("inf") if config.dt_max is None else config.dt_max
+        limit = min(self.model.max_dt * 2, self.operator.stable_dt(), cap)
+        self.dt = _step_size(config.dt_save, limit)
         amplitude, pulse = self.model.stimulus
         factor = math.sqrt(max(config.stimulus_scale, 1e-9))
         self.amplitude, self.pulse_ms = amplitude * factor, pulse * factor

@@ -23,6 +23,9 @@ from mech2ep.sim.protocols import Protocol, Site
 
 #: Slab for planar waves, mm: long along the direction of travel, a few spacings across.
 SLAB_LENGTH, SLAB_WIDTH = 20.0, 3.0
+#: Time step of every planar-wave run, ms: one step for all spacings, small enough (MS's
+#: upstroke takes ~1 ms) that the spatial error dominates and extrapolation in dp is clean.
+PLANAR_DT = 0.05
 #: Conduction velocity is fitted where the front is established: away from both ends.
 FIT_WINDOW = (6.0, 14.0)
 
@@ -72,16 +75,11 @@ def planar_wave_speed(
         duration=duration,
         dt_save=0.25,
         seed=0,
+        dt_max=PLANAR_DT,
     )
     plane = Site("S1", np.flatnonzero(x[:, 0] < 1.0), start=0.0)
-    sim = EPSimulation(
-        x,
-        np.full(n, dp**3),
-        np.tile(np.asarray(fibre, float), (n, 1)),
-        dp,
-        config,
-        Protocol("S1", 2.0, [plane]),
-    )
+    fibres = np.tile(np.asarray(fibre, float), (n, 1))
+    sim = EPSimulation(x, np.full(n, dp**3), fibres, dp, config)
     sim.fixed_protocol = Protocol("S1", sim.pulse_ms, [plane])
     times = ActivationTimes(n)
     sim.run([times])
