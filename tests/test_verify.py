@@ -35,9 +35,9 @@ def test_verify_ep_quick_writes_the_documented_json(tmp_path) -> None:
     assert [row["dp_mm"] for row in ap["cv"]] == [1.0, 0.5]
     for row in ap["cv"]:
         assert {"dp_mm", "D_iso", "D_ratio", "along_mm_per_ms", "across_mm_per_ms"} <= set(row)
-    # Quick mode extrapolates two spacings at first order: within 5 % of the 1-D cable.
-    assert abs(ap["agreement_percent"]["along_vs_cable"]) < 5.0
-    assert abs(ap["agreement_percent"]["across_vs_cable"]) < 5.0
+    # Quick mode extrapolates two spacings at second order: within 3 % of the 1-D cable.
+    assert abs(ap["agreement_percent"]["along_vs_cable"]) < 3.0
+    assert abs(ap["agreement_percent"]["across_vs_cable"]) < 3.0
     assert (
         abs(doc["tissue"]["p_scar"] - doc["tissue"]["p_scar_target"])
         <= doc["tissue"]["one_particle"]

@@ -116,9 +116,11 @@ def conduction_velocity(model: str, dp: float, d_iso: float, d_ratio: float) -> 
 
 
 def extrapolate(dps: NDArray[np.float64], values: NDArray[np.float64]) -> tuple[float, float]:
-    """Richardson extrapolation of v(dp) = v₀ + C dp^p from three spacings halving or not.
+    """Richardson extrapolation of v(dp) = v₀ + C dp^p.
 
-    Returns (v₀, p). With three points the order is fitted; with two, p = 1 is assumed.
+    Returns (v₀, p). With three spacings the order is fitted (clamped to [0.5, 4]); with two,
+    p = 2 is assumed: the moment-corrected operator is second order on the lattice, and the
+    fitted orders of the planar-wave speeds are 2.0 (AP) and 1.6 (MS).
     """
     dps = np.asarray(dps, float)
     values = np.asarray(values, float)
@@ -131,9 +133,9 @@ def extrapolate(dps: NDArray[np.float64], values: NDArray[np.float64]) -> tuple[
             p = math.log(abs(d2 / d1)) / math.log(ratio)
             p = min(max(p, 0.5), 4.0)
         else:
-            p = 1.0
+            p = 2.0
     else:
-        p = 1.0
+        p = 2.0
     # Fit v = v0 + C dp^p by least squares.
     a = np.stack([np.ones_like(dps), dps**p], axis=1)
     v0, _ = np.linalg.lstsq(a, values, rcond=None)[0]
@@ -292,7 +294,7 @@ def verify_ep(
 ) -> dict[str, Any]:
     """Run the electrophysiology checks; returns the JSON document of ``verify ep``.
 
-    ``quick`` uses spacings 1 and 0.5 mm (the extrapolation then assumes first order);
+    ``quick`` uses spacings 1 and 0.5 mm (the extrapolation then assumes second order);
     the full run adds 0.25 mm.
     """
     dps = (1.0, 0.5) if quick else (1.0, 0.5, 0.25)
