@@ -54,7 +54,7 @@ def simulate_ep_to_store(
 
         backend = resolve_device(device)
         sim = WarpEPSimulation(*args, device=backend)
-    het = sim.reference.het if backend != "numpy" else sim.het
+    het = sim.het
     n_frames = math.floor(config.duration / config.dt_save + 1e-9) + 1
     reference = {
         "positions": heart.positions,

@@ -64,8 +64,3 @@ def resolve_device(device: str | None) -> str:
             f"--device {device}: not available here (available: {', '.join(devices)})"
         )
     return name
-
-
-def cache_dir_default() -> str | None:
-    """Where Warp keeps compiled kernels (None: Warp's own default)."""
-    return os.environ.get("WARP_CACHE_PATH")

@@ -54,6 +54,7 @@ from mech2ep.sim.ep import (
 from mech2ep.sim.protocols import Protocol
 
 if TYPE_CHECKING:
+    from mech2ep.sim.heterogeneity import Heterogeneity
     from mech2ep.sim.ionic import IonicModel
 
 
@@ -141,6 +142,11 @@ class WarpEPSimulation:
     def model(self) -> IonicModel[Any]:
         """The ionic model."""
         return self.reference.model
+
+    @property
+    def het(self) -> Heterogeneity:
+        """The heterogeneity fields and scar of the run."""
+        return self.reference.het
 
     @property
     def excitable(self) -> NDArray[np.bool_]:

@@ -311,10 +311,11 @@ def verify_ep(
         entry["cv"] = rows
         along = np.array([r["along_mm_per_ms"] for r in rows])
         across = np.array([r["across_mm_per_ms"] for r in rows])
+        along_0, order_along = extrapolate(np.array(dps), along)
         entry["cv_extrapolated"] = {
-            "along_mm_per_ms": extrapolate(np.array(dps), along)[0],
+            "along_mm_per_ms": along_0,
             "across_mm_per_ms": extrapolate(np.array(dps), across)[0],
-            "order_along": extrapolate(np.array(dps), along)[1],
+            "order_along": order_along,
         }
         if progress:
             progress(f"{name}: 1-D cable reference")
