@@ -155,3 +155,22 @@ def test_csr_application_equals_the_pair_sum() -> None:
     )
     u = rng.uniform(0, 1, len(x))
     assert np.allclose(op.apply(u), op.apply_pairs(u), rtol=1e-12, atol=1e-14)
+
+
+@pytest.mark.parametrize("ratio", [2.0, 4.0])
+def test_no_growing_mode_in_a_thin_walled_heart(heart3, ratio: float) -> None:
+    """On the dp = 3 mm heart (walls 3-4 particles thick) the unguarded fitted operator had
+    eigenvalues up to +0.58/ms — a mode that grew from round-off and blew the EP run up after
+    ~150 ms. Now the symmetrised operator's largest eigenvalue is ≤ 0 (to 1e-6/ms) while the
+    bulk keeps its fitted, consistent weights."""
+    import scipy.sparse as sp
+
+    from mech2ep.sim.diffusion import STABLE_RATE
+
+    tensors = diffusion_tensors(heart3.fiber, 0.2, ratio)
+    op = DiffusionOperator.build(heart3.positions, heart3.volume, heart3.dp, tensors)
+    root = np.sqrt(heart3.volume)
+    sym = sp.diags(root) @ op.matrix() @ sp.diags(1.0 / root)
+    top = spla.eigsh(0.5 * (sym + sym.T), k=1, which="LA", return_eigenvectors=False)[0]
+    assert top <= STABLE_RATE
+    assert (op.weights < 0).sum() > 0.01 * op.neighbours.n_pairs or ratio <= 3.0

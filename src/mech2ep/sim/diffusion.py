@@ -28,13 +28,27 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from mech2ep.errors import Mech2epError
-from mech2ep.sim.neighbours import Neighbours, build_neighbours, correction_matrices, sum_by_row
+from mech2ep.sim.neighbours import (
+    Neighbours,
+    build_neighbours,
+    correction_matrices,
+    moment_matrices,
+    sum_by_row,
+)
 
 _SYM = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
+#: Particles whose moment matrix has an eigenvalue below this are not moment-fitted.
+FIT_FLOOR = 0.2
+#: The operator counts as stable when its largest eigenvalue is below this, 1/ms (growth
+#: by less than 0.3 % over 2600 ms).
+STABLE_RATE = 1e-6
 
 
 def _angular_tensors(
-    nb: Neighbours, radial: NDArray[np.float64], tensors: NDArray[np.float64]
+    nb: Neighbours,
+    radial: NDArray[np.float64],
+    tensors: NDArray[np.float64],
+    fit: NDArray[np.bool_] | None = None,
 ) -> NDArray[np.float64]:
     """Per particle the symmetric A_i with ½ Σ_j radial_ij r_ij² (e·A_i e) e⊗e = D_i.
 
@@ -42,8 +56,8 @@ def _angular_tensors(
     every quadratic u at particle i: its second moment equals D_i. In the continuum
     A = (5/2)(D − tr D/5 · I)/(moment) — the Español–Revenga bracket — and on a lattice or a
     truncated support it absorbs the discrete kernel's moment errors (1–4 % on a cubic
-    lattice at h = 1.3 dp). A 6 × 6 solve per particle; particles with too few pairs keep
-    the continuum form.
+    lattice at h = 1.3 dp). A 6 × 6 solve per particle; particles outside ``fit`` or with
+    too few pairs keep the continuum form.
     """
     e = nb.direction
     s = 0.5 * radial * nb.distance**2
@@ -54,6 +68,8 @@ def _angular_tensors(
     n = len(tensors)
     a_vec = np.zeros((n, 6))
     ok = np.linalg.cond(k) < 1e8
+    if fit is not None:
+        ok &= fit
     a_vec[ok] = np.linalg.solve(k[ok], d[ok][:, :, None])[:, :, 0]
     a = np.zeros((n, 3, 3))
     for m, (p, q) in enumerate(_SYM):
@@ -65,6 +81,44 @@ def _angular_tensors(
         a[bad] = 2.5 * (dt - np.trace(dt, axis1=1, axis2=2)[:, None, None] / 5 * np.eye(3))
         a[bad] /= 3.0 * moment[:, None, None] * 5.0 / 3.0
     return a
+
+
+def _stabilise(
+    nb: Neighbours,
+    volume: NDArray[np.float64],
+    weights: NDArray[np.float64],
+    clip: NDArray[np.bool_],
+) -> NDArray[np.float64]:
+    """Weights whose operator has no growing mode: negative weights removed where needed.
+
+    The fitted weights are consistent but, where the kernel support is cut on several sides
+    (thin walls at coarse dp) and some weights are negative (fibre ratio > 3), the operator
+    can have positive eigenvalues — a mode that grows from round-off until the run blows up
+    (0.58/ms measured on a dp = 3 mm heart). Pairs touching ``clip`` (particles too poorly
+    supported to be fitted) lose their negative weights first; then, while the largest
+    eigenvalue of the symmetrised operator V^½ L V^−½ exceeds :data:`STABLE_RATE`, the pairs
+    touching the particles its eigenvector lives on lose theirs too. With only non-negative
+    weights left the operator is a weighted graph Laplacian, negative semi-definite, so the
+    loop ends; away from the growing modes the weights stay consistent.
+    """
+    import scipy.sparse.linalg as sla
+
+    i, j = nb.row, nb.index
+    n = len(nb.offsets) - 1
+    w = np.where(clip[i] | clip[j], np.maximum(weights, 0.0), weights)
+    root = np.sqrt(volume)
+    for _ in range(50):
+        if not (w < 0).any():
+            return w
+        sym = sp.csr_matrix((root[i] * w / root[j], (i, j)), shape=(n, n))
+        sym = 0.5 * (sym + sym.T) - sp.diags(np.bincount(i, weights=w, minlength=n))
+        start = np.random.default_rng(0).standard_normal(n)
+        top, vec = sla.eigsh(sym, k=1, which="LA", tol=1e-4, v0=start)
+        if top[0] <= STABLE_RATE:
+            return w
+        hot = np.abs(vec[:, 0]) > 0.05 * np.abs(vec[:, 0]).max()
+        w = np.where(hot[i] | hot[j], np.maximum(w, 0.0), w)
+    return np.maximum(w, 0.0)
 
 
 def diffusion_tensors(
@@ -131,9 +185,11 @@ class DiffusionOperator:
         g = 0.5 * np.einsum("pab,pb->pa", b[i] + b[j], nb.gradient_of_kernel())
         e = nb.direction
         radial = -volume[j] * np.einsum("pa,pa->p", e, g) / nb.distance  # ≥ 0
-        a = _angular_tensors(nb, radial, tensors)
+        supported = np.linalg.eigvalsh(moment_matrices(nb, volume))[:, 0] >= FIT_FLOOR
+        a = _angular_tensors(nb, radial, tensors, fit=supported)
         a_pair = 0.5 * (a[i] + a[j])  # symmetric pair weights: conservative
         weights = radial * np.einsum("pa,pab,pb->p", e, a_pair, e)
+        weights = _stabilise(nb, volume, weights, ~supported)
         return cls(nb, weights)
 
     def apply(self, u: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -90,6 +90,18 @@ def build_neighbours(
     return Neighbours(offsets, j, i, r, diff / r[:, None], wendland_c2_derivative(r, h), h)
 
 
+def moment_matrices(neighbours: Neighbours, volume: NDArray[np.float64]) -> NDArray[np.float64]:
+    """M_i = −Σ_j (x_i − x_j) ⊗ ∇_i W_ij V_j = Σ_j r_ij |W′_ij| V_j e_ij ⊗ e_ij, (N, 3, 3).
+
+    Symmetric positive semi-definite; ≈ 0.98 I inside a lattice, eigenvalues ≈ 0.5 across a
+    flat free surface, → 0 where the support is cut on several sides (thin walls, edges).
+    """
+    x_ij = neighbours.distance[:, None] * neighbours.direction
+    contrib = -np.einsum("pa,pb->pab", x_ij, neighbours.gradient_of_kernel())
+    contrib *= volume[neighbours.index][:, None, None]
+    return sum_by_row(contrib, neighbours.offsets)
+
+
 def correction_matrices(neighbours: Neighbours, volume: NDArray[np.float64]) -> NDArray[np.float64]:
     """Kernel-gradient correction B_i = M_i⁻¹ with M_i = −Σ_j (x_i − x_j) ⊗ ∇_i W_ij V_j.
 
@@ -98,10 +110,7 @@ def correction_matrices(neighbours: Neighbours, volume: NDArray[np.float64]) -> 
     with too few neighbours to invert M (isolated, or on a line) get B = I. (N, 3, 3).
     """
     n = len(neighbours.offsets) - 1
-    x_ij = neighbours.distance[:, None] * neighbours.direction
-    contrib = -np.einsum("pa,pb->pab", x_ij, neighbours.gradient_of_kernel())
-    contrib *= volume[neighbours.index][:, None, None]
-    m = sum_by_row(contrib, neighbours.offsets)
+    m = moment_matrices(neighbours, volume)
     b = np.tile(np.eye(3), (n, 1, 1))
     good = np.abs(np.linalg.det(m)) > 1e-6
     b[good] = np.linalg.inv(m[good])
@@ -116,3 +125,23 @@ def sum_by_row(values: NDArray[np.float64], offsets: NDArray[np.int64]) -> NDArr
     if nonempty.any():
         out[nonempty] = np.add.reduceat(values, offsets[:-1][nonempty], axis=0)
     return out
+
+
+def clamped_correction(
+    neighbours: Neighbours, volume: NDArray[np.float64], floor: float
+) -> NDArray[np.float64]:
+    """B_i = M_i⁻¹ with the eigenvalues of the (symmetric) moment matrix M_i raised to ≥ floor.
+
+    M_i = Σ_j r_ij |W′_ij| V_j e_ij ⊗ e_ij is symmetric positive semi-definite; in the interior
+    of a lattice its eigenvalues are ≈ 0.98, at a flat free surface ≈ 0.5 across it and at a
+    cube's corner ≥ 0.22. Where the support is cut on several sides (edges of thin walls, a
+    particle with few neighbours) an eigenvalue falls towards 0 and M⁻¹ amplifies the gradient
+    along it without bound — the stiffness, and with it the stable explicit step, follow.
+    Raising the small eigenvalues keeps the correction exact for linear fields wherever they
+    are ≥ floor and bounds ‖B‖ by 1/floor elsewhere. (N, 3, 3)
+    """
+    m = moment_matrices(neighbours, volume)
+    m = 0.5 * (m + m.transpose(0, 2, 1))
+    eig, vec = np.linalg.eigh(m)
+    inv = 1.0 / np.maximum(eig, floor)
+    return np.einsum("nab,nb,ncb->nac", vec, inv, vec)
