@@ -7,6 +7,7 @@ import sys
 import typer
 
 from mech2ep import __version__
+from mech2ep.cli.export import export
 from mech2ep.cli.geometry import geometry
 from mech2ep.cli.simulate import simulate
 from mech2ep.cli.verify import verify_app
@@ -23,6 +24,7 @@ app = typer.Typer(
 app.command(no_args_is_help=False)(geometry)
 app.command(no_args_is_help=False)(simulate)
 app.add_typer(verify_app, name="verify")
+app.command(no_args_is_help=True)(export)
 
 
 def _version(value: bool) -> None:

@@ -195,6 +195,17 @@ class SimulationStore:
         """Whether frames carry deformed positions."""
         return "positions" in self.group["frames"]
 
+    def positions(self, frames: slice | int = slice(None)) -> NDArray[np.float32]:
+        """Deformed positions, mm: (T, N, 3) or one frame's (N, 3).
+
+        Raises :class:`Mech2epError` if the store has none (an electrophysiology-only run).
+        """
+        if not self.has_positions:
+            raise Mech2epError(
+                f"{self.where}: the store has no deformed positions (a run without mechanics)"
+            )
+        return np.asarray(self.group["frames/positions"][frames])
+
 
 def open_store(path: str | Path) -> SimulationStore:
     """Open a complete simulation store for reading; a half-written one is refused."""

@@ -1,0 +1,67 @@
+"""``mech2ep export``: a simulation store as a ParaView time series (VTU + PVD), a PNG, an MP4."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from mech2ep.errors import Mech2epError
+
+
+def export(
+    store: str = typer.Argument(..., help="Simulation store (a *.zarr directory or fsspec URL)."),
+    vtu: Path | None = typer.Option(
+        None, "--vtu", help="Output directory: <store>.pvd and one <store>_<frame>.vtu per frame."
+    ),
+    every: int = typer.Option(1, "--every", help="Write every K-th saved frame (from the first)."),
+    png: Path | None = typer.Option(
+        None, "--png", help="Render one frame: voltage on the deformed heart, motion arrows."
+    ),
+    frame: int = typer.Option(-1, "--frame", help="Frame for --png (negative: from the end)."),
+    mp4: Path | None = typer.Option(None, "--mp4", help="Render every frame into an MP4 video."),
+    fps: int = typer.Option(10, "--fps", help="Frames per second of --mp4."),
+    overwrite: bool = typer.Option(
+        False, "--overwrite", help="Replace a non-empty --vtu directory once the new one is done."
+    ),
+) -> None:
+    """Export a simulation store: ParaView files (--vtu), a picture (--png), a video (--mp4)."""
+    from rich.console import Console
+    from rich.progress import Progress
+
+    from mech2ep.data import export_vtu, open_store
+
+    if vtu is None and png is None and mp4 is None:
+        raise Mech2epError("nothing to write: give --vtu DIR, --png FILE and/or --mp4 FILE")
+    if fps < 1:
+        raise Mech2epError(f"--fps {fps}: must be ≥ 1")
+    opened = open_store(store)  # refuse a foreign or incomplete store before the progress bar
+    if png is not None:
+        from mech2ep.analysis.frames import render_frame
+        from mech2ep.analysis.render import check_png_path
+
+        n_frames = len(opened.time)
+        if not -n_frames <= frame < n_frames:
+            raise Mech2epError(f"--frame {frame}: the store has {n_frames} frames")
+        written = render_frame(opened, frame % n_frames, check_png_path(png))
+        typer.echo(f"wrote {written}: frame {frame % n_frames} at {opened.time[frame]:g} ms")
+    if mp4 is not None:
+        from mech2ep.analysis.frames import write_video
+
+        if mp4.suffix.lower() != ".mp4":
+            raise Mech2epError(f"--mp4 {mp4}: the video file must end in .mp4")
+        written = write_video(opened, mp4, fps=fps, progress=True)
+        typer.echo(f"wrote {written}: {len(opened.time)} frames at {fps} fps")
+    if vtu is None:
+        return
+    frames = 0
+    with Progress(transient=True, console=Console(stderr=True)) as bar:
+        task = bar.add_task("writing VTU files", total=None)
+
+        def report(done: int, total: int) -> None:
+            nonlocal frames
+            frames = done
+            bar.update(task, completed=done, total=total)
+
+        pvd = export_vtu(opened, vtu, every=every, overwrite=overwrite, progress=report)
+    typer.echo(f"wrote {frames} frames to {vtu}: open {pvd} in ParaView")
