@@ -1,5 +1,6 @@
 # mech2ep: two commands on a fresh machine (Python 3.11, pip, gcc):
-#   make demo   set up .venv, then generate and render one heart into demo-output/
+#   make demo   set up .venv, then generate and render one heart, simulate a coarse beat of it
+#               and render it (PNG + MP4), all into demo-output/
 #   make test   set up .venv, then run the whole default test suite
 PYTHON ?= python3.11
 VENV := .venv
@@ -20,6 +21,10 @@ $(STAMP): pyproject.toml constraints.txt
 demo: install
 	$(BIN)/mech2ep geometry --template 1 --seed 116 --dp 2.0 \
 		--out demo-output/heart.vtu --png demo-output/heart.png
+	$(BIN)/mech2ep simulate --template 1 --seed 116 --dp 3.0 --model AP --protocol S1 \
+		--duration 500 --dt-save 10 --out demo-output/beat.zarr --overwrite
+	$(BIN)/mech2ep export demo-output/beat.zarr --frame 30 --png demo-output/beat.png \
+		--mp4 demo-output/beat.mp4
 
 test: install
 	$(BIN)/python -m pytest

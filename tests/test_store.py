@@ -103,14 +103,16 @@ def test_simulate_no_mechanics_writes_a_store(tmp_path) -> None:
     scar = store.reference("scar")
     assert abs(scar.mean() - 0.1) < 0.01
     assert np.all(store.voltage()[:, scar] == 0)
-    assert store.attrs["config"]["ep"]["model"] == "MS" and store.attrs["restarts"] == 0
+    assert store.attrs["config"]["electrophysiology"]["model"] == "MS"
+    assert store.attrs["restarts"] == 0 and not store.has_positions
 
 
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        ([], "--no-mechanics"),
-        (["--no-mechanics", "--model", "XY"], "unknown ionic model"),
+        (["--no-mechanics", "--model", "XY"], "electrophysiology.model"),
+        (["--material", "rubber"], "mechanics.material"),
+        (["--k-t", "-5"], "mechanics.k_t"),
         (["--no-mechanics", "--scar-fraction", "2"], "scar"),
         (["--no-mechanics", "--out", "sim.h5"], ".zarr"),
         (["--no-mechanics", "--device", "tpu"], "--device"),

@@ -1,56 +1,63 @@
-"""``mech2ep simulate``: a heart, its electrophysiology (mechanics: next stage), a store."""
+"""``mech2ep simulate``: a heart, its electrophysiology and mechanics, one store."""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import typer
 
-#: Paper defaults by protocol: durations (ms) and D_iso (mm²/ms; focal drawn from 0.2-0.4).
-DEFAULT_DURATION = {"S1": 2600.0, "S1S2": 3900.0}
-DEFAULT_D_ISO = {"S1": 0.3, "S1S2": 0.1}
+
+def _opt(help_text: str, *names: str) -> Any:
+    return typer.Option(None, *names, help=help_text, show_default=False)
 
 
 def simulate(
+    config: Path | None = _opt("YAML file with any parameter (flags override it).", "--config"),
     no_mechanics: bool = typer.Option(
         False, "--no-mechanics", help="Electrophysiology only (voltage frames, no motion)."
     ),
-    heart: Path | None = typer.Option(
-        None, "--heart", help="A heart .vtu from `mech2ep geometry` (default: generate one)."
+    heart: Path | None = _opt(
+        "A heart .vtu from `mech2ep geometry` (default: generate one).", "--heart"
     ),
-    template: int = typer.Option(
-        1, "--template", "-t", help="Template number when generating the heart."
+    template: int | None = _opt(
+        "Template number when generating the heart [1].", "--template", "-t"
     ),
-    seed: int = typer.Option(
-        0, "--seed", "-s", help="Seed of the heart and of every random choice of the run."
+    seed: int | None = _opt(
+        "Seed of the heart and of every random choice of the run [0].", "--seed", "-s"
     ),
-    dp: float = typer.Option(2.0, "--dp", help="Particle spacing, mm."),
-    model: str = typer.Option("AP", "--model", help="Ionic model: AP, FK, MS or BOCF."),
-    protocol: str = typer.Option("S1", "--protocol", help="S1 (focal pacing) or S1S2 (reentry)."),
-    duration: float | None = typer.Option(
-        None, "--duration", help="Simulated time, ms (default 2600 for S1, 3900 for S1S2)."
+    dp: float | None = _opt("Particle spacing, mm [2].", "--dp"),
+    model: str | None = _opt("Ionic model: AP, FK, MS or BOCF [AP].", "--model"),
+    protocol: str | None = _opt("S1 (focal pacing) or S1S2 (reentry) [S1].", "--protocol"),
+    duration: float | None = _opt("Simulated time, ms [2600 for S1, 3900 for S1S2].", "--duration"),
+    dt_save: float | None = _opt(
+        "Interval between saved frames, ms (paper: 13-32) [20].", "--dt-save"
     ),
-    dt_save: float = typer.Option(
-        20.0, "--dt-save", help="Interval between saved frames, ms (paper: 13-32)."
+    scar_fraction: float | None = _opt(
+        "Scar volume fraction, 0-1 (paper: 0-0.2) [0].", "--scar-fraction"
     ),
-    scar_fraction: float = typer.Option(
-        0.0, "--scar-fraction", help="Scar volume fraction, 0-1 (paper: 0-0.2)."
+    heterogeneity: float | None = _opt(
+        "Heterogeneity strength xi_h (paper: 0-0.3) [0].", "--heterogeneity"
     ),
-    heterogeneity: float = typer.Option(
-        0.0, "--heterogeneity", help="Heterogeneity strength xi_h (paper: 0-0.3)."
+    d_iso: float | None = _opt("Cross-fibre diffusivity, mm^2/ms [0.3 S1, 0.1 S1S2].", "--d-iso"),
+    d_ratio: float | None = _opt(
+        "Fibre/cross-fibre diffusivity ratio (paper: 2-4) [3].", "--d-ratio"
     ),
-    d_iso: float | None = typer.Option(
-        None, "--d-iso", help="Cross-fibre diffusivity, mm^2/ms (default 0.3 for S1, 0.1 for S1S2)."
+    material: str | None = _opt(
+        "Passive law: holzapfel, goktepe, wang, eriksson [goktepe].", "--material"
     ),
-    d_ratio: float = typer.Option(
-        3.0, "--d-ratio", help="Fibre/cross-fibre diffusivity ratio (paper: 2-4)."
+    k_a: float | None = _opt("Passive stiffness scale (paper: 0.8-1.2) [1].", "--k-a"),
+    k_t: float | None = _opt("Active tension parameter k_T (paper: 80-120) [100].", "--k-t"),
+    young: float | None = _opt(
+        "Young's modulus E for the bulk modulus, kPa (5-15) [10].", "--young"
     ),
-    device: str = typer.Option(
-        "auto",
+    mass_scaling: float | None = _opt("Mass scaling factor (1 = physical).", "--mass-scaling"),
+    device: str | None = _opt(
+        "auto (CUDA if present, else SciPy EP + Warp-CPU mechanics), numpy (float64 "
+        "reference), cpu (Warp), cuda [auto].",
         "--device",
-        help="auto (CUDA if present, else numpy), numpy (float64 SciPy path, fastest on CPU), "
-        "cpu (Warp on the CPU), cuda.",
     ),
+    max_wall: float | None = _opt("Stop (no store written) after this many seconds.", "--max-wall"),
     out: Path = typer.Option(
         Path("sim.zarr"), "--out", "-o", help="Output simulation store (a .zarr directory)."
     ),
@@ -58,17 +65,39 @@ def simulate(
         False, "--overwrite", help="Replace an existing store once the new one is complete."
     ),
 ) -> None:
-    """Simulate a beating heart's electrophysiology and write frames to a store."""
+    """Simulate a beating heart (electrophysiology + mechanics) and write frames to a store."""
     from mech2ep.errors import Mech2epError
+    from mech2ep.sim.config import SimulationConfig
 
-    if not no_mechanics:
-        raise Mech2epError(
-            "mechanics are not implemented yet: run with --no-mechanics (voltage frames only)"
-        )
-    if device not in ("numpy", "auto"):
+    flags = {
+        "geometry.heart": heart,
+        "geometry.template": template,
+        "seed": seed,
+        "geometry.dp": dp,
+        "electrophysiology.model": model,
+        "electrophysiology.protocol": protocol,
+        "duration": duration,
+        "dt_save": dt_save,
+        "electrophysiology.p_scar": scar_fraction,
+        "electrophysiology.xi_h": heterogeneity,
+        "electrophysiology.d_iso": d_iso,
+        "electrophysiology.d_ratio": d_ratio,
+        "mechanics.material": material,
+        "mechanics.k_a": k_a,
+        "mechanics.k_t": k_t,
+        "mechanics.young": young,
+        "mechanics.mass_scaling": mass_scaling,
+        "device": device,
+        "max_wall": max_wall,
+    }
+    overrides: dict[str, Any] = {k: v for k, v in flags.items() if v is not None}
+    if no_mechanics:
+        overrides["mechanics.enabled"] = False
+    settings = SimulationConfig.from_sources(config, overrides)
+    if settings.device not in ("numpy", "auto"):
         from mech2ep.sim._warp import resolve_device
 
-        resolve_device(device)  # an unavailable device fails before any work
+        resolve_device(settings.device)  # an unavailable device fails before any work
     if out.suffix != ".zarr":
         raise Mech2epError(f"--out {out}: a simulation store is a .zarr directory")
     if out.exists() and not overwrite:
@@ -76,23 +105,11 @@ def simulate(
 
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
-    from mech2ep.data.simulation import simulate_ep_to_store
-    from mech2ep.geometry import load_heart, make_heart
-    from mech2ep.sim.ep import EPConfig
+    from mech2ep.data.simulation import build_heart, simulate_to_store
 
-    kind = protocol.upper().replace("-", "")
-    config = EPConfig(
-        model=model,
-        protocol=kind,
-        d_iso=DEFAULT_D_ISO.get(kind, 0.3) if d_iso is None else d_iso,
-        d_ratio=d_ratio,
-        xi_h=heterogeneity,
-        p_scar=scar_fraction,
-        duration=DEFAULT_DURATION.get(kind, 2600.0) if duration is None else duration,
-        dt_save=dt_save,
-        seed=seed,
-    )
-    the_heart = load_heart(heart) if heart is not None else make_heart(template, seed, dp)
+    the_heart = build_heart(settings)
+    ep = settings.ep_config()
+    mechanics = settings.mechanics.enabled
     columns = (
         TextColumn("{task.description}"),
         BarColumn(),
@@ -100,15 +117,17 @@ def simulate(
         TimeRemainingColumn(),
     )
     with Progress(*columns, transient=True) as bar:
-        task = bar.add_task(f"{config.model} {config.protocol}", total=config.duration)
-        written = simulate_ep_to_store(
+        label = f"{ep.model} {ep.protocol}{' + mechanics' if mechanics else ''}"
+        task = bar.add_task(label, total=ep.duration)
+        written = simulate_to_store(
             the_heart,
-            config,
+            settings,
             out,
             overwrite=overwrite,
             progress=lambda t, total: bar.update(task, completed=t),
         )
+    what = "voltage and positions" if mechanics else "voltage"
     typer.echo(
-        f"wrote {written}: {the_heart.n_particles} particles, {config.model} {config.protocol}, "
-        f"{config.duration:g} ms, a frame every {config.dt_save:g} ms"
+        f"wrote {written}: {the_heart.n_particles} particles, {ep.model} {ep.protocol}, "
+        f"{ep.duration:g} ms, {what} every {ep.dt_save:g} ms"
     )

@@ -27,6 +27,13 @@ from mech2ep.sim.protocols import Protocol, make_protocol
 
 Observer = Callable[[float, NDArray[np.float64]], None]
 
+
+def every_step(observer: Any) -> bool:
+    """Whether an observer asks to see every time step (``observer.every_step = True``, e.g.
+    the mechanics, which advance with the voltage) rather than only the saved frames."""
+    return bool(getattr(observer, "every_step", False))
+
+
 #: Below this normalised voltage everywhere (and no pulse pending), excitation has ceased.
 CEASED = 0.05
 
@@ -186,7 +193,8 @@ class EPSimulation:
         return state, protocol
 
     def run(self, observers: list[Observer] | tuple[Observer, ...] = ()) -> EPResult:
-        """Integrate to ``duration``; call each observer with (t, voltage) every ``dt_save``.
+        """Integrate to ``duration``; call each observer with (t, voltage) every ``dt_save``
+        (every step for observers with ``every_step = True``), in the order given.
 
         For S1S2, if all excitation ceases before the end with no pulse pending, the run
         restarts from rest with fresh sites drawn from the rng (observers see time restart
@@ -208,8 +216,9 @@ class EPSimulation:
             t = step * self.dt
             v = self.model.voltage(state)
             v[~self.excitable] = 0.0
-            if step % steps_per_save == 0:
-                for observe in observers:
+            frame = step % steps_per_save == 0
+            for observe in observers:
+                if frame or every_step(observe):
                     observe(t, v)
             if step == n_steps:
                 return n_steps

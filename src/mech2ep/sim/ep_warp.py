@@ -21,8 +21,9 @@ pair weights and indices are uploaded once by ``WarpDiffusion``. Per step:
   stimulus array is uploaded only when the set of stimulated particles changes, i.e. when a
   pulse starts or ends;
 - **voltage** (N floats, device → host) is downloaded only at save frames (for the
-  observers) and at steps where an S2 site has neither fired nor given up (its firing time is
-  read from the voltage, see :class:`~mech2ep.sim.protocols.Protocol`). Otherwise the
+  observers), at every step when an observer asks for every step (the mechanics), and at
+  steps where an S2 site has neither fired nor given up (its firing time is read from the
+  voltage, see :class:`~mech2ep.sim.protocols.Protocol`). Otherwise the
   protocol does not read the voltage, and it is passed the last downloaded one;
 - **ceased check** (S1S2 only, once no pulse is pending): the reference tests
   ``v.max() < CEASED`` every step. Here a kernel sets a device flag per step if any particle
@@ -49,6 +50,7 @@ from mech2ep.sim.ep import (
     EPResult,
     EPSimulation,
     Observer,
+    every_step,
     run_with_restarts,
 )
 from mech2ep.sim.protocols import Protocol
@@ -211,6 +213,7 @@ class WarpEPSimulation:
         checks = 0  # device ceased-checks since the last frame
         inv_range = 1.0 / (self.model.u_peak - self._u_rest)
         v = np.zeros(self.n)
+        stepwise = any(every_step(observe) for observe in observers)
         for step in range(n_steps + 1):
             t = step * self.dt
             frame = step % steps_per_save == 0
@@ -220,10 +223,10 @@ class WarpEPSimulation:
                     return None  # excitation ceased at a step since the last frame
                 self._flags.zero_()
                 checks = 0
-            if frame or _reads_voltage(protocol):
+            if frame or stepwise or _reads_voltage(protocol):
                 v = self.voltage()
-            if frame:
-                for observe in observers:
+            for observe in observers:
+                if frame or every_step(observe):
                     observe(t, v)
             if step == n_steps:
                 return n_steps

@@ -1,0 +1,45 @@
+"""Active fibre tension T_a (paper eqs. 6–7; Nash & Panfilov 2004, Göktepe & Kuhl 2010).
+
+    dT_a/dt = ε(u) (k_T u − T_a) / τ,   ε(u) = ε₀ + (ε∞ − ε₀) exp(−exp(−ξ_T (u − u₀)))
+
+with u the normalised voltage in [0, 1] (so k_T means the same for every ionic model) and the
+rates per Aliev–Panfilov time unit τ = 12.9 ms for every model (MODELS.md), so contraction has
+one time course. ε∞ = 0.1 < ε₀ = 1 (Eriksson et al. 2013): slow build-up while excited, fast
+relaxation at rest. The step is exact for u held fixed over it (T_a relaxes exponentially to
+k_T u), so any step size is stable.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+#: Aliev–Panfilov time unit, ms: the rates ε are per this unit.
+TIME_UNIT_MS = 12.9
+
+
+@dataclass(frozen=True)
+class ActiveTension:
+    """Parameters of the T_a ODE; ``k_t`` in kPa (paper: 80–120 kPa)."""
+
+    k_t: float = 100.0
+    eps_0: float = 1.0
+    eps_inf: float = 0.1
+    xi_t: float = 100.0
+    u_0: float = 0.05
+    time_unit: float = TIME_UNIT_MS
+
+    def rate(self, u: NDArray[np.float64]) -> NDArray[np.float64]:
+        """ε(u) per ms (the dimensionless ε divided by the time unit)."""
+        u = np.clip(u, -1.0, 2.0)  # beyond, ε is flat; keeps exp(−exp(·)) finite
+        switch = np.exp(-np.exp(-self.xi_t * (u - self.u_0)))
+        return (self.eps_0 + (self.eps_inf - self.eps_0) * switch) / self.time_unit
+
+    def step(
+        self, tension: NDArray[np.float64], u: NDArray[np.float64], dt: float
+    ) -> NDArray[np.float64]:
+        """T_a after dt ms with u held fixed (exact), kPa."""
+        target = self.k_t * u
+        return target + (tension - target) * np.exp(-self.rate(u) * dt)

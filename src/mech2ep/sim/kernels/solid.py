@@ -1,0 +1,132 @@
+"""Warp kernels of the SPH solid (``mech2ep.sim.solid_warp``); float32, int32 indices.
+
+Per-pair arrays carry the neighbour's volume already: ``g[k] = V_j B_iᵀ ∇_i W_ij``,
+``gw[k] = V_j ∇_i W_ij`` and ``visc[k] = 2 V_j |W′_ij| / r_ij``. Units: mm, ms, kPa.
+"""
+
+from mech2ep.sim._warp import warp
+
+wp = warp()
+
+
+@wp.func
+def _tension_only(e: float, a: float, b: float) -> float:
+    """ψ = a e exp(b e²) for e > 0, else 0 (fibre and sheet terms act only in tension)."""
+    if e > 0.0:
+        return a * e * wp.exp(b * e * e)
+    return 0.0
+
+
+@wp.kernel
+def solid_stress(
+    offsets: wp.array(dtype=wp.int32),
+    index: wp.array(dtype=wp.int32),
+    g: wp.array(dtype=wp.vec3),
+    u: wp.array(dtype=wp.vec3),
+    fiber: wp.array(dtype=wp.vec3),
+    sheet: wp.array(dtype=wp.vec3),
+    bt: wp.array(dtype=wp.mat33),
+    tension: wp.array(dtype=wp.float32),
+    params: wp.array(dtype=wp.float32),
+    pt: wp.array(dtype=wp.mat33),
+    jac: wp.array(dtype=wp.float32),
+    inv1: wp.array(dtype=wp.float32),
+    bounds: wp.array(dtype=wp.float32),
+) -> None:
+    """F_i = I + Σ_k (u_j − u_i) ⊗ g_k; P̃_i = P(F_i) B_iᵀ (Holzapfel–Ogden + T_a F f₀⊗f₀).
+
+    ``params`` = (a, b, a_f, b_f, a_s, b_s, a_fs, b_fs, K). Writes det F to ``jac``, I₁ to
+    ``inv1``, and reduces bounds[0] = min det F, bounds[1] = max I₁ (atomics; reset by the host).
+    """
+    i = wp.tid()
+    ui = u[i]
+    f = wp.identity(n=3, dtype=wp.float32)
+    k = offsets[i]
+    end = offsets[i + 1]
+    while k < end:
+        f += wp.outer(u[index[k]] - ui, g[k])
+        k += 1
+    det = wp.determinant(f)
+    i1 = wp.ddot(f, f)
+    jac[i] = det
+    inv1[i] = i1
+    wp.atomic_min(bounds, 0, det)
+    wp.atomic_max(bounds, 1, i1)
+    if not (det > 0.0):
+        pt[i] = wp.mat33(0.0)
+        return
+    f0 = fiber[i]
+    s0 = sheet[i]
+    ff = f * f0
+    ss = f * s0
+    i8 = wp.dot(ff, ss)
+    psi_f = _tension_only(wp.dot(ff, ff) - 1.0, params[2], params[3])
+    psi_s = _tension_only(wp.dot(ss, ss) - 1.0, params[4], params[5])
+    psi_fs = params[6] * i8 * wp.exp(params[7] * i8 * i8)
+    inv_t = wp.transpose(wp.inverse(f))
+    p = params[0] * wp.exp(params[1] * (i1 - 3.0)) * f
+    p += (params[8] * wp.log(det) - params[0]) * inv_t
+    p += (2.0 * psi_f + tension[i]) * wp.outer(ff, f0)
+    p += 2.0 * psi_s * wp.outer(ss, s0)
+    p += psi_fs * (wp.outer(ff, s0) + wp.outer(ss, f0))
+    pt[i] = p * bt[i]
+
+
+@wp.kernel
+def solid_velocity(
+    offsets: wp.array(dtype=wp.int32),
+    index: wp.array(dtype=wp.int32),
+    gw: wp.array(dtype=wp.vec3),
+    visc: wp.array(dtype=wp.float32),
+    pt: wp.array(dtype=wp.mat33),
+    u: wp.array(dtype=wp.vec3),
+    v: wp.array(dtype=wp.vec3),
+    volume: wp.array(dtype=wp.float32),
+    inv_mass: wp.array(dtype=wp.float32),
+    spring: wp.array(dtype=wp.float32),
+    damping: wp.array(dtype=wp.float32),
+    external: wp.array(dtype=wp.vec3),
+    free: wp.array(dtype=wp.float32),
+    eta: float,
+    dt: float,
+    v_new: wp.array(dtype=wp.vec3),
+) -> None:
+    """v_new_i = v_i + dt f_i / m_i with f_i = V_i [Σ_k (P̃_i + P̃_j) gw_k
+    + η Σ_k visc_k (v_j − v_i) − k_b,i u_i + b_i], the dashpot c_i implicit:
+    v_new = (v + dt f/m)/(1 + dt c_i V_i/m_i); ``free`` is 0 on held particles."""
+    i = wp.tid()
+    pti = pt[i]
+    vi = v[i]
+    elastic = wp.vec3(0.0)
+    viscous = wp.vec3(0.0)
+    k = offsets[i]
+    end = offsets[i + 1]
+    while k < end:
+        j = index[k]
+        elastic += (pti + pt[j]) * gw[k]
+        viscous += visc[k] * (v[j] - vi)
+        k += 1
+    force = volume[i] * (elastic + eta * viscous - spring[i] * u[i] + external[i])
+    relax = 1.0 + dt * damping[i] * volume[i] * inv_mass[i]  # local dashpots, implicit
+    v_new[i] = (free[i] / relax) * (vi + (dt * inv_mass[i]) * force)
+
+
+@wp.kernel
+def solid_move(
+    u: wp.array(dtype=wp.vec3),
+    v: wp.array(dtype=wp.vec3),
+    v_new: wp.array(dtype=wp.vec3),
+    dt: float,
+) -> None:
+    """v ← v_new; u ← u + dt v (symplectic Euler)."""
+    i = wp.tid()
+    vn = v_new[i]
+    v[i] = vn
+    u[i] = u[i] + dt * vn
+
+
+@wp.kernel
+def reset_bounds(bounds: wp.array(dtype=wp.float32)) -> None:
+    """bounds = (+inf-like, −inf-like) before a reduction."""
+    bounds[0] = 1.0e30
+    bounds[1] = -1.0e30

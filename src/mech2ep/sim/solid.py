@@ -1,0 +1,347 @@
+"""Total-Lagrangian SPH solid: the heart's mechanics on particles (NumPy/SciPy reference).
+
+Everything is measured in the reference configuration X (neighbours, kernel gradients and the
+correction matrices B_i are built once, as SPHinXsys does). With the displacement u = x − X:
+
+    F_i = I + Σ_j V_j (u_j − u_i) ⊗ g_ij,   g_ij = B_iᵀ ∇_i W_ij           (exact for affine u)
+    f_i = Σ_j V_i V_j (P_i B_iᵀ + P_j B_jᵀ) ∇_i W_ij                        (= −∂Π/∂x_i)
+        + η V_i Σ_j 2 V_j |W′_ij| / r_ij (v_j − v_i)                     (viscosity, η∇²v)
+        − V_i (k_b u_i + c_b v_i)   on the base layer           (visco-elastic medium)
+        − c_d V_i v_i                                              (drag of the surroundings)
+    m_i v̇_i = f_i,  u̇_i = v_i     (symplectic Euler at a fraction of its stability limit)
+
+The force is the exact gradient of the discrete strain energy Π = Σ_i V_i W(F_i), so it
+conserves linear momentum and, without viscosity, energy. The viscous term is the only
+damping: it vanishes at rest (it never moves an equilibrium) and for rigid translation, and it
+is what damps the zero-energy (checkerboard) modes of the summation gradient — no hourglass
+stiffness is added. The base medium's dashpot and the optional drag act on absolute velocity
+and also vanish at rest. Units: mm, ms, kPa; density in kPa·ms²/mm².
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+
+from mech2ep.errors import Mech2epError
+from mech2ep.sim.active import ActiveTension
+from mech2ep.sim.material import DENSITY, POISSON, HolzapfelOgden, bulk_modulus, get_material
+from mech2ep.sim.material import pk1_stress as _pk1
+from mech2ep.sim.neighbours import build_neighbours, clamped_correction
+
+#: A deformation with a principal stretch above this (I₁ > 3 · STRETCH_LIMIT²) is runaway.
+STRETCH_LIMIT = 4.0
+
+
+@dataclass(frozen=True)
+class SolidConfig:
+    """Mechanical parameters of one simulation (units in brackets).
+
+    Attributes
+    ----------
+    material : Table 2 set: holzapfel, goktepe, wang or eriksson
+    k_a : scale of a, a_f, a_s, a_fs (paper: 0.8–1.2)
+    young : E [kPa], giving the bulk modulus μ_k = E/(3(1 − 2ν)) (paper: 5–15)
+    poisson : ν (paper: 0.4995)
+    k_t : the paper's active-tension parameter k_T (Table 3: 80–120)
+    tension_scale : kPa of T_a per unit of k_T u. Default 0.1: the paper's simulator builds
+        T_a as 100·k_a·V with k_a = k_T·10⁻⁶ MPa, i.e. a peak of k_T/10 kPa (SPH.md §4; see
+        docs/decisions.md). 1.0 reads k_T literally in kPa, which with Table 2's soft matrix
+        and no blood pressure shortens the fibres by ~40 % and inverts particles.
+    density : ρ [kPa·ms²/mm²] (1.06 = 1060 kg/m³)
+    viscosity : η of the viscous damping η∇²v [kPa·ms]
+    base_stiffness : k_b of the elastic medium holding the base [kPa/mm]
+    base_damping : dashpot of that medium [kPa·ms/mm] (default: critical for one particle on
+        its spring at the physical density, 2√(k_b ρ))
+    drag : drag of the surroundings on every particle [kPa·ms/mm] (blood and pericardial
+        fluid; damps the slow whole-heart modes the viscosity barely reaches)
+    mass_scaling : factor on every particle's mass (1 = physical). The default 4 doubles the
+        step and moved the particles by 3.2 % RMS of the displacement against the physical
+        mass on a dp = 3 mm focal beat (8: 7.5 %; benchmarks/mass_scaling.py)
+    cfl : fraction of the elastic stability limit 2/ω_max taken as the step
+    correction_floor : lower bound on the eigenvalues of the kernel-gradient moment matrix
+        (see :func:`~mech2ep.sim.neighbours.clamped_correction`)
+    """
+
+    material: str = "goktepe"
+    k_a: float = 1.0
+    young: float = 10.0
+    poisson: float = POISSON
+    k_t: float = 100.0
+    tension_scale: float = 0.1
+    density: float = DENSITY
+    viscosity: float = 10.0
+    base_stiffness: float = 50.0
+    base_damping: float | None = None
+    drag: float = 0.3
+    mass_scaling: float = 4.0
+    cfl: float = 0.7
+    correction_floor: float = 0.3
+
+    def __post_init__(self) -> None:
+        get_material(self.material)
+        for name in ("k_a", "young", "density", "mass_scaling", "cfl", "correction_floor"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise Mech2epError(f"mechanics: {name} = {value} must be a positive number")
+        for name in ("k_t", "tension_scale", "viscosity", "base_stiffness", "drag"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise Mech2epError(f"mechanics: {name} = {value} must be ≥ 0")
+        if self.base_damping is not None and not self.base_damping >= 0:
+            raise Mech2epError(f"mechanics: base_damping = {self.base_damping} must be ≥ 0")
+        bulk_modulus(self.young, self.poisson)
+
+    @property
+    def base_dashpot(self) -> float:
+        """Damping of the base medium, kPa·ms/mm."""
+        if self.base_damping is not None:
+            return self.base_damping
+        return 2.0 * math.sqrt(self.base_stiffness * self.density)
+
+    @property
+    def passive(self) -> HolzapfelOgden:
+        """The scaled Holzapfel–Ogden parameters."""
+        return get_material(self.material).scaled(self.k_a)
+
+    @property
+    def bulk(self) -> float:
+        """Bulk modulus μ_k, kPa."""
+        return bulk_modulus(self.young, self.poisson)
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready parameters."""
+        return asdict(self)
+
+
+class MechanicsFailure(Mech2epError):
+    """The solid became invalid (NaN, inverted or runaway particle)."""
+
+
+class SPHSolid:
+    """The SPH solid of a heart or a test body; NumPy/SciPy float64 stepping.
+
+    Parameters
+    ----------
+    positions, volume : (N, 3) reference positions, mm; (N,) volumes, mm³
+    fiber, sheet : (N, 3) unit reference directions f₀, s₀
+    dp : particle spacing, mm
+    config : the parameters
+    base : (N,) bool, particles held by the elastic medium (default: none)
+    contractile : (N,) bool, particles that develop active tension (default: all; scar: no)
+    fixed : (N,) bool, particles held at their reference position (Dirichlet; tests)
+
+    Attributes
+    ----------
+    external : (N, 3) body force per reference volume, kPa/mm (default 0; e.g. ρ g in tests)
+    """
+
+    def __init__(
+        self,
+        positions: NDArray[np.float64],
+        volume: NDArray[np.float64],
+        fiber: NDArray[np.float64],
+        sheet: NDArray[np.float64],
+        dp: float,
+        config: SolidConfig,
+        *,
+        base: NDArray[np.bool_] | None = None,
+        contractile: NDArray[np.bool_] | None = None,
+        fixed: NDArray[np.bool_] | None = None,
+    ) -> None:
+        self.config = config
+        self.material = config.passive
+        self.bulk = config.bulk
+        self.active = ActiveTension(k_t=config.k_t * config.tension_scale)
+        self.reference = np.asarray(positions, dtype=np.float64)
+        self.volume = np.asarray(volume, dtype=np.float64)
+        self.fiber = np.asarray(fiber, dtype=np.float64)
+        self.sheet = np.asarray(sheet, dtype=np.float64)
+        self.n = n = len(self.reference)
+        self.dp = dp
+        self.base = np.zeros(n, bool) if base is None else np.asarray(base, bool)
+        self.contractile = np.ones(n, bool) if contractile is None else np.asarray(contractile)
+        self.fixed = np.zeros(n, bool) if fixed is None else np.asarray(fixed, bool)
+        self.external = np.zeros((n, 3))
+        nb = build_neighbours(self.reference, dp)
+        self.neighbours = nb
+        self.correction = clamped_correction(nb, self.volume, config.correction_floor)  # B_i
+        self.gradient = nb.gradient_of_kernel()  # ∇_i W_ij, (P, 3)
+        # g_ij = B_iᵀ ∇_i W_ij: the corrected gradient F is built from
+        self.corrected = np.einsum("pba,pb->pa", self.correction[nb.row], self.gradient)
+        self.visc_weight = 2.0 * self.volume[nb.index] * np.abs(nb.dwdr) / nb.distance
+        self.mass = config.density * config.mass_scaling * self.volume
+        self.spring = np.where(self.base, config.base_stiffness, 0.0)
+        self.damping = config.drag + np.where(self.base, config.base_dashpot, 0.0)
+        self._build_operators()
+        self.dt = self.stable_dt()
+        self.reset()
+
+    # ---- state -------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Back to the reference configuration at rest, no tension."""
+        self.u = np.zeros((self.n, 3))
+        self.v = np.zeros((self.n, 3))
+        self.tension = np.zeros(self.n)
+        self.substeps = 0
+
+    @property
+    def positions(self) -> NDArray[np.float64]:
+        """Current positions x = X + u, mm."""
+        return self.reference + self.u
+
+    # ---- time step ---------------------------------------------------------------------
+    def stable_dt(self) -> float:
+        """The step of the elastic, viscous and spring limits, ms.
+
+        Elastic: cfl · 2/ω_max, with ω_max² the largest eigenvalue of M⁻¹K (K the stiffness
+        of the discrete solid about the reference state, M the lumped masses), found by
+        Lanczos iteration on the force operator itself — so the limit accounts for the
+        correction matrices of thin walls, where the textbook h/c estimate is not safe.
+        Symplectic Euler is stable for dt < 2/ω_max; cfl < 1 leaves room for the stiffening
+        of the exponential law at finite strain. Viscous: half the explicit bound 2/λ_max of
+        the damping operator (Gershgorin). Springs: an eighth of the period, π/(4ω). The
+        local dashpots are implicit and set no limit.
+        """
+        cfg = self.config
+        rho = cfg.density * cfg.mass_scaling
+        self.omega_max = self._highest_frequency()
+        limits = [cfg.cfl * 2.0 / self.omega_max]
+        if cfg.viscosity > 0 and self.neighbours.n_pairs:
+            row_sum = np.bincount(
+                self.neighbours.row, weights=self.visc_weight, minlength=self.n
+            ).max()
+            limits.append(rho / (cfg.viscosity * 2.0 * row_sum))
+        if cfg.base_stiffness > 0 and self.base.any():
+            limits.append(0.25 * math.pi / math.sqrt(cfg.base_stiffness / rho))
+        return min(limits)
+
+    def _highest_frequency(self) -> float:
+        """ω_max of the undamped solid about the reference state, rad/ms (Lanczos, 0.1 %)."""
+        import scipy.sparse.linalg as sla
+
+        scale = 1.0 / np.sqrt(self.mass)[:, None]
+        eps = 1e-6
+        tension = np.zeros(self.n)
+
+        def stiffness(x: NDArray[np.float64]) -> NDArray[np.float64]:
+            u = eps * scale * x.reshape(-1, 3)
+            f = self.deformation_gradient(u)
+            p = _pk1(f, self.fiber, self.sheet, self.material, self.bulk, tension)
+            return (-scale * self.internal_force(p) / eps).ravel()
+
+        size = 3 * self.n
+        op = sla.LinearOperator((size, size), matvec=stiffness, dtype=np.float64)
+        start = np.random.default_rng(0).standard_normal(size)
+        top = sla.eigsh(op, k=1, which="LA", tol=1e-3, v0=start, return_eigenvectors=False)
+        return math.sqrt(max(float(top[0]), 1e-30))
+
+    # ---- operators ---------------------------------------------------------------------
+    def _build_operators(self) -> None:
+        """Sparse matrices of the pair sums (float64 reference path)."""
+        nb, n = self.neighbours, self.n
+        vj = self.volume[nb.index]
+
+        def pair_matrix(values: NDArray[np.float64]) -> sp.csr_matrix:
+            """Σ_j values_ij (w_j − w_i) as a matrix."""
+            a = sp.csr_matrix((values, (nb.row, nb.index)), shape=(n, n))
+            return (a - sp.diags(np.asarray(a.sum(axis=1)).ravel())).tocsr()
+
+        self._grad_f = [pair_matrix(vj * self.corrected[:, b]) for b in range(3)]
+        self._grad_w = [
+            sp.csr_matrix((vj * self.gradient[:, b], (nb.row, nb.index)), shape=(n, n))
+            for b in range(3)
+        ]
+        self._grad_w_sum = np.stack(
+            [np.asarray(m.sum(axis=1)).ravel() for m in self._grad_w], axis=1
+        )
+        self._laplacian = pair_matrix(self.visc_weight)
+
+    def deformation_gradient(self, u: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+        """F_i (N, 3, 3) for displacements u (default: the current state)."""
+        u = self.u if u is None else u
+        f = np.empty((self.n, 3, 3))
+        for b in range(3):
+            f[:, :, b] = self._grad_f[b] @ u
+        f += np.eye(3)
+        return f
+
+    def stress(self, f: NDArray[np.float64]) -> NDArray[np.float64]:
+        """First Piola–Kirchhoff stress P_i (N, 3, 3) incl. active tension, kPa."""
+        return _pk1(f, self.fiber, self.sheet, self.material, self.bulk, self.tension)
+
+    def internal_force(self, p: NDArray[np.float64]) -> NDArray[np.float64]:
+        """f_i = Σ_j V_i V_j (P̃_i + P̃_j) ∇_i W_ij with P̃ = P Bᵀ, (N, 3) kPa·mm²."""
+        pt = np.einsum("nab,ncb->nac", p, self.correction)
+        out = np.einsum("nab,nb->na", pt, self._grad_w_sum)
+        for b in range(3):
+            out += self._grad_w[b] @ pt[:, :, b]
+        return out * self.volume[:, None]
+
+    def force(self) -> NDArray[np.float64]:
+        """Force on every particle now, kPa·mm²: internal, viscous, springs, external (the
+        local dashpots are applied implicitly in :meth:`substep`)."""
+        f = self.deformation_gradient()
+        self.check(f)
+        total = self.internal_force(self.stress(f))
+        if self.config.viscosity > 0:
+            total += self.config.viscosity * self.volume[:, None] * (self._laplacian @ self.v)
+        total -= (self.spring * self.volume)[:, None] * self.u
+        total += self.volume[:, None] * self.external
+        return total
+
+    # ---- stepping ----------------------------------------------------------------------
+    def substep(self, dt: float) -> None:
+        """One symplectic Euler step of dt ms; the local dashpots (drag, base) implicitly:
+        v ← (v + dt f/m) / (1 + dt c V/m), stable for any c."""
+        relax = 1.0 + dt * self.damping * self.volume / self.mass
+        self.v += dt * self.force() / self.mass[:, None]
+        self.v /= relax[:, None]
+        self.v[self.fixed] = 0.0
+        self.u += dt * self.v
+        self.substeps += 1
+
+    def advance(self, duration: float, voltage: NDArray[np.float64] | None = None) -> int:
+        """Update T_a from the normalised voltage (held over ``duration``), then sub-cycle the
+        mechanics over ``duration`` ms with equal steps ≤ the stable step; returns their number.
+        """
+        if voltage is not None:
+            u = np.where(self.contractile, voltage, 0.0)
+            self.tension = self.active.step(self.tension, u, duration)
+        n = max(1, math.ceil(duration / self.dt - 1e-9))
+        for _ in range(n):
+            self.substep(duration / n)
+        return n
+
+    def check(self, f: NDArray[np.float64], t: float | None = None) -> None:
+        """Raise :class:`MechanicsFailure` on NaN, det F ≤ 0 or runaway stretch."""
+        j = np.linalg.det(f)
+        i1 = np.einsum("nab,nab->n", f, f)
+        check_state(j, i1, self.positions, t)
+
+
+def check_state(
+    j: NDArray[Any], i1: NDArray[Any], positions: NDArray[Any], t: float | None = None
+) -> None:
+    """The failure rules shared by both paths; names the first bad particle and the time."""
+    when = "" if t is None else f" at t = {t:.2f} ms"
+    bad = ~np.isfinite(j) | ~np.isfinite(i1)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise MechanicsFailure(f"mechanics diverged{when}: NaN at particle {i}")
+    if (j <= 0).any():
+        i = int(np.argmin(j))
+        raise MechanicsFailure(
+            f"mechanics failed{when}: particle {i} inverted (det F = {j[i]:.3g}) near "
+            f"{np.round(positions[i], 1).tolist()} mm; try a smaller --dp or a stiffer material"
+        )
+    if (i1 > 3 * STRETCH_LIMIT**2).any():
+        i = int(np.argmax(i1))
+        raise MechanicsFailure(
+            f"mechanics failed{when}: runaway stretch at particle {i} (I1 = {i1[i]:.3g})"
+        )

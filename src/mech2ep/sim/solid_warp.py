@@ -1,0 +1,216 @@
+"""The SPH solid of :mod:`mech2ep.sim.solid` on a Warp device (float32).
+
+Set-up (neighbours, correction matrices, time step) is the NumPy reference's; the state
+(u, v), the stresses and the per-pair arrays live on the device. One sub-step is three
+recorded launches (stress, velocity, move). Per call of :meth:`WarpSolid.advance` the host
+uploads T_a (N floats) and reads two numbers (min det F, max I₁) to check the state; the
+displacement comes back only when :attr:`positions` is read.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mech2ep.sim.solid import STRETCH_LIMIT, SolidConfig, SPHSolid, check_state
+
+
+class WarpSolid(SPHSolid):
+    """:class:`~mech2ep.sim.solid.SPHSolid` stepped by Warp kernels on ``device``."""
+
+    def __init__(
+        self,
+        positions: NDArray[np.float64],
+        volume: NDArray[np.float64],
+        fiber: NDArray[np.float64],
+        sheet: NDArray[np.float64],
+        dp: float,
+        config: SolidConfig,
+        *,
+        base: NDArray[np.bool_] | None = None,
+        contractile: NDArray[np.bool_] | None = None,
+        fixed: NDArray[np.bool_] | None = None,
+        device: str | None = "cpu",
+    ) -> None:
+        from mech2ep.sim._warp import resolve_device, warp
+
+        self.device = resolve_device(device)
+        self._ready = False
+        super().__init__(
+            positions,
+            volume,
+            fiber,
+            sheet,
+            dp,
+            config,
+            base=base,
+            contractile=contractile,
+            fixed=fixed,
+        )
+        wp, where, nb = warp(), self.device, self.neighbours
+        vj = self.volume[nb.index][:, None]
+
+        def upload(data: NDArray[Any], dtype: Any) -> Any:
+            host = np.int32 if dtype is wp.int32 else np.float32
+            return wp.array(np.ascontiguousarray(data, dtype=host), dtype=dtype, device=where)
+
+        self._offsets = upload(nb.offsets, wp.int32)
+        self._index = upload(nb.index, wp.int32)
+        self._g = upload(vj * self.corrected, wp.vec3)
+        self._gw = upload(vj * self.gradient, wp.vec3)
+        self._visc = upload(self.visc_weight, wp.float32)
+        self._fiber = upload(self.fiber, wp.vec3)
+        self._sheet = upload(self.sheet, wp.vec3)
+        self._bt = upload(self.correction.transpose(0, 2, 1), wp.mat33)
+        self._volume = upload(self.volume, wp.float32)
+        self._inv_mass = upload(1.0 / self.mass, wp.float32)
+        self._spring = upload(self.spring, wp.float32)
+        self._damping = upload(self.damping, wp.float32)
+        self._free = upload(~self.fixed, wp.float32)
+        self._external = upload(self.external, wp.vec3)
+        m = self.material
+        self._params = upload(np.append(m.as_array(), self.bulk), wp.float32)
+        n = self.n
+        self._u = wp.zeros(n, dtype=wp.vec3, device=where)
+        self._v = wp.zeros(n, dtype=wp.vec3, device=where)
+        self._v_new = wp.zeros(n, dtype=wp.vec3, device=where)
+        self._pt = wp.zeros(n, dtype=wp.mat33, device=where)
+        self._jac = wp.zeros(n, dtype=wp.float32, device=where)
+        self._inv1 = wp.zeros(n, dtype=wp.float32, device=where)
+        self._bounds = wp.zeros(2, dtype=wp.float32, device=where)
+        self._tension = wp.zeros(n, dtype=wp.float32, device=where)
+        self._launches: dict[float, list[Any]] = {}
+        self._ready = True
+        self.reset()
+        self._reset_bounds()
+
+    def reset(self) -> None:
+        """Back to the reference configuration at rest, no tension."""
+        super().reset()
+        if getattr(self, "_ready", False):
+            self._u.zero_()
+            self._v.zero_()
+            self._tension.zero_()
+
+    def set_state(self, u: NDArray[np.float64], v: NDArray[np.float64]) -> None:
+        """Put displacements and velocities (N, 3) on the device (tests, restarts)."""
+        self._u.assign(np.asarray(u, dtype=np.float32))
+        self._v.assign(np.asarray(v, dtype=np.float32))
+
+    def set_external(self, force: NDArray[np.float64]) -> None:
+        """Body force per reference volume (N, 3), kPa/mm, on the device."""
+        self.external = np.asarray(force, dtype=np.float64)
+        self._external.assign(self.external.astype(np.float32))
+
+    def set_tension(self, tension: NDArray[np.float64]) -> None:
+        """Put T_a (N,) kPa on the device."""
+        self.tension = np.asarray(tension, dtype=np.float64)
+        self._tension.assign(self.tension.astype(np.float32))
+
+    @property
+    def positions(self) -> NDArray[np.float64]:
+        """Current positions, mm (one device → host copy of u)."""
+        return self.reference + self.displacement()
+
+    def displacement(self) -> NDArray[np.float64]:
+        """Current u, (N, 3) mm."""
+        return np.asarray(self._u.numpy(), dtype=np.float64)
+
+    def velocity(self) -> NDArray[np.float64]:
+        """Current v, (N, 3) mm/ms."""
+        return np.asarray(self._v.numpy(), dtype=np.float64)
+
+    def substep(self, dt: float) -> None:
+        """One symplectic Euler step of dt ms on the device."""
+        launches = self._launches.get(dt)
+        if launches is None:
+            launches = self._launches[dt] = self._record(dt)
+        for command in launches:
+            command.launch()
+        self.substeps += 1
+
+    def advance(self, duration: float, voltage: NDArray[np.float64] | None = None) -> int:
+        """As :meth:`SPHSolid.advance`, then check det F and I₁ from the device's bounds."""
+        if voltage is not None:
+            u = np.where(self.contractile, voltage, 0.0)
+            self.set_tension(self.active.step(self.tension, u, duration))
+        n = max(1, math.ceil(duration / self.dt - 1e-9))
+        for _ in range(n):
+            self.substep(duration / n)
+        self.check_device()
+        return n
+
+    def check_device(self, t: float | None = None) -> None:
+        """Raise MechanicsFailure if any sub-step since the last check went bad."""
+        low, high = (float(b) for b in self._bounds.numpy())
+        if not (low > 0 and high <= 3 * STRETCH_LIMIT**2):  # NaN fails both
+            jac = self._jac.numpy().astype(np.float64)
+            i1 = self._inv1.numpy().astype(np.float64)
+            check_state(jac, i1, self.positions, t)
+            check_state(np.array([low]), np.array([high]), self.reference[:1], t)
+        self._reset_bounds()
+
+    def _reset_bounds(self) -> None:
+        from mech2ep.sim._warp import warp
+
+        warp().launch(_k().reset_bounds, dim=1, inputs=[self._bounds], device=self.device)
+
+    def _record(self, dt: float) -> list[Any]:
+        from mech2ep.sim._warp import warp
+
+        wp, k, n, where = warp(), _k(), self.n, self.device
+
+        def record(kernel: Any, inputs: list[Any]) -> Any:
+            return wp.launch(kernel, dim=n, inputs=inputs, device=where, record_cmd=True)
+
+        return [
+            record(
+                k.solid_stress,
+                [
+                    self._offsets,
+                    self._index,
+                    self._g,
+                    self._u,
+                    self._fiber,
+                    self._sheet,
+                    self._bt,
+                    self._tension,
+                    self._params,
+                    self._pt,
+                    self._jac,
+                    self._inv1,
+                    self._bounds,
+                ],
+            ),
+            record(
+                k.solid_velocity,
+                [
+                    self._offsets,
+                    self._index,
+                    self._gw,
+                    self._visc,
+                    self._pt,
+                    self._u,
+                    self._v,
+                    self._volume,
+                    self._inv_mass,
+                    self._spring,
+                    self._damping,
+                    self._external,
+                    self._free,
+                    float(self.config.viscosity),
+                    float(dt),
+                    self._v_new,
+                ],
+            ),
+            record(k.solid_move, [self._u, self._v, self._v_new, float(dt)]),
+        ]
+
+
+def _k() -> Any:
+    from mech2ep.sim.kernels import solid
+
+    return solid
