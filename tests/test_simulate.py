@@ -157,7 +157,7 @@ def test_mechanics_failure_names_time_and_particle(heart3) -> None:
     )
     solid = heart_solid(
         heart3,
-        SolidConfig(material="holzapfel", k_a=0.8, k_t=120, tension_scale=10.0, young=5.0),
+        SolidConfig(material="holzapfel", k_a=0.8, k_t=120, tension_scale=100.0, young=5.0),
         ep.het.scar,
         device="cpu",
     )

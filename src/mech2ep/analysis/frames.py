@@ -262,12 +262,16 @@ def facing_half(
 def caption(attrs: dict[str, Any], shown: Frame, n_frames: int) -> str:
     """Two lines: time (ms), frame, ionic model and protocol if recorded; displacement (mm).
 
-    ``attrs["config"]`` may hold ``model`` and ``protocol`` itself or under ``ep``.
+    ``attrs["config"]`` may hold ``model`` and ``protocol`` itself or under
+    ``electrophysiology`` (the stores of ``mech2ep simulate``) or ``ep``.
     """
     first = [f"t = {shown.time:g} ms", f"frame {shown.index} of {n_frames}"]
     config = attrs.get("config")
     if isinstance(config, dict):
-        ep: dict[str, Any] = config["ep"] if isinstance(config.get("ep"), dict) else config
+        ep: dict[str, Any] = config
+        for group in ("electrophysiology", "ep"):
+            if isinstance(config.get(group), dict):
+                ep = config[group]
         named = [str(ep[key]) for key in ("model", "protocol") if ep.get(key) is not None]
         if named:
             first.append(" ".join(named))
