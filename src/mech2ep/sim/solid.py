@@ -80,7 +80,7 @@ class SolidConfig:
     base_damping: float | None = None
     drag: float = 0.3
     mass_scaling: float = 4.0
-    cfl: float = 0.7
+    cfl: float = 0.9
     correction_floor: float = 0.3
 
     def __post_init__(self) -> None:

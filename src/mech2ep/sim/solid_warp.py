@@ -61,6 +61,7 @@ class WarpSolid(SPHSolid):
         self._index = upload(nb.index, wp.int32)
         self._g = upload(vj * self.corrected, wp.vec3)
         self._gw = upload(vj * self.gradient, wp.vec3)
+        self._gw_sum = upload(self._grad_w_sum, wp.vec3)
         self._visc = upload(self.visc_weight, wp.float32)
         self._fiber = upload(self.fiber, wp.vec3)
         self._sheet = upload(self.sheet, wp.vec3)
@@ -191,6 +192,7 @@ class WarpSolid(SPHSolid):
                     self._offsets,
                     self._index,
                     self._gw,
+                    self._gw_sum,
                     self._visc,
                     self._pt,
                     self._u,

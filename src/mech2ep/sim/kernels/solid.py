@@ -1,7 +1,8 @@
 """Warp kernels of the SPH solid (``mech2ep.sim.solid_warp``); float32, int32 indices.
 
 Per-pair arrays carry the neighbour's volume already: ``g[k] = V_j B_iᵀ ∇_i W_ij``,
-``gw[k] = V_j ∇_i W_ij`` and ``visc[k] = 2 V_j |W′_ij| / r_ij``. Units: mm, ms, kPa.
+``gw[k] = V_j ∇_i W_ij`` (``gw_sum[i]`` = Σ_k gw[k] over i's pairs) and
+``visc[k] = 2 V_j |W′_ij| / r_ij``. Units: mm, ms, kPa.
 """
 
 from mech2ep.sim._warp import warp
@@ -77,6 +78,7 @@ def solid_velocity(
     offsets: wp.array(dtype=wp.int32),
     index: wp.array(dtype=wp.int32),
     gw: wp.array(dtype=wp.vec3),
+    gw_sum: wp.array(dtype=wp.vec3),
     visc: wp.array(dtype=wp.float32),
     pt: wp.array(dtype=wp.mat33),
     u: wp.array(dtype=wp.vec3),
@@ -95,15 +97,14 @@ def solid_velocity(
     + η Σ_k visc_k (v_j − v_i) − k_b,i u_i + b_i], the dashpot c_i implicit:
     v_new = (v + dt f/m)/(1 + dt c_i V_i/m_i); ``free`` is 0 on held particles."""
     i = wp.tid()
-    pti = pt[i]
     vi = v[i]
-    elastic = wp.vec3(0.0)
+    elastic = pt[i] * gw_sum[i]  # the P̃_i half of the pair sum, factored out
     viscous = wp.vec3(0.0)
     k = offsets[i]
     end = offsets[i + 1]
     while k < end:
         j = index[k]
-        elastic += (pti + pt[j]) * gw[k]
+        elastic += pt[j] * gw[k]
         viscous += visc[k] * (v[j] - vi)
         k += 1
     force = volume[i] * (elastic + eta * viscous - spring[i] * u[i] + external[i])
