@@ -67,14 +67,18 @@ class Neighbours:
 
 
 def build_neighbours(
-    positions: NDArray[np.float64], dp: float, active: NDArray[np.bool_] | None = None
+    positions: NDArray[np.float64],
+    dp: float,
+    active: NDArray[np.bool_] | None = None,
+    h_over_dp: float = H_OVER_DP,
 ) -> Neighbours:
-    """All pairs closer than the kernel support 2h (h = 1.3 dp) among active particles.
+    """All pairs closer than the kernel support 2h (h = 1.3 dp by default) among active
+    particles.
 
     Inactive particles (scar, for electrophysiology) get no pairs at all, so nothing flows
     into or out of them.
     """
-    h = H_OVER_DP * dp
+    h = h_over_dp * dp
     n = len(positions)
     pairs = cKDTree(positions).query_pairs(2.0 * h * (1 - 1e-12), output_type="ndarray")
     if active is not None and len(pairs):

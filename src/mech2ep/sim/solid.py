@@ -66,6 +66,7 @@ class SolidConfig:
     cfl : fraction of the elastic stability limit 2/ω_max taken as the step
     correction_floor : lower bound on the eigenvalues of the kernel-gradient moment matrix
         (see :func:`~mech2ep.sim.neighbours.clamped_correction`)
+    h_over_dp : smoothing length of the solid's kernel over the particle spacing
     """
 
     material: str = "goktepe"
@@ -82,10 +83,19 @@ class SolidConfig:
     mass_scaling: float = 4.0
     cfl: float = 0.9
     correction_floor: float = 0.3
+    h_over_dp: float = 1.3
 
     def __post_init__(self) -> None:
         get_material(self.material)
-        for name in ("k_a", "young", "density", "mass_scaling", "cfl", "correction_floor"):
+        for name in (
+            "k_a",
+            "young",
+            "density",
+            "mass_scaling",
+            "cfl",
+            "correction_floor",
+            "h_over_dp",
+        ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise Mech2epError(f"mechanics: {name} = {value} must be a positive number")
@@ -168,7 +178,7 @@ class SPHSolid:
         self.contractile = np.ones(n, bool) if contractile is None else np.asarray(contractile)
         self.fixed = np.zeros(n, bool) if fixed is None else np.asarray(fixed, bool)
         self.external = np.zeros((n, 3))
-        nb = build_neighbours(self.reference, dp)
+        nb = build_neighbours(self.reference, dp, h_over_dp=config.h_over_dp)
         self.neighbours = nb
         self.correction = clamped_correction(nb, self.volume, config.correction_floor)  # B_i
         self.gradient = nb.gradient_of_kernel()  # ∇_i W_ij, (P, 3)
