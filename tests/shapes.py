@@ -62,3 +62,12 @@ def radial_frame(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     e_r /= np.linalg.norm(e_r, axis=1, keepdims=True)
     e_z = np.tile([0.0, 0.0, 1.0], (len(x), 1))
     return np.cross(e_z, e_r), e_z, e_r
+
+
+def random_frames(n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """n random orthonormal (fibre, sheet) pairs of unit vectors."""
+    f = rng.standard_normal((n, 3))
+    f /= np.linalg.norm(f, axis=1, keepdims=True)
+    s = np.cross(f, rng.standard_normal((n, 3)))
+    s /= np.linalg.norm(s, axis=1, keepdims=True)
+    return f, s

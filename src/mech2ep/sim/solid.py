@@ -99,6 +99,8 @@ class SolidConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise Mech2epError(f"mechanics: {name} = {value} must be a positive number")
+        if not self.cfl < 1:
+            raise Mech2epError(f"mechanics: cfl = {self.cfl} must be < 1 (the stability limit)")
         for name in ("k_t", "tension_scale", "viscosity", "base_stiffness", "drag"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
@@ -145,6 +147,7 @@ class SPHSolid:
     base : (N,) bool, particles held by the elastic medium (default: none)
     contractile : (N,) bool, particles that develop active tension (default: all; scar: no)
     fixed : (N,) bool, particles held at their reference position (Dirichlet; tests)
+    material : a passive parameter set other than ``config.material`` (tests: an isotropic law)
 
     Attributes
     ----------
@@ -163,9 +166,10 @@ class SPHSolid:
         base: NDArray[np.bool_] | None = None,
         contractile: NDArray[np.bool_] | None = None,
         fixed: NDArray[np.bool_] | None = None,
+        material: HolzapfelOgden | None = None,
     ) -> None:
         self.config = config
-        self.material = config.passive
+        self.material = config.passive if material is None else material
         self.bulk = config.bulk
         self.active = ActiveTension(k_t=config.k_t * config.tension_scale)
         self.reference = np.asarray(positions, dtype=np.float64)

@@ -15,11 +15,17 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from mech2ep.sim.material import HolzapfelOgden
 from mech2ep.sim.solid import STRETCH_LIMIT, SolidConfig, SPHSolid, check_state
 
 
 class WarpSolid(SPHSolid):
-    """:class:`~mech2ep.sim.solid.SPHSolid` stepped by Warp kernels on ``device``."""
+    """:class:`~mech2ep.sim.solid.SPHSolid` stepped by Warp kernels on ``device``.
+
+    The state lives on the device: read it with :meth:`displacement`, :meth:`velocity` and
+    :attr:`positions`, write it with :meth:`set_state`, :meth:`set_tension` and
+    :meth:`set_external` (the inherited host arrays ``u``, ``v`` are not kept in step).
+    """
 
     def __init__(
         self,
@@ -33,6 +39,7 @@ class WarpSolid(SPHSolid):
         base: NDArray[np.bool_] | None = None,
         contractile: NDArray[np.bool_] | None = None,
         fixed: NDArray[np.bool_] | None = None,
+        material: HolzapfelOgden | None = None,
         device: str | None = "cpu",
     ) -> None:
         from mech2ep.sim._warp import resolve_device, warp
@@ -49,6 +56,7 @@ class WarpSolid(SPHSolid):
             base=base,
             contractile=contractile,
             fixed=fixed,
+            material=material,
         )
         wp, where, nb = warp(), self.device, self.neighbours
         vj = self.volume[nb.index][:, None]
@@ -115,6 +123,10 @@ class WarpSolid(SPHSolid):
     def positions(self) -> NDArray[np.float64]:
         """Current positions, mm (one device → host copy of u)."""
         return self.reference + self.displacement()
+
+    def deformation_gradient(self, u: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+        """F_i (N, 3, 3) for displacements u (default: the device's current state)."""
+        return super().deformation_gradient(self.displacement() if u is None else u)
 
     def displacement(self) -> NDArray[np.float64]:
         """Current u, (N, 3) mm."""

@@ -1,0 +1,274 @@
+"""The SPH solid: operators, conservation, damping, stability, boundary, failure; Warp vs NumPy.
+
+Small lattice blocks (dp = 1 mm, ≤ 300 particles), units mm, ms, kPa.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conftest import warp_devices
+from mech2ep.sim.material import strain_energy
+from mech2ep.sim.solid import MechanicsFailure, SolidConfig, SPHSolid
+from mech2ep.sim.verification_mech import affine, box_solid, lattice_box, patch_test
+from shapes import random_frames
+
+BLOCK = lattice_box((8, 6, 5), 1.0)
+
+
+def smooth_field(x: np.ndarray, amplitude: float) -> np.ndarray:
+    """A displacement of the block's lowest shapes (no zero-energy content), mm."""
+    size = np.ptp(x, axis=0) + 1.0
+    waves = [np.sin(np.pi * x[:, k] / size[k]) for k in (1, 2, 0)]
+    return amplitude * np.stack(waves, axis=1)
+
+
+def potential(solid: SPHSolid) -> float:
+    """Σ V W(F), kPa·mm³."""
+    f = solid.deformation_gradient(solid.u)
+    w = strain_energy(f, solid.fiber, solid.sheet, solid.material, solid.bulk)
+    return float((solid.volume * w).sum())
+
+
+def energies(solid: SPHSolid, steps: int) -> np.ndarray:
+    """Total energy before each of ``steps`` sub-steps, measured as symplectic Euler conserves
+    it: Π(u_n) + ½ Σ m v_{n−½}·v_{n+½} (exact for linear elasticity; the product of the
+    half-step velocities removes the O(ω dt) error of ½ m v²)."""
+    out = np.empty(steps)
+    for k in range(steps):
+        pot, before = potential(solid), solid.v.copy()
+        solid.substep(solid.dt)
+        out[k] = pot + 0.5 * float((solid.mass[:, None] * before * solid.v).sum())
+    return out
+
+
+# ---- operators -----------------------------------------------------------------------------
+def test_patch_test() -> None:
+    """Affine motion: F = A everywhere (floor 0.2), no force where the supports are full."""
+    result = patch_test(n=12)
+    assert result["interior_particles"] == 8
+    assert result["F_rel_error"] < 1e-13
+    assert result["net_force_rel"] < 1e-12
+
+
+def test_patch_test_with_the_default_floor_is_exact_where_unclamped() -> None:
+    from mech2ep.sim.neighbours import moment_matrices
+
+    x = lattice_box((10, 10, 10), 1.0)
+    solid = box_solid(x, 1.0, SolidConfig())
+    a = np.array([[1.1, 0.05, 0.0], [-0.02, 0.95, 0.1], [0.03, 0.0, 1.02]])
+    error = np.linalg.norm(solid.deformation_gradient(affine(x, a)) - a, axis=(1, 2))
+    eig = np.linalg.eigvalsh(moment_matrices(solid.neighbours, solid.volume)).min(axis=1)
+    unclamped = eig >= solid.config.correction_floor
+    assert 0 < (~unclamped).sum() < 0.2 * solid.n  # edges and corners of the box only
+    assert error[unclamped].max() < 1e-13
+    assert error[~unclamped].max() > 1e-4  # the clamped ones are not exact: the floor acts
+
+
+def test_rigid_rotation_is_stress_free() -> None:
+    """Large rigid rotation: F is the rotation, P = 0 — frame indifference of the solid."""
+    x = BLOCK
+    solid = box_solid(x, 1.0, SolidConfig(correction_floor=0.2))
+    c, s = np.cos(0.7), np.sin(0.7)
+    q = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    f = solid.deformation_gradient(affine(x, q))
+    assert np.abs(f - q).max() < 1e-13
+    assert np.abs(solid.internal_force(solid.stress(f))).max() < 1e-9
+
+
+# ---- conservation and damping --------------------------------------------------------------
+def test_linear_momentum_is_conserved() -> None:
+    """No springs, nothing held: Σ m v stays 0 to round-off over 100 sub-steps (viscosity and
+    drag on, random fibres, active tension)."""
+    rng = np.random.default_rng(4)
+    n = len(BLOCK)
+    fiber, sheet = random_frames(n, rng)
+    solid = SPHSolid(BLOCK, np.ones(n), fiber, sheet, 1.0, SolidConfig())
+    solid.u = 0.02 * rng.standard_normal((n, 3))
+    solid.tension[:] = rng.uniform(0, 5, n)
+    for _ in range(100):
+        solid.substep(solid.dt)
+    momentum = (solid.mass[:, None] * solid.v).sum(axis=0)
+    scale = (solid.mass[:, None] * np.abs(solid.v)).sum()
+    assert scale > 0
+    assert np.abs(momentum).max() < 1e-12 * scale
+
+
+def test_energy_is_conserved_without_damping() -> None:
+    solid = box_solid(BLOCK, 1.0, SolidConfig(viscosity=0.0, drag=0.0))
+    solid.u = smooth_field(BLOCK, 0.02)
+    e = energies(solid, 500)
+    assert np.abs(e / e[0] - 1).max() < 0.01
+    # from a random state too (energy in every mode up to the highest)
+    solid.reset()
+    solid.u = 1e-3 * np.random.default_rng(5).standard_normal(solid.u.shape)
+    e = energies(solid, 500)
+    assert np.abs(e / e[0] - 1).max() < 0.01
+
+
+def test_viscosity_never_moves_an_equilibrium() -> None:
+    """At rest, or in rigid translation, the viscous force is exactly zero."""
+    x = BLOCK
+    a = np.array([[1.05, 0.02, 0.0], [0.0, 0.98, 0.03], [0.01, 0.0, 1.0]])
+    forces = []
+    for viscosity in (0.0, 10.0, 100.0):
+        solid = box_solid(x, 1.0, SolidConfig(viscosity=viscosity))
+        solid.u = affine(x, a)
+        at_rest = solid.force()
+        solid.v[:] = [0.3, -0.1, 0.2]
+        forces.append((at_rest, solid.force()))
+    for at_rest, moving in forces[1:]:
+        assert np.array_equal(at_rest, forces[0][0])
+        assert np.abs(moving - forces[0][1]).max() < 1e-12 * np.abs(forces[0][1]).max()
+
+
+@pytest.mark.parametrize(("viscosity", "drag"), [(10.0, 0.0), (0.0, 0.3), (10.0, 0.3)])
+def test_damping_dissipates(viscosity: float, drag: float) -> None:
+    """With viscosity or drag the energy falls at every sub-step."""
+    solid = box_solid(BLOCK, 1.0, SolidConfig(viscosity=viscosity, drag=drag))
+    solid.u = smooth_field(BLOCK, 0.02)
+    e = energies(solid, 300)
+    assert (np.diff(e) <= 1e-12 * e[0]).all()
+    assert e[-1] < 0.9 * e[0]
+
+
+# ---- time step -----------------------------------------------------------------------------
+def run_perturbed(solid: SPHSolid, dt: float, steps: int) -> float:
+    """max |u| after ``steps`` sub-steps of dt from a random 1e-4 mm perturbation at rest."""
+    solid.reset()
+    solid.u = 1e-4 * np.random.default_rng(6).standard_normal(solid.u.shape)
+    for _ in range(steps):
+        solid.substep(dt)
+        if np.abs(solid.u).max() > 1.0:
+            break
+    return float(np.abs(solid.u).max())
+
+
+def test_stable_dt_is_stable_and_meaningful() -> None:
+    """At the analysed step a random perturbation does not grow over 2000 sub-steps (undamped:
+    the energy stays put); at 1.5× it (undamped) blows up — the limit is not just safe."""
+    x = lattice_box((6, 6, 6), 1.0)
+    undamped = box_solid(x, 1.0, SolidConfig(viscosity=0.0, drag=0.0))
+    assert undamped.dt == pytest.approx(undamped.config.cfl * 2 / undamped.omega_max)
+    start = run_perturbed(undamped, undamped.dt, 0)
+    assert run_perturbed(undamped, undamped.dt, 2000) < 5 * start
+    damped = box_solid(x, 1.0, SolidConfig())
+    assert run_perturbed(damped, damped.dt, 2000) < start
+    try:
+        grown = run_perturbed(undamped, 1.5 * undamped.dt, 2000)
+    except MechanicsFailure:
+        grown = np.inf
+    assert grown > 1e3 * start
+
+
+# ---- boundary ------------------------------------------------------------------------------
+def test_base_springs_act_on_base_particles_only() -> None:
+    """A rigid translation of everything: the force is −k_b V u on the base, 0 elsewhere."""
+    x = BLOCK
+    n = len(x)
+    base = x[:, 2] < 1.0
+    k_b = 50.0
+    solid = SPHSolid(
+        x,
+        np.ones(n),
+        np.tile([1.0, 0, 0], (n, 1)),
+        np.tile([0, 1.0, 0], (n, 1)),
+        1.0,
+        SolidConfig(base_stiffness=k_b),
+        base=base,
+    )
+    shift = np.array([0.3, -0.2, 0.5])
+    solid.u[:] = shift
+    force = solid.force()
+    expected = np.where(base[:, None], -k_b * solid.volume[:, None] * shift, 0.0)
+    assert np.abs(force - expected).max() < 1e-10
+
+
+def test_fixed_particles_stay_put() -> None:
+    x = BLOCK
+    solid = box_solid(x, 1.0, SolidConfig(), fixed=x[:, 0] < 1.0)
+    solid.external[:, 2] = -1.0
+    for _ in range(50):
+        solid.substep(solid.dt)
+    assert np.abs(solid.u[solid.fixed]).max() == 0.0
+    assert np.abs(solid.u[~solid.fixed]).max() > 0.0
+
+
+# ---- failure -------------------------------------------------------------------------------
+def inverting_field(x: np.ndarray) -> tuple[np.ndarray, int]:
+    """A displacement that inverts the particles about the block's centre, the centre one the
+    most (det F ≈ −1 there); returns it and the centre particle's index."""
+    centre = int(np.argmin(np.linalg.norm(x - x.mean(axis=0), axis=1)))
+    r = x - x[centre]
+    return -2.0 * r * np.exp(-(r**2).sum(axis=1) / 9.0)[:, None], centre
+
+
+def test_inverted_particle_raises_naming_it() -> None:
+    solid = box_solid(BLOCK, 1.0, SolidConfig())
+    u, centre = inverting_field(BLOCK)
+    det = np.linalg.det(solid.deformation_gradient(u))
+    assert int(np.argmin(det)) == centre and det[centre] < 0
+    solid.u = u
+    with pytest.raises(MechanicsFailure, match=rf"particle {centre} inverted"):
+        solid.substep(solid.dt)
+
+
+# ---- Warp vs NumPy -------------------------------------------------------------------------
+def random_pair(device: str):
+    """The same small random body on both paths (random fibres, base, held particles, loads)."""
+    from mech2ep.sim.solid_warp import WarpSolid
+
+    rng = np.random.default_rng(7)
+    x = lattice_box((6, 5, 4), 1.0)
+    n = len(x)
+    fiber, sheet = random_frames(n, rng)
+    volume = rng.uniform(0.9, 1.1, n)
+    config = SolidConfig(material="wang")
+    kwargs = dict(base=x[:, 2] < 1.0, fixed=x[:, 0] < 1.0, contractile=rng.random(n) > 0.2)
+    ref = SPHSolid(x, volume, fiber, sheet, 1.0, config, **kwargs)
+    dev = WarpSolid(x, volume, fiber, sheet, 1.0, config, device=device, **kwargs)
+    u = 0.03 * rng.standard_normal((n, 3))
+    v = 0.01 * rng.standard_normal((n, 3))
+    tension = rng.uniform(0, 10, n)
+    body = rng.standard_normal((n, 3))
+    ref.u, ref.v, ref.tension, ref.external = u.copy(), v.copy(), tension.copy(), body.copy()
+    dev.set_state(u, v)
+    dev.set_tension(tension)
+    dev.set_external(body)
+    return ref, dev
+
+
+@pytest.mark.parametrize("device", warp_devices())
+def test_warp_substep_matches_numpy(device: str) -> None:
+    ref, dev = random_pair(device)
+    assert dev.dt == ref.dt
+    v0, u0 = ref.v.copy(), ref.u.copy()
+    ref.substep(ref.dt)
+    dev.substep(ref.dt)
+    dv_ref, dv_dev = ref.v - v0, dev.velocity() - v0
+    assert np.abs(dv_ref).max() > 0
+    assert np.abs(dv_dev - dv_ref).max() < 1e-4 * np.abs(dv_ref).max()
+    du_ref, du_dev = ref.u - u0, dev.displacement() - u0
+    assert np.abs(du_dev - du_ref).max() < 1e-4 * np.abs(du_ref).max()
+
+
+@pytest.mark.parametrize("device", warp_devices())
+def test_warp_inverted_particle_raises_naming_it(device: str) -> None:
+    from mech2ep.sim.solid_warp import WarpSolid
+
+    x = BLOCK
+    n = len(x)
+    solid = WarpSolid(
+        x,
+        np.ones(n),
+        np.tile([1.0, 0, 0], (n, 1)),
+        np.tile([0, 1.0, 0], (n, 1)),
+        1.0,
+        SolidConfig(),
+        device=device,
+    )
+    u, centre = inverting_field(x)
+    solid.set_state(u, np.zeros_like(u))
+    with pytest.raises(MechanicsFailure, match=rf"particle {centre} inverted"):
+        solid.advance(solid.dt)

@@ -1,0 +1,126 @@
+"""``mech2ep verify mechanics``: the documented JSON, its references, and the CLI."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from mech2ep.cli.main import app
+from mech2ep.sim.material import MATERIALS, bulk_modulus, pk1_stress
+from mech2ep.sim.verification_mech import (
+    beam_material,
+    free_stretches,
+    one_d_stretch,
+    timoshenko_deflection,
+    verify_mechanics,
+)
+
+KEYS = {
+    "patch_test": {"F_rel_error", "net_force_rel"},
+    "uniaxial_fiber": {"material", "k_a", "stretch", "P11_kPa", "P11_analytic_kPa"},
+    "shear": {"material", "gamma", "P12_kPa", "analytic_kPa"},
+    "cantilever": {"dp_mm", "deflection_mm", "analytic_mm", "rel_error"},
+    "active_bar": {"tension_kPa", "stretch", "stretch_analytic", "rel_error"},
+    "heart": {
+        "particles",
+        "peak_displacement_mm",
+        "peak_fiber_strain",
+        "wall_thickening",
+        "activation_contraction_delay_ms",
+    },
+}
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory) -> tuple[int, str, dict]:
+    """One quick run through the CLI (about 30 s): exit code, output, JSON document."""
+    out = tmp_path_factory.mktemp("verify") / "mech.json"
+    result = CliRunner().invoke(app, ["verify", "mechanics", "--quick", "--json", str(out)])
+    return result.exit_code, result.output, json.loads(out.read_text())
+
+
+def check_document(doc: dict, quick: bool) -> None:
+    for case, keys in KEYS.items():
+        entries = doc[case] if isinstance(doc[case], list) else [doc[case]]
+        assert entries, case
+        for entry in entries:
+            assert keys <= set(entry), (case, keys - set(entry))
+    assert doc["passed"] is True, doc["checks"]
+    assert all(doc["checks"].values())
+    assert doc["settings"]["quick"] is quick
+    assert len(doc["uniaxial_fiber"]) == len(MATERIALS) * 2 * 3
+    assert len(doc["shear"]) == len(MATERIALS) * 3
+    # the cantilever converges: error falls with dp, extrapolation close to Timoshenko
+    beam = sorted(doc["cantilever"], key=lambda r: -r["dp_mm"])
+    assert len(beam) == (2 if quick else 3)
+    errors = [abs(r["rel_error"]) for r in beam]
+    assert errors == sorted(errors, reverse=True)
+    assert abs(doc["cantilever_extrapolated"]["rel_error"]) < 0.05
+    heart = doc["heart"]
+    assert 5.0 < heart["activation_contraction_delay_ms"] < 150.0
+    assert heart["wall_thickening"] > 0.0
+
+
+def test_cli_quick_writes_the_documented_json(quick) -> None:
+    code, output, doc = quick
+    assert code == 0, output
+    assert "Mechanics verification" in output and "all checks passed" in output
+    check_document(doc, quick=True)
+    assert doc["patch_test"]["F_rel_error"] < 1e-12
+    assert doc["patch_test"]["net_force_rel"] < 1e-10
+
+
+@pytest.mark.slow
+def test_full_verify_mechanics() -> None:
+    """The full suite (cantilever at dp 1 mm too, heart at dp 2 mm for 600 ms): minutes."""
+    doc = verify_mechanics(quick=False)
+    check_document(doc, quick=False)
+    assert doc["cantilever_extrapolated"]["observed_order"] > 1.0
+
+
+# ---- the references themselves -------------------------------------------------------------
+@pytest.mark.parametrize("name", MATERIALS)
+@pytest.mark.parametrize("tension", [0.5, 1.0, 3.0])
+def test_free_stretches_are_stress_free_under_the_material_law(name: str, tension: float) -> None:
+    """The active bar's reference, checked with the library's own P: P(diag λ) = 0."""
+    m = MATERIALS[name]
+    bulk = bulk_modulus(10.0)
+    lam = free_stretches(m, bulk, tension)
+    assert lam[0] < 1.0 < lam[1] and lam[2] > 1.0  # shorter fibres, wider sheets and normals
+    f = np.diag(lam)[None]
+    e1, e2 = np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]])
+    p = pk1_stress(f, e1, e2, m, bulk, tension)
+    assert np.abs(p).max() < 1e-9 * tension
+    # the 1-D incompressible balance ignores the sheets and gives a shorter fibre
+    assert one_d_stretch(m, tension) < lam[0]
+
+
+def test_timoshenko_reduces_to_euler_bernoulli() -> None:
+    """δ_EB(L) = qL⁴/(8EI); the shear term adds q L²/(2κGA) and vanishes for a slender beam."""
+    _, _, young, nu = beam_material()
+    q, length, height = 0.01, 40.0, 8.0
+    bending, total = timoshenko_deflection(length, q, length, height, young, nu)
+    assert bending == pytest.approx(q * length**4 / (8 * young * height**4 / 12), rel=1e-12)
+    kappa = 10 * (1 + nu) / (12 + 11 * nu)
+    shear = q * length**2 / (2 * kappa * young / (2 * (1 + nu)) * height**2)
+    assert total - bending == pytest.approx(shear, rel=1e-12)
+    slender = timoshenko_deflection(400.0, q, 400.0, height, young, nu)
+    assert slender[1] / slender[0] - 1 < 1e-3
+    assert timoshenko_deflection(0.0, q, length, height, young, nu) == (0.0, 0.0)
+
+
+def test_beam_material_has_the_stated_elastic_constants() -> None:
+    """μ = a, λ = K + 2ab: ν = 0.3 and E = 2μ(1 + ν)."""
+    law, bulk, young, nu = beam_material()
+    lame = bulk + 2 * law.a * law.b
+    assert nu == pytest.approx(lame / (2 * (lame + law.a)), rel=1e-12)
+    assert young == pytest.approx(2 * law.a * (1 + nu), rel=1e-12)
+    # and the linearised law really has that λ: a small uniaxial strain, σ₂₂ = λ ε
+    eps = 1e-7
+    f = np.diag([1 + eps, 1.0, 1.0])[None]
+    p = pk1_stress(f, np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]]), law, bulk)
+    assert p[0, 1, 1] / eps == pytest.approx(lame, rel=1e-5)
+    assert p[0, 0, 0] / eps == pytest.approx(lame + 2 * law.a, rel=1e-5)
