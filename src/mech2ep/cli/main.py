@@ -7,6 +7,7 @@ import sys
 import typer
 
 from mech2ep import __version__
+from mech2ep.cli.dataset import dataset_app
 from mech2ep.cli.export import export
 from mech2ep.cli.geometry import geometry
 from mech2ep.cli.simulate import simulate
@@ -25,6 +26,7 @@ app.command(no_args_is_help=False)(geometry)
 app.command(no_args_is_help=False)(simulate)
 app.add_typer(verify_app, name="verify")
 app.command(no_args_is_help=True)(export)
+app.add_typer(dataset_app, name="dataset")
 
 
 def _version(value: bool) -> None:

@@ -1,0 +1,591 @@
+"""Build a dataset of simulations in parallel on Dask: resumable, never half-done.
+
+Layout of a dataset directory ``DIR``::
+
+    DIR/spec.yaml               the DatasetSpec (written on the first run)
+    DIR/dataset.json            spec hash, dataset seed, --dp/--duration overrides, n, version
+    DIR/sims/<index:05d>.zarr   one simulation store per index (complete or absent)
+    DIR/manifest/<index:05d>.json  one row per simulation: parameters, status, wall time,
+                                restarts, error
+
+A simulation store is written under a temporary name and renamed when complete
+(:class:`~mech2ep.data.store.StoreWriter`), so after any interrupt only complete stores have
+final names. Manifest rows are written by the client, one file per simulation, each replaced
+atomically, so no two writers ever share a file. A rerun skips every index whose store is
+complete, retries the others, and refuses a spec, seed or override that differs from the
+recorded one.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import shutil
+import signal
+import threading
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from mech2ep._atomic import atomic_path
+from mech2ep.data.spec import DatasetSpec, draw, load_spec, spec_hash, spec_to_yaml
+from mech2ep.errors import Mech2epError
+from mech2ep.sim.config import SimulationConfig
+
+#: ``progress(done, failed, total)``: called once before the first task and after each one.
+BuildProgress = Callable[[int, int, int], None]
+
+FORMAT = 1
+
+
+@dataclass(frozen=True)
+class BuildSummary:
+    """What a build did: counts of this run and the manifest rows of the whole dataset."""
+
+    out: Path
+    n: int
+    skipped: int  #: already complete before this run
+    ran: int  #: submitted in this run
+    completed: int  #: of those, complete
+    failed: int  #: of those, failed
+    wall_s: float
+    rows: list[dict[str, Any]] = field(default_factory=list)
+
+
+def store_path(out: Path, index: int) -> Path:
+    """The final store of simulation ``index``."""
+    return out / "sims" / f"{index:05d}.zarr"
+
+
+def manifest_path(out: Path, index: int) -> Path:
+    """The manifest row of simulation ``index``."""
+    return out / "manifest" / f"{index:05d}.json"
+
+
+def flatten(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """A nested mapping as dotted keys (``{"mechanics.k_t": 100, ...}``)."""
+    flat: dict[str, Any] = {}
+    for key, value in data.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            flat.update(flatten(value, f"{name}."))
+        else:
+            flat[name] = value
+    return flat
+
+
+def simulation_config(
+    spec: DatasetSpec,
+    seed: int,
+    index: int,
+    *,
+    dp: float | None = None,
+    duration: float | None = None,
+    device: str = "auto",
+) -> SimulationConfig:
+    """The drawn configuration of ``index`` with the build's overrides applied."""
+    data = draw(spec, seed, index).model_dump(mode="json")
+    if dp is not None:
+        data["geometry"]["dp"] = dp
+    if duration is not None:
+        data["duration"] = duration
+    data["device"] = device
+    return SimulationConfig.model_validate(data)
+
+
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    message = text[0] if text else ""
+    if isinstance(exc, Mech2epError):
+        return message or type(exc).__name__
+    return f"{type(exc).__name__}: {message}" if message else type(exc).__name__
+
+
+def _row(index: int, config: dict[str, Any], status: str, **extra: Any) -> dict[str, Any]:
+    from mech2ep import __version__
+
+    row: dict[str, Any] = {
+        "index": index,
+        "status": status,
+        "store": f"sims/{index:05d}.zarr",
+        "wall_s": None,
+        "restarts": None,
+        "frames": None,
+        "particles": None,
+        "error": None,
+        "version": __version__,
+        "parameters": flatten(config),
+    }
+    row.update(extra)
+    return row
+
+
+def _row_from_store(index: int, path: Path) -> dict[str, Any] | None:
+    """The manifest row of a complete store, or None if the store is not complete."""
+    from mech2ep.data.store import open_store
+
+    try:
+        store = open_store(path)
+    except Mech2epError:
+        return None
+    attrs = store.attrs
+    return _row(
+        index,
+        attrs.get("config", {}),
+        "complete",
+        wall_s=attrs.get("wall_s"),
+        restarts=attrs.get("restarts"),
+        frames=int(store.group["frames/time"].shape[0]),
+        particles=attrs.get("particles"),
+        version=attrs.get("version"),
+    )
+
+
+def run_simulation(index: int, config: dict[str, Any], store: str) -> dict[str, Any]:
+    """One task on a worker: build the heart, simulate into ``store``, return the row.
+
+    An exception becomes a failed row (its one-line message in ``error``); a store that
+    another build completed meanwhile is reported complete and left alone.
+    """
+    from mech2ep.data.simulation import build_heart, simulate_to_store
+
+    path = Path(store)
+    started = time.perf_counter()
+    done = _row_from_store(index, path)
+    if done is not None:
+        return done
+    try:
+        settings = SimulationConfig.model_validate(config)
+        heart = build_heart(settings)
+        simulate_to_store(heart, settings, path, overwrite=path.exists())
+    except Exception as exc:
+        done = _row_from_store(index, path)
+        if done is not None:
+            return done
+        wall = round(time.perf_counter() - started, 3)
+        return _row(index, config, "failed", wall_s=wall, error=_one_line(exc))
+    row = _row_from_store(index, path)
+    if row is None:  # pragma: no cover - simulate_to_store renames only complete stores
+        return _row(index, config, "failed", error=f"{path}: not complete after the run")
+    row["wall_s"] = round(time.perf_counter() - started, 3)  # heart build included
+    return row
+
+
+def _write_json(path: Path, data: dict[str, Any]) -> None:
+    with atomic_path(path) as temp:
+        temp.write_text(json.dumps(data, indent=1, sort_keys=False) + "\n")
+
+
+def read_manifest(out: str | Path) -> list[dict[str, Any]]:
+    """Every manifest row of a dataset, by index."""
+    folder = Path(out) / "manifest"
+    rows = []
+    for path in sorted(folder.glob("[0-9]*.json")):
+        try:
+            rows.append(json.loads(path.read_text()))
+        except (OSError, json.JSONDecodeError) as exc:
+            raise Mech2epError(f"{path}: not a manifest row ({exc})") from None
+    return rows
+
+
+def read_record(out: str | Path) -> dict[str, Any] | None:
+    """``DIR/dataset.json``, or None for a new dataset."""
+    path = Path(out) / "dataset.json"
+    if not path.exists():
+        return None
+    try:
+        data: dict[str, Any] = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise Mech2epError(f"{path}: not a dataset record ({exc})") from None
+    return data
+
+
+def _resolve(
+    out: Path,
+    spec: DatasetSpec | None,
+    n: int | None,
+    seed: int | None,
+    dp: float | None,
+    duration: float | None,
+) -> tuple[DatasetSpec, int, int, dict[str, float | None]]:
+    """(spec, n, seed, overrides), checked against and written to the dataset's record."""
+    from mech2ep import __version__
+
+    record = read_record(out)
+    record_path = out / "dataset.json"
+    if record is None:
+        spec = spec if spec is not None else DatasetSpec()
+        seed = 0 if seed is None else seed
+        overrides = {"dp": dp, "duration": duration}
+    else:
+        recorded = load_spec(out / "spec.yaml")
+        if spec_hash(recorded) != record.get("spec_hash"):
+            raise Mech2epError(f"{out / 'spec.yaml'}: changed since {record_path} was written")
+        if spec is not None and spec_hash(spec) != record["spec_hash"]:
+            raise Mech2epError(
+                f"{record_path}: this dataset was built from a different spec "
+                f"(see {out / 'spec.yaml'}); build into a new --out or pass that spec"
+            )
+        spec = spec if spec is not None else recorded
+        if seed is not None and seed != record.get("seed"):
+            raise Mech2epError(
+                f"{record_path}: this dataset was built with --seed {record.get('seed')}, "
+                f"not {seed}; build into a new --out"
+            )
+        seed = int(record["seed"])
+        overrides = dict(record.get("overrides", {}))
+        for name, value in (("dp", dp), ("duration", duration)):
+            if value is not None and value != overrides.get(name):
+                raise Mech2epError(
+                    f"{record_path}: this dataset was built with --{name} "
+                    f"{overrides.get(name)}, not {value:g}; build into a new --out"
+                )
+    n = spec.n if n is None else n
+    if n < 1:
+        raise Mech2epError(f"--n {n}: must be at least 1")
+    if record is None or n > int(record.get("n", 0)):
+        spec = spec.model_copy(update={"n": n})
+        with atomic_path(out / "spec.yaml") as temp:
+            temp.write_text(spec_to_yaml(spec))
+        _write_json(
+            record_path,
+            {
+                "format": FORMAT,
+                "spec_hash": spec_hash(spec),
+                "seed": seed,
+                "n": n,
+                "overrides": overrides,
+                "version": __version__ if record is None else record.get("version"),
+                "created": record.get("created")
+                if record
+                else time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            },
+        )
+    return spec, n, seed, overrides
+
+
+def _remove_leftovers(out: Path) -> None:
+    """Temporary stores and rows of an interrupted build (their names start with a dot)."""
+    for folder in (out / "sims", out / "manifest"):
+        if folder.is_dir():
+            for entry in folder.iterdir():
+                if entry.name.startswith("."):
+                    if entry.is_dir():
+                        shutil.rmtree(entry, ignore_errors=True)
+                    else:
+                        entry.unlink(missing_ok=True)
+
+
+@contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """SIGTERM raises KeyboardInterrupt in the main thread, so the build cleans up alike."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def build_dataset(
+    spec: DatasetSpec | None,
+    out: str | Path,
+    *,
+    n: int | None = None,
+    seed: int | None = None,
+    scheduler: str | None = None,
+    workers: int = 2,
+    dp: float | None = None,
+    duration: float | None = None,
+    device: str = "auto",
+    progress: BuildProgress | None = None,
+) -> BuildSummary:
+    """Simulate every index of a dataset not yet complete, one Dask task per simulation.
+
+    Parameters
+    ----------
+    spec : the parameter space; None: the recorded one (a rerun) or Table 3 (a new dataset)
+    out : dataset directory (a local path)
+    n : number of simulations (default ``spec.n``); raising it later extends the dataset
+    seed : dataset seed (default: the recorded one, or 0)
+    scheduler : address of a running Dask scheduler (``tcp://host:8786``); None starts a
+        ``LocalCluster`` of ``workers`` single-threaded processes
+    dp, duration : override the spec's particle spacing (mm) and durations (ms)
+    device : simulation device of every task (see ``mech2ep simulate --device``)
+    progress : ``progress(done, failed, total)`` after each finished task
+
+    Raises
+    ------
+    Mech2epError
+        if ``out`` is a URL, or the spec, seed or overrides differ from the recorded ones.
+    """
+    started = time.perf_counter()
+    if "://" in str(out):
+        raise Mech2epError(f"--out {out}: only local paths are supported for a dataset build")
+    if workers < 1:
+        raise Mech2epError(f"--workers {workers}: must be at least 1")
+    if scheduler is None and device not in ("auto", "numpy"):
+        from mech2ep.sim._warp import resolve_device
+
+        resolve_device(device)  # local workers: an unavailable device fails before any work
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise Mech2epError(f"--out {out}: exists and is not a directory")
+    out.mkdir(parents=True, exist_ok=True)
+    spec, n, seed, overrides = _resolve(out, spec, n, seed, dp, duration)
+    _remove_leftovers(out)
+    (out / "sims").mkdir(exist_ok=True)
+    (out / "manifest").mkdir(exist_ok=True)
+
+    todo: list[int] = []
+    skipped = 0
+    for index in range(n):
+        row = _row_from_store(index, store_path(out, index))
+        if row is None:
+            todo.append(index)
+            continue
+        skipped += 1
+        mpath = manifest_path(out, index)
+        try:
+            recorded = json.loads(mpath.read_text())
+        except (OSError, json.JSONDecodeError):
+            recorded = None
+        if recorded is None or recorded.get("status") != "complete":
+            _write_json(mpath, row)  # the client died between the rename and the row
+
+    done = failed = 0
+    if progress is not None:
+        progress(0, 0, len(todo))
+    if todo:
+        configs: dict[int, dict[str, Any]] = {
+            i: simulation_config(
+                spec,
+                seed,
+                i,
+                dp=overrides.get("dp"),
+                duration=overrides.get("duration"),
+                device=device,
+            ).model_dump(mode="json")
+            for i in todo
+        }
+        with _sigterm_as_interrupt():
+            try:
+                with _client(scheduler, workers) as client:
+                    done, failed = _run_tasks(client, out, configs, progress)
+            except BaseException:
+                if scheduler is None:  # our workers are gone: their temporary stores are garbage
+                    _remove_leftovers(out)
+                raise
+    rows = [r for r in read_manifest(out) if r.get("index", n) < n]
+    return BuildSummary(
+        out=out,
+        n=n,
+        skipped=skipped,
+        ran=len(todo),
+        completed=done,
+        failed=failed,
+        wall_s=round(time.perf_counter() - started, 3),
+        rows=rows,
+    )
+
+
+def _run_tasks(
+    client: Any, out: Path, configs: dict[int, dict[str, Any]], progress: BuildProgress | None
+) -> tuple[int, int]:
+    """Submit one task per index, write each row as it arrives; (complete, failed)."""
+    from distributed import as_completed
+
+    done = failed = 0
+    token = f"{os.getpid()}-{time.time_ns()}"
+    futures = {
+        client.submit(
+            run_simulation,
+            i,
+            config,
+            str(store_path(out, i)),
+            key=f"mech2ep-sim-{i:05d}-{token}",
+            pure=False,
+        ): i
+        for i, config in configs.items()
+    }
+    try:
+        for future in as_completed(list(futures)):
+            index = futures[future]
+            try:
+                row = future.result()
+            except Exception as exc:  # a worker crash (KilledWorker) or a task error
+                row = _row(index, configs[index], "failed", error=_one_line(exc))
+            _write_json(manifest_path(out, index), row)
+            if row["status"] == "complete":
+                done += 1
+            else:
+                failed += 1
+            if progress is not None:
+                progress(done, failed, len(configs))
+    except BaseException:
+        client.cancel(list(futures), force=True)
+        raise
+    return done, failed
+
+
+@contextmanager
+def _client(scheduler: str | None, workers: int) -> Iterator[Any]:
+    """A Dask client: to ``scheduler``, or to a new LocalCluster closed on exit."""
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        try:
+            client = Client(scheduler, timeout=30)
+        except OSError as exc:
+            raise Mech2epError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    cluster = LocalCluster(
+        n_workers=workers,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
+        silence_logs=logging.ERROR,
+    )
+    try:
+        with Client(cluster) as client:
+            yield client
+    finally:
+        cluster.close()
+
+
+#: Parameters drawn per simulation (the histograms of ``mech2ep dataset info --png``).
+DRAWN = (
+    "geometry.template",
+    "geometry.n_deform",
+    "geometry.sigma_deform",
+    "geometry.theta_epi",
+    "geometry.theta_endo",
+    "electrophysiology.d_iso",
+    "electrophysiology.d_ratio",
+    "electrophysiology.xi_h",
+    "electrophysiology.p_scar",
+    "mechanics.k_a",
+    "mechanics.k_t",
+    "mechanics.young",
+    "dt_save",
+)
+
+#: Frames per sample window (DESIGN.md: 6 consecutive frames give 5 displacement fields).
+WINDOW = 6
+
+
+def _disk_bytes(folder: Path) -> int:
+    total = 0
+    for root, _dirs, files in os.walk(folder):
+        for name in files:
+            try:
+                total += os.lstat(os.path.join(root, name)).st_size
+            except OSError:
+                pass
+    return total
+
+
+def dataset_info(out: str | Path) -> dict[str, Any]:
+    """Counts by (model, protocol, scar), frames, windows, disk size and failures.
+
+    ``samples`` counts windows of 6 consecutive frames with stride 1 in complete stores.
+    """
+    out = Path(out)
+    record = read_record(out)
+    if record is None:
+        raise Mech2epError(f"{out}: not a dataset (no dataset.json)")
+    n = int(record["n"])
+    rows = {int(r["index"]): r for r in read_manifest(out)}
+    counts: dict[tuple[str, str, bool], dict[str, int]] = {}
+    frames = samples = 0
+    failures = []
+    missing = []
+    for index in range(n):
+        row = rows.get(index)
+        if row is None:
+            missing.append(index)
+            continue
+        p = row.get("parameters", {})
+        key = (
+            str(p.get("electrophysiology.model")),
+            str(p.get("electrophysiology.protocol")),
+            float(p.get("electrophysiology.p_scar") or 0.0) > 0,
+        )
+        cell = counts.setdefault(key, {"complete": 0, "failed": 0})
+        complete = row.get("status") == "complete" and store_path(out, index).is_dir()
+        if complete:
+            cell["complete"] += 1
+            frames += int(row.get("frames") or 0)
+            samples += max(0, int(row.get("frames") or 0) - WINDOW + 1)
+        else:
+            cell["failed"] += 1
+            failures.append({"index": index, "error": row.get("error") or row.get("status")})
+    leftovers = sum(1 for e in (out / "sims").glob(".*")) if (out / "sims").is_dir() else 0
+    return {
+        "out": str(out),
+        "n": n,
+        "seed": record.get("seed"),
+        "spec_hash": record.get("spec_hash"),
+        "overrides": record.get("overrides", {}),
+        "counts": [
+            {"model": k[0], "protocol": k[1], "scar": k[2], **v} for k, v in sorted(counts.items())
+        ],
+        "complete": sum(v["complete"] for v in counts.values()),
+        "failed": len(failures),
+        "missing": missing,
+        "frames": frames,
+        "samples": samples,
+        "disk_bytes": _disk_bytes(out),
+        "failures": failures,
+        "leftovers": leftovers,
+    }
+
+
+def plot_parameter_histograms(out: str | Path, png: str | Path) -> Path:
+    """A PNG of the histograms of the drawn parameters over the dataset's manifest rows."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = read_manifest(out)
+    if not rows:
+        raise Mech2epError(f"{out}: the manifest has no rows to plot")
+    names = [*DRAWN, "electrophysiology.model", "mechanics.material"]
+    cols = 5
+    fig, axes = plt.subplots(
+        (len(names) + cols - 1) // cols, cols, figsize=(3.2 * cols, 2.4 * 3), squeeze=False
+    )
+    for ax, name in zip(axes.flat, names, strict=False):
+        values = [r["parameters"].get(name) for r in rows if r.get("parameters")]
+        values = [v for v in values if v is not None]
+        if values and isinstance(values[0], str):
+            labels = sorted(set(values))
+            ax.bar(labels, [values.count(v) for v in labels])
+        else:
+            ax.hist([float(v) for v in values], bins=min(20, max(5, len(values) // 5)))
+        ax.set_title(name.split(".")[-1], fontsize=9)
+        ax.tick_params(labelsize=7)
+    for ax in list(axes.flat)[len(names) :]:
+        ax.set_visible(False)
+    fig.suptitle(f"{out}: {len(rows)} simulations")
+    fig.tight_layout()
+    png = Path(png)
+    with atomic_path(png) as temp:
+        fig.savefig(temp, dpi=90, format="png")
+    plt.close(fig)
+    return png

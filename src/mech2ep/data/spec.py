@@ -1,0 +1,282 @@
+"""The parameter space of a dataset (paper Table 3) and the draw of each simulation.
+
+A :class:`DatasetSpec` is loaded from YAML (``mech2ep dataset build --spec SPEC.yaml``);
+unknown keys are errors; the default reproduces Table 3 of the paper with our 10 templates
+(the paper used 13). Numerical ranges are ``[low, high]`` pairs drawn uniformly; a pair with
+``low == high`` fixes the value. Units: mm, ms, kPa, mm²/ms, degrees.
+
+The design is balanced: index ``i`` gets the ``i mod 8``-th (model, protocol) combination,
+so 1,000 simulations give 125 per ionic model and protocol as in the paper. Everything else
+is drawn by :func:`draw` from ``numpy.random.default_rng([dataset_seed, index])``, so one
+simulation's configuration depends on (spec, dataset seed, index) alone — not on ``n``, the
+order of execution or the other simulations.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from mech2ep.errors import Mech2epError
+from mech2ep.sim.config import DEFAULT_DURATION, SimulationConfig, read_yaml
+
+Model = Literal["AP", "FK", "MS", "BOCF"]
+Protocol = Literal["S1", "S1S2"]
+Material = Literal["holzapfel", "goktepe", "wang", "eriksson"]
+Pair = tuple[float, float]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+def _ordered(value: tuple[float, float]) -> tuple[float, float]:
+    if value[0] > value[1]:
+        raise ValueError(f"a range is [low, high] with low <= high, got {list(value)}")
+    return value
+
+
+class GeometrySpace(_Strict):
+    """Table 3, geometry generation."""
+
+    templates: tuple[int, ...] = Field(
+        default=tuple(range(1, 11)), min_length=1, description="template numbers to draw from"
+    )
+    n_deform: tuple[int, int] = Field(default=(8, 20), description="FFD lattice size (inclusive)")
+    sigma_deform: Pair = Field(default=(0.05, 0.3), description="FFD displacement scale")
+    theta_epi: Pair = Field(default=(-90.0, -60.0), description="epicardial helix angle, deg")
+    theta_span: Pair = Field(default=(80.0, 120.0), description="θ_endo − θ_epi, deg")
+
+    @field_validator("templates")
+    @classmethod
+    def _known(cls, value: tuple[int, ...]) -> tuple[int, ...]:
+        from mech2ep.geometry.templates import TEMPLATES
+
+        bad = [t for t in value if not 1 <= t <= len(TEMPLATES)]
+        if bad:
+            raise ValueError(f"templates {bad}: there are templates 1 to {len(TEMPLATES)}")
+        return value
+
+    @field_validator("n_deform", "sigma_deform", "theta_epi", "theta_span")
+    @classmethod
+    def _range(cls, value: Any) -> Any:
+        return _ordered(value)
+
+
+class EPSpace(_Strict):
+    """Table 3, electrophysiology. ``d_iso`` is a range per protocol."""
+
+    models: tuple[Model, ...] = Field(default=("AP", "FK", "MS", "BOCF"), min_length=1)
+    protocols: tuple[Protocol, ...] = Field(default=("S1", "S1S2"), min_length=1)
+    d_iso: dict[Protocol, Pair] = Field(
+        default={"S1": (0.2, 0.4), "S1S2": (0.1, 0.1)}, description="mm²/ms per protocol"
+    )
+    d_ratio: Pair = Field(default=(2.0, 4.0), description="fibre/cross-fibre diffusivity ratio")
+    xi_h: Pair = Field(default=(0.0, 0.3), description="heterogeneity strength")
+    p_scar: Pair = Field(default=(0.0, 0.2), description="scar fraction (used when scar: true)")
+
+    @field_validator("models", "protocols", mode="before")
+    @classmethod
+    def _upper(cls, value: Any) -> Any:
+        if isinstance(value, list | tuple):
+            return [v.upper().replace("-", "") if isinstance(v, str) else v for v in value]
+        return value
+
+    @field_validator("d_ratio", "xi_h", "p_scar")
+    @classmethod
+    def _range(cls, value: Any) -> Any:
+        return _ordered(value)
+
+    @field_validator("d_iso", mode="before")
+    @classmethod
+    def _per_protocol(cls, value: Any) -> Any:
+        if isinstance(value, dict):
+            out = {}
+            for key, pair in value.items():
+                k = key.upper().replace("-", "") if isinstance(key, str) else key
+                out[k] = (pair, pair) if isinstance(pair, int | float) else pair
+            return out
+        return value
+
+    @model_validator(mode="after")
+    def _every_protocol(self) -> EPSpace:
+        for pair in self.d_iso.values():
+            _ordered(pair)
+        missing = [p for p in self.protocols if p not in self.d_iso]
+        if missing:
+            raise ValueError(f"d_iso has no range for protocol {', '.join(missing)}")
+        return self
+
+
+class MechanicsSpace(_Strict):
+    """Table 3, mechanics (the passive parameter sets of Table 2)."""
+
+    enabled: bool = True
+    materials: tuple[Material, ...] = Field(
+        default=("holzapfel", "goktepe", "wang", "eriksson"), min_length=1
+    )
+    k_a: Pair = Field(default=(0.8, 1.2), description="passive stiffness scale")
+    k_t: Pair = Field(default=(80.0, 120.0), description="active tension parameter k_T, kPa")
+    young: Pair = Field(default=(5.0, 15.0), description="Young's modulus E, kPa")
+
+    @field_validator("materials", mode="before")
+    @classmethod
+    def _lower(cls, value: Any) -> Any:
+        if isinstance(value, list | tuple):
+            return [v.lower() if isinstance(v, str) else v for v in value]
+        return value
+
+    @field_validator("k_a", "k_t", "young")
+    @classmethod
+    def _range(cls, value: Any) -> Any:
+        return _ordered(value)
+
+
+def _default_durations() -> dict[Protocol, float]:
+    return {"S1": DEFAULT_DURATION["S1"], "S1S2": DEFAULT_DURATION["S1S2"]}
+
+
+class DatasetSpec(_Strict):
+    """A dataset: its size, the Table 3 ranges and the fixed settings of every simulation.
+
+    ``fixed`` holds dotted :class:`~mech2ep.sim.config.SimulationConfig` keys applied after
+    the draws (``{"mechanics.mass_scaling": 50}``); a fixed value replaces a drawn one.
+    """
+
+    n: int = Field(default=1000, ge=1, description="simulations in the dataset")
+    scar: bool = Field(default=False, description="draw scars (p_scar); false: no scar")
+    dp: float = Field(default=2.0, gt=0, description="particle spacing, mm")
+    dt_save: Pair = Field(default=(13.0, 32.0), description="ms between saved frames")
+    duration: dict[Protocol, float] = Field(
+        default_factory=_default_durations,
+        description="simulated ms per protocol",
+    )
+    geometry: GeometrySpace = Field(default_factory=GeometrySpace)
+    electrophysiology: EPSpace = Field(default_factory=EPSpace)
+    mechanics: MechanicsSpace = Field(default_factory=MechanicsSpace)
+    fixed: dict[str, Any] = Field(default_factory=dict)
+
+    @field_validator("dt_save")
+    @classmethod
+    def _range(cls, value: Any) -> Any:
+        if value[0] <= 0:
+            raise ValueError("dt_save must be positive")
+        return _ordered(value)
+
+    @field_validator("duration", mode="before")
+    @classmethod
+    def _protocol_keys(cls, value: Any) -> Any:
+        if isinstance(value, dict):
+            return {
+                k.upper().replace("-", "") if isinstance(k, str) else k: v for k, v in value.items()
+            }
+        return value
+
+    @model_validator(mode="after")
+    def _complete(self) -> DatasetSpec:
+        missing = [p for p in self.electrophysiology.protocols if p not in self.duration]
+        if missing:
+            raise ValueError(f"duration has no value for protocol {', '.join(missing)}")
+        draw(self, 0, 0)  # a fixed key that SimulationConfig refuses fails here, at load time
+        return self
+
+    @property
+    def combinations(self) -> list[tuple[str, str]]:
+        """The (model, protocol) pairs of the balanced design, in index order."""
+        return [
+            (m, p) for m in self.electrophysiology.models for p in self.electrophysiology.protocols
+        ]
+
+
+def draw(spec: DatasetSpec, dataset_seed: int, index: int) -> SimulationConfig:
+    """The configuration of simulation ``index``: a function of (spec, seed, index) alone.
+
+    The draws happen in a fixed order whatever the spec says (a fixed or unused parameter
+    still consumes its draw), so changing one range leaves the other parameters unchanged.
+    """
+    if index < 0:
+        raise Mech2epError(f"index {index}: must be >= 0")
+    rng = np.random.default_rng([int(dataset_seed), int(index)])
+    g, ep, m = spec.geometry, spec.electrophysiology, spec.mechanics
+    combos = spec.combinations
+    model, protocol = combos[index % len(combos)]
+
+    def uniform(pair: Pair) -> float:
+        return float(rng.uniform(pair[0], pair[1]))
+
+    seed = int(rng.integers(0, 2**31 - 1))
+    template = g.templates[int(rng.integers(len(g.templates)))]
+    n_deform = int(rng.integers(g.n_deform[0], g.n_deform[1] + 1))
+    sigma_deform = uniform(g.sigma_deform)
+    theta_epi = uniform(g.theta_epi)
+    theta_endo = theta_epi + uniform(g.theta_span)
+    d_iso = uniform(ep.d_iso[protocol])  # type: ignore[index]
+    d_ratio = uniform(ep.d_ratio)
+    xi_h = uniform(ep.xi_h)
+    p_scar = uniform(ep.p_scar)
+    material = m.materials[int(rng.integers(len(m.materials)))]
+    k_a = uniform(m.k_a)
+    k_t = uniform(m.k_t)
+    young = uniform(m.young)
+    dt_save = uniform(spec.dt_save)
+    values: dict[str, Any] = {
+        "seed": seed,
+        "duration": spec.duration[protocol],  # type: ignore[index]
+        "dt_save": dt_save,
+        "geometry.template": template,
+        "geometry.dp": spec.dp,
+        "geometry.n_deform": n_deform,
+        "geometry.sigma_deform": sigma_deform,
+        "geometry.theta_epi": theta_epi,
+        "geometry.theta_endo": theta_endo,
+        "electrophysiology.model": model,
+        "electrophysiology.protocol": protocol,
+        "electrophysiology.d_iso": d_iso,
+        "electrophysiology.d_ratio": d_ratio,
+        "electrophysiology.xi_h": xi_h,
+        "electrophysiology.p_scar": p_scar if spec.scar else 0.0,
+        "mechanics.enabled": m.enabled,
+        "mechanics.material": material,
+        "mechanics.k_a": k_a,
+        "mechanics.k_t": k_t,
+        "mechanics.young": young,
+        **spec.fixed,
+    }
+    try:
+        return SimulationConfig.from_sources(None, values)
+    except Mech2epError as exc:
+        raise Mech2epError(f"dataset spec: {exc}") from None
+
+
+def spec_hash(spec: DatasetSpec) -> str:
+    """sha256 of the spec's canonical JSON, ``n`` left out (a draw does not depend on n)."""
+    data = spec.model_dump(mode="json", exclude={"n"})
+    text = json.dumps(data, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def spec_to_yaml(spec: DatasetSpec) -> str:
+    """The spec as YAML (ranges as ``[low, high]`` lists), loadable by :func:`load_spec`."""
+    import yaml
+
+    return yaml.safe_dump(spec.model_dump(mode="json"), sort_keys=False, default_flow_style=None)
+
+
+def parse_spec(data: dict[str, Any], source: str = "dataset spec") -> DatasetSpec:
+    """A spec from a mapping, with a one-line error naming the first bad key."""
+    try:
+        return DatasetSpec.model_validate(data)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        loc = ".".join(str(p) for p in first["loc"])
+        raise Mech2epError(f"{source}: {loc}: {first['msg']}") from None
+
+
+def load_spec(path: str | Path) -> DatasetSpec:
+    """A spec from a YAML file (every key optional; the defaults are Table 3)."""
+    return parse_spec(read_yaml(Path(path)), str(path))

@@ -1,0 +1,242 @@
+"""Dataset builds on Dask: tiny simulations (dp 6 mm, 20 ms), resumable, failures recorded."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from mech2ep.cli.main import app
+from mech2ep.data.build import (
+    build_dataset,
+    dataset_info,
+    manifest_path,
+    read_manifest,
+    simulation_config,
+    store_path,
+)
+from mech2ep.data.spec import DatasetSpec, parse_spec, spec_to_yaml
+from mech2ep.data.store import open_store
+from mech2ep.errors import Mech2epError
+
+TINY = {"dp": 6.0, "duration": 20.0}
+
+
+def tiny_spec(n: int, **changes: object) -> DatasetSpec:
+    """The Table 3 spec with n simulations (the tests pass --dp 6 --duration 20)."""
+    return parse_spec({"n": n, **changes})
+
+
+def _manifest_state(out: Path) -> dict[str, tuple[str, int]]:
+    return {
+        p.name: (p.read_text(), p.stat().st_mtime_ns) for p in sorted((out / "manifest").iterdir())
+    }
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    """Three tiny simulations on a 2-worker LocalCluster."""
+    out = tmp_path_factory.mktemp("dataset") / "ds"
+    calls = []
+    summary = build_dataset(
+        tiny_spec(3), out, seed=0, workers=2, progress=lambda *a: calls.append(a), **TINY
+    )
+    return out, summary, calls
+
+
+def test_build_writes_every_store_and_row(built):
+    out, summary, calls = built
+    assert (summary.ran, summary.completed, summary.failed, summary.skipped) == (3, 3, 0, 0)
+    assert calls[0] == (0, 0, 3) and calls[-1] == (3, 0, 3)
+    record = json.loads((out / "dataset.json").read_text())
+    assert record["seed"] == 0 and record["n"] == 3 and record["overrides"] == TINY
+    assert (out / "spec.yaml").exists()
+    rows = read_manifest(out)
+    assert [r["index"] for r in rows] == [0, 1, 2]
+    for row in rows:
+        i = row["index"]
+        assert row["status"] == "complete" and row["error"] is None and row["wall_s"] > 0
+        assert row["restarts"] is not None and row["frames"] >= 1
+        store = open_store(store_path(out, i))
+        expected = simulation_config(tiny_spec(3), 0, i, **TINY).model_dump(mode="json")
+        assert store.attrs["config"] == expected
+        assert (
+            row["parameters"]["electrophysiology.model"] == expected["electrophysiology"]["model"]
+        )
+        assert row["parameters"]["geometry.dp"] == 6.0
+    assert sorted(p.name for p in (out / "sims").iterdir()) == [
+        "00000.zarr",
+        "00001.zarr",
+        "00002.zarr",
+    ]
+
+
+def test_rerun_skips_complete_simulations(built):
+    out, _, _ = built
+    before = _manifest_state(out)
+    started = time.perf_counter()
+    summary = build_dataset(None, out, **TINY)  # the recorded spec and seed
+    assert time.perf_counter() - started < 5  # no cluster was started
+    assert (summary.skipped, summary.ran) == (3, 0)
+    assert _manifest_state(out) == before
+
+
+def test_changed_spec_seed_or_override_refused(built):
+    out, _, _ = built
+    with pytest.raises(Mech2epError, match=r"dataset\.json.*different spec"):
+        build_dataset(tiny_spec(3, scar=True), out, **TINY)
+    with pytest.raises(Mech2epError, match="--seed 0, not 1"):
+        build_dataset(None, out, seed=1)
+    with pytest.raises(Mech2epError, match="--dp"):
+        build_dataset(None, out, dp=4.0)
+    with pytest.raises(Mech2epError, match="local paths"):
+        build_dataset(None, "s3://bucket/ds")
+
+
+def test_info_counts_and_png(built, tmp_path):
+    out, _, _ = built
+    info = dataset_info(out)
+    assert info["complete"] == 3 and info["failed"] == 0 and info["missing"] == []
+    assert {(c["model"], c["protocol"]) for c in info["counts"]} == {
+        ("AP", "S1"),
+        ("AP", "S1S2"),
+        ("FK", "S1"),
+    }
+    assert info["disk_bytes"] > 0 and info["frames"] >= 3
+    png = tmp_path / "hist.png"
+    result = CliRunner().invoke(app, ["dataset", "info", str(out), "--png", str(png)])
+    assert result.exit_code == 0, result.output
+    assert "AP" in result.output and png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_worker_exception_is_a_failed_row_then_retried(tmp_path, monkeypatch):
+    """A task that raises on the worker fails its row only; a rerun retries it."""
+    from distributed import LocalCluster
+
+    import mech2ep.data.simulation as simulation
+
+    original = simulation.build_heart
+
+    def flaky(config):
+        if config.electrophysiology.protocol == "S1S2":  # index 1
+            raise RuntimeError("worker exploded\nsecond line")
+        return original(config)
+
+    monkeypatch.setattr(simulation, "build_heart", flaky)
+    out = tmp_path / "ds"
+    # threads in this process, so the patched function is what the worker calls
+    with LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None
+    ) as cluster:
+        summary = build_dataset(tiny_spec(2), out, scheduler=cluster.scheduler_address, **TINY)
+        assert (summary.completed, summary.failed) == (1, 1)
+        failed = json.loads(manifest_path(out, 1).read_text())
+        assert failed["status"] == "failed"
+        assert failed["error"] == "RuntimeError: worker exploded"
+        assert not store_path(out, 1).exists()
+        assert dataset_info(out)["failures"] == [{"index": 1, "error": failed["error"]}]
+        kept = _manifest_state(out)["00000.json"]
+
+        monkeypatch.setattr(simulation, "build_heart", original)
+        again = build_dataset(None, out, scheduler=cluster.scheduler_address)
+    assert (again.skipped, again.ran, again.completed) == (1, 1, 1)
+    assert _manifest_state(out)["00000.json"] == kept
+    assert json.loads(manifest_path(out, 1).read_text())["status"] == "complete"
+
+
+def test_resume_after_sigkill_of_the_client(tmp_path):
+    """SIGKILL the build once a store exists; the rerun completes each index exactly once."""
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(spec_to_yaml(tiny_spec(3)))
+    out = tmp_path / "ds"
+    command = [sys.executable, "-m", "mech2ep", "dataset", "build", "--spec", str(spec)]
+    command += ["--out", str(out), "--dp", "6", "--duration", "20", "--workers", "2"]
+    proc = subprocess.Popen(
+        command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while not list((out / "sims").glob("[0-9]*.zarr")):
+            assert proc.poll() is None, "the build ended before it was killed"
+            assert time.monotonic() < deadline
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        time.sleep(1.0)  # the workers notice their parent is gone and exit
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)  # anything of that build still alive
+        except ProcessLookupError:
+            pass
+    survivors = sorted(p.name for p in (out / "sims").glob("[0-9]*.zarr"))
+    assert 1 <= len(survivors) < 3
+    walls = {}
+    for name in survivors:  # every final name is a complete store
+        walls[name] = open_store(out / "sims" / name).attrs["wall_s"]
+
+    result = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    names = sorted(p.name for p in (out / "sims").iterdir())
+    assert names == [f"{i:05d}.zarr" for i in range(3)]  # no temporary stores left
+    assert sorted(p.name for p in (out / "manifest").iterdir()) == [
+        f"{i:05d}.json" for i in range(3)
+    ]
+    for name, wall in walls.items():  # stores of the killed run were kept, not redone
+        assert open_store(out / "sims" / name).attrs["wall_s"] == wall
+    rows = read_manifest(out)
+    assert [r["index"] for r in rows] == [0, 1, 2]
+    assert all(r["status"] == "complete" for r in rows)
+
+
+@pytest.mark.slow
+def test_sigterm_of_the_client_leaves_only_complete_stores(tmp_path):
+    """SIGTERM: futures cancelled, cluster closed, temporary stores removed, exit 130."""
+    out = tmp_path / "ds"
+    command = [sys.executable, "-m", "mech2ep", "dataset", "build", "--out", str(out)]
+    command += ["--n", "4", "--dp", "6", "--duration", "20", "--workers", "2"]
+    proc = subprocess.Popen(
+        command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while not list((out / "sims").glob("[0-9]*.zarr")):
+            assert proc.poll() is None and time.monotonic() < deadline
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == 130
+    entries = list((out / "sims").iterdir())
+    assert not [e for e in entries if e.name.startswith(".")]
+    for entry in entries:
+        open_store(entry)
+
+
+def test_dataset_samples_renders_a_png(built, tmp_path):
+    from stores import write_store
+
+    out, _, _ = built  # its 20 ms simulations are shorter than one 6-frame window
+    result = CliRunner().invoke(
+        app, ["dataset", "samples", str(out), "--png", str(tmp_path / "a.png")]
+    )
+    assert result.exit_code == 1 and "6 frames" in str(result.exception)
+    directory = tmp_path / "ds"
+    write_store(directory / "sims" / "00000.zarr", frames=8)
+    png = tmp_path / "samples.png"
+    result = CliRunner().invoke(
+        app, ["dataset", "samples", str(directory), "--png", str(png), "--n", "2"]
+    )
+    assert result.exit_code == 0, result.output
+    assert "2 of 3 samples" in result.output and png.read_bytes()[:4] == b"\x89PNG"

@@ -1,0 +1,132 @@
+"""The dataset spec: Table 3 defaults, strict parsing, the balanced design, reproducible draws."""
+
+from __future__ import annotations
+
+from collections import Counter
+
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from mech2ep.cli.main import app
+from mech2ep.data.spec import DatasetSpec, draw, load_spec, parse_spec, spec_hash, spec_to_yaml
+from mech2ep.errors import Mech2epError
+
+
+def test_defaults_are_table_3():
+    s = DatasetSpec()
+    assert s.n == 1000 and s.scar is False and s.dp == 2.0
+    assert s.geometry.templates == tuple(range(1, 11))
+    assert s.geometry.n_deform == (8, 20)
+    assert s.geometry.sigma_deform == (0.05, 0.3)
+    assert s.geometry.theta_epi == (-90, -60)
+    assert s.geometry.theta_span == (80, 120)
+    ep = s.electrophysiology
+    assert ep.models == ("AP", "FK", "MS", "BOCF") and ep.protocols == ("S1", "S1S2")
+    assert ep.d_iso == {"S1": (0.2, 0.4), "S1S2": (0.1, 0.1)}
+    assert ep.d_ratio == (2, 4) and ep.xi_h == (0, 0.3) and ep.p_scar == (0, 0.2)
+    m = s.mechanics
+    assert m.materials == ("holzapfel", "goktepe", "wang", "eriksson")
+    assert m.k_a == (0.8, 1.2) and m.k_t == (80, 120) and m.young == (5, 15)
+    assert s.dt_save == (13, 32)
+    assert s.duration == {"S1": 2600, "S1S2": 3900}
+
+
+def test_yaml_round_trip(tmp_path):
+    s = DatasetSpec(n=16, scar=True)
+    path = tmp_path / "spec.yaml"
+    path.write_text(spec_to_yaml(s))
+    assert load_spec(path) == s
+    assert spec_hash(load_spec(path)) == spec_hash(s)
+
+
+def test_parsing_normalises_names_and_scalars(tmp_path):
+    path = tmp_path / "spec.yaml"
+    path.write_text(
+        "n: 8\nduration: {s1: 20, S1-S2: 30}\n"
+        "electrophysiology: {models: [ap, bocf], d_iso: {S1: [0.2, 0.3], s1s2: 0.1}}\n"
+        "mechanics: {materials: [Wang]}\n"
+    )
+    s = load_spec(path)
+    assert s.electrophysiology.models == ("AP", "BOCF")
+    assert s.electrophysiology.d_iso["S1S2"] == (0.1, 0.1)
+    assert s.duration == {"S1": 20, "S1S2": 30}
+    assert s.mechanics.materials == ("wang",)
+
+
+@pytest.mark.parametrize(
+    "data, words",
+    [
+        ({"nn": 3}, "nn"),
+        ({"geometry": {"sigma": [0, 1]}}, "geometry.sigma"),
+        ({"mechanics": {"k_a": [1.2, 0.8]}}, "low <= high"),
+        ({"geometry": {"templates": [1, 99]}}, "templates"),
+        ({"electrophysiology": {"models": ["XX"]}}, "models"),
+        ({"fixed": {"mechanics.nope": 1}}, "nope"),
+        ({"electrophysiology": {"d_iso": {"S1": [0.2, 0.4]}}}, "S1S2"),
+    ],
+)
+def test_bad_spec_refused_with_its_key(data, words):
+    with pytest.raises(Mech2epError, match=words):
+        parse_spec(data)
+
+
+def test_balanced_design_n16():
+    s = DatasetSpec(n=16)
+    counts = Counter(
+        (c.electrophysiology.model, c.electrophysiology.protocol)
+        for c in (draw(s, 0, i) for i in range(s.n))
+    )
+    assert len(counts) == 8 and set(counts.values()) == {2}
+
+
+def test_draw_reproducible_and_distinct():
+    s = DatasetSpec()
+    assert draw(s, 5, 3) == draw(DatasetSpec(n=7), 5, 3)  # n does not enter a draw
+    configs = [draw(s, 5, i) for i in range(8)]
+    assert len({c.seed for c in configs}) == 8
+    assert len({c.geometry.sigma_deform for c in configs}) == 8
+    assert draw(s, 6, 3).seed != configs[3].seed
+
+
+def test_draws_within_ranges_and_scar_switch():
+    s = DatasetSpec()
+    scarred = DatasetSpec(scar=True)
+    for i in range(40):
+        c = draw(s, 1, i)
+        g, ep, m = c.geometry, c.electrophysiology, c.mechanics
+        assert 1 <= g.template <= 10 and 8 <= g.n_deform <= 20
+        assert 0.05 <= g.sigma_deform <= 0.3 and -90 <= g.theta_epi <= -60
+        assert 80 <= g.theta_endo - g.theta_epi <= 120
+        assert 2 <= ep.d_ratio <= 4 and 0 <= ep.xi_h <= 0.3 and ep.p_scar == 0
+        if ep.protocol == "S1":
+            assert 0.2 <= ep.d_iso <= 0.4 and c.duration == 2600
+        else:
+            assert ep.d_iso == pytest.approx(0.1) and c.duration == 3900
+        assert 0.8 <= m.k_a <= 1.2 and 80 <= m.k_t <= 120 and 5 <= m.young <= 15
+        assert 13 <= c.dt_save <= 32
+        with_scar = draw(scarred, 1, i)
+        assert 0 <= with_scar.electrophysiology.p_scar <= 0.2
+        # the switch changes p_scar only
+        assert with_scar.model_dump(exclude={"electrophysiology"}) == c.model_dump(
+            exclude={"electrophysiology"}
+        )
+    assert any(draw(scarred, 1, i).electrophysiology.p_scar > 0 for i in range(40))
+
+
+def test_fixed_replaces_drawn_values():
+    s = parse_spec({"fixed": {"mechanics.material": "wang", "electrophysiology.max_restarts": 2}})
+    assert {draw(s, 0, i).mechanics.material for i in range(10)} == {"wang"}
+
+
+def test_hash_changes_with_spec_not_n():
+    assert spec_hash(DatasetSpec()) == spec_hash(DatasetSpec(n=5))
+    assert spec_hash(DatasetSpec()) != spec_hash(DatasetSpec(scar=True))
+
+
+def test_cli_spec_prints_default_yaml():
+    result = CliRunner().invoke(app, ["dataset", "spec"])
+    assert result.exit_code == 0, result.output
+    assert parse_spec(yaml.safe_load(result.output)) == DatasetSpec()
+    scar = CliRunner().invoke(app, ["dataset", "spec", "--scar", "--n", "16"])
+    assert parse_spec(yaml.safe_load(scar.output)) == DatasetSpec(scar=True, n=16)
