@@ -114,3 +114,13 @@ def test_bad_parameters_are_refused() -> None:
 def _write(path, data: bytes):
     path.write_bytes(data)
     return path
+
+
+def test_zero_deformation_is_the_template_itself() -> None:
+    """σ_deform = 0 used to fail on template 7 after 51 identical draws (an identity FFD moved
+    vertices by 1.6e-13 mm and MeshFix's exact test then found 2 intersecting triangles)."""
+    from mech2ep.geometry import make_heart
+
+    heart = make_heart(7, seed=3, dp=6.0, n_deform=14, sigma_deform=0.0)
+    assert heart.info["redraws"] == 0 and heart.info["ffd_displacement_mm"]["max"] == 0.0
+    assert heart.n_particles > 100

@@ -231,7 +231,14 @@ def _deform(
     max_redraws: int,
     template: int,
 ) -> tuple[LabelledSurface, int, NDArray[np.float64]]:
-    """Randomly deform, redrawing folding deformations; returns surface, redraws, |u| per vertex."""
+    """Randomly deform, redrawing folding deformations; returns surface, redraws, |u| per vertex.
+
+    σ = 0 is the template itself: no FFD is drawn (an identity FFD moves vertices by ~1e-13 mm,
+    enough to flip MeshFix's exact intersection test on near-degenerate triangle pairs and
+    reject every draw, as it did for template 7).
+    """
+    if sigma == 0.0:
+        return repair(base), 0, np.zeros(len(base.vertices))
     lo, hi = base.vertices.min(axis=0), base.vertices.max(axis=0)
     pad = FFD_MARGIN * (hi - lo)
     lo, hi = lo - pad, hi + pad
