@@ -10,6 +10,7 @@ solid to rest.
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 import numpy as np
@@ -59,8 +60,6 @@ class MechanicsObserver:
         self.wall_s = 0.0
 
     def __call__(self, t: float, v: NDArray[np.float64]) -> None:
-        import time
-
         started = time.perf_counter()
         if t == 0.0:
             self.solid.reset()

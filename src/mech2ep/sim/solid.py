@@ -326,11 +326,19 @@ class SPHSolid:
         """
         if voltage is not None:
             u = np.where(self.contractile, voltage, 0.0)
-            self.tension = self.active.step(self.tension, u, duration)
+            self.set_tension(self.active.step(self.tension, u, duration))
         n = max(1, math.ceil(duration / self.dt - 1e-9))
         for _ in range(n):
             self.substep(duration / n)
+        self._check_after_advance()
         return n
+
+    def set_tension(self, tension: NDArray[np.float64]) -> None:
+        """Set T_a (N,), kPa."""
+        self.tension = np.asarray(tension, dtype=np.float64)
+
+    def _check_after_advance(self) -> None:
+        """Nothing here: this path checks the state at every force evaluation."""
 
     def check(self, f: NDArray[np.float64], t: float | None = None) -> None:
         """Raise :class:`MechanicsFailure` on NaN, det F ≤ 0 or runaway stretch."""

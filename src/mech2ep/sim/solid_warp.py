@@ -9,7 +9,6 @@ displacement comes back only when :attr:`positions` is read.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -145,16 +144,9 @@ class WarpSolid(SPHSolid):
             command.launch()
         self.substeps += 1
 
-    def advance(self, duration: float, voltage: NDArray[np.float64] | None = None) -> int:
-        """As :meth:`SPHSolid.advance`, then check det F and I₁ from the device's bounds."""
-        if voltage is not None:
-            u = np.where(self.contractile, voltage, 0.0)
-            self.set_tension(self.active.step(self.tension, u, duration))
-        n = max(1, math.ceil(duration / self.dt - 1e-9))
-        for _ in range(n):
-            self.substep(duration / n)
+    def _check_after_advance(self) -> None:
+        """One check per advance, from the bounds the stress kernel reduced on the device."""
         self.check_device()
-        return n
 
     def check_device(self, t: float | None = None) -> None:
         """Raise MechanicsFailure if any sub-step since the last check went bad."""
