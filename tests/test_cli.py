@@ -2,20 +2,11 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
-from pathlib import Path
-
 import pytest
 
+from cli_run import mech2ep
 from mech2ep import __version__
 from shapes import open_hemisphere
-
-
-def mech2ep(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "mech2ep", *args], capture_output=True, text=True, cwd=cwd
-    )
 
 
 def test_version_and_help() -> None:

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -11,6 +9,7 @@ import numpy as np
 import pytest
 import pyvista as pv
 
+from cli_run import mech2ep
 from mech2ep.data import export_vtu, open_store
 from mech2ep.errors import Mech2epError
 from stores import DP, DT, FRAMES, displacement, lattice, voltage, write_store
@@ -119,12 +118,6 @@ def test_store_positions(store: Path, tmp_path: Path) -> None:
     ep_only = open_store(write_store(tmp_path / "ep.zarr", with_positions=False))
     with pytest.raises(Mech2epError, match="no deformed positions"):
         ep_only.positions(0)
-
-
-def mech2ep(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "mech2ep", *args], capture_output=True, text=True, cwd=cwd
-    )
 
 
 def test_cli_export_writes_and_reports(store: Path, tmp_path: Path) -> None:

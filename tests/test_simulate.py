@@ -10,18 +10,13 @@ import time
 import numpy as np
 import pytest
 
+from cli_run import mech2ep
 from mech2ep.data.store import open_store
 from mech2ep.errors import Mech2epError
 from mech2ep.sim.config import SimulationConfig
 from mech2ep.sim.electromechanics import MechanicsObserver, heart_solid
 from mech2ep.sim.ep import ActivationTimes, EPConfig, EPSimulation
 from mech2ep.sim.solid import SolidConfig
-
-
-def mech2ep(*args: str, cwd=None) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "mech2ep", *args], capture_output=True, text=True, cwd=cwd
-    )
 
 
 def test_the_wave_causes_the_contraction(heart3) -> None:

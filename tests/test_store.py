@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 
+from cli_run import mech2ep
 from mech2ep.data import StoreWriter, open_store
 from mech2ep.errors import Mech2epError
 
@@ -66,12 +64,6 @@ def test_incomplete_or_foreign_directories_are_refused(tmp_path) -> None:
     with pytest.raises(Mech2epError, match="frames"):
         with StoreWriter(tmp_path / "d.zarr", _reference(), 3, {}) as w:
             w.frame(0, 0.0, np.zeros(6))  # two frames never written
-
-
-def mech2ep(*args: str, cwd=None) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "mech2ep", *args], capture_output=True, text=True, cwd=cwd
-    )
 
 
 def test_simulate_no_mechanics_writes_a_store(tmp_path) -> None:

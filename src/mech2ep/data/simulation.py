@@ -138,46 +138,6 @@ def simulate_to_store(
         )
 
 
-def simulate_ep_to_store(
-    heart: Heart,
-    config: EPConfig,
-    out: str | Path,
-    *,
-    overwrite: bool = False,
-    progress: Progress | None = None,
-    extra_attrs: dict[str, Any] | None = None,
-    device: str = "auto",
-) -> Path:
-    """Electrophysiology only, from an :class:`EPConfig` (voltage frames, no positions)."""
-    sim_config = SimulationConfig.model_validate(
-        {
-            "seed": config.seed,
-            "duration": config.duration,
-            "dt_save": config.dt_save,
-            "device": device,
-            "geometry": {"template": heart.info.get("template", 1) or 1, "dp": heart.dp},
-            "electrophysiology": {
-                "model": config.model,
-                "protocol": config.protocol,
-                "d_iso": config.d_iso,
-                "d_ratio": config.d_ratio,
-                "xi_h": config.xi_h,
-                "p_scar": config.p_scar,
-                "stimulus_radius": config.stimulus_radius,
-                "s2_radius": config.s2_radius,
-                "interval": config.interval,
-                "n_s2": config.n_s2,
-                "max_restarts": config.max_restarts,
-                "stimulus_scale": config.stimulus_scale,
-            },
-            "mechanics": {"enabled": False},
-        }
-    )
-    return simulate_to_store(
-        heart, sim_config, out, overwrite=overwrite, progress=progress, extra_attrs=extra_attrs
-    )
-
-
 def _ep_simulation(heart: Heart, config: EPConfig, backend: str) -> Any:
     args = (heart.positions, heart.volume, heart.fiber, heart.dp, config)
     if backend == "numpy":
