@@ -10,7 +10,9 @@ from mech2ep import __version__
 from mech2ep.cli.dataset import dataset_app
 from mech2ep.cli.export import export
 from mech2ep.cli.geometry import geometry
+from mech2ep.cli.model import model_app
 from mech2ep.cli.simulate import simulate
+from mech2ep.cli.train import train
 from mech2ep.cli.verify import verify_app
 from mech2ep.errors import Mech2epError
 
@@ -27,6 +29,8 @@ app.command(no_args_is_help=False)(simulate)
 app.add_typer(verify_app, name="verify")
 app.command(no_args_is_help=True)(export)
 app.add_typer(dataset_app, name="dataset")
+app.add_typer(model_app, name="model")
+app.command(no_args_is_help=True)(train)
 
 
 def _version(value: bool) -> None:

@@ -11,6 +11,7 @@ at that frame (the window's last by default). Windows overlap with a configurabl
 from __future__ import annotations
 
 import itertools
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -126,7 +127,7 @@ class SampleDataset(Dataset[Sample]):
 
     def __init__(
         self,
-        stores: list[StoreLike],
+        stores: Sequence[StoreLike],
         *,
         window: int = 6,
         stride: int = 1,

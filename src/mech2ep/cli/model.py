@@ -1,0 +1,73 @@
+"""``mech2ep model summary|init``: the network's layer table, an untrained checkpoint."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import typer
+
+from mech2ep.errors import Mech2epError
+
+if TYPE_CHECKING:
+    from mech2ep.nn.model import ModelConfig
+
+model_app = typer.Typer(
+    help="Inspect or create ResUNet models.", no_args_is_help=True, add_completion=False
+)
+
+_SIZE_HELP = "Network size: tiny (CPUs, tests), small, or paper (27 M parameters)."
+
+
+def _config(size: str, voxel_size: float) -> ModelConfig:
+    from mech2ep.nn.model import ModelConfig
+    from mech2ep.nn.network import network_config
+
+    try:
+        network = network_config(size)
+    except ValueError as exc:
+        raise Mech2epError(f"--size: {exc}") from None
+    if not voxel_size > 0:
+        raise Mech2epError(f"--voxel-size {voxel_size}: must be a positive length in mm")
+    return ModelConfig(network=network, voxel_size=voxel_size)
+
+
+@model_app.command()
+def summary(size: str = typer.Option("paper", "--size", help=_SIZE_HELP)) -> None:
+    """Print every layer with its parameter count; the total is on the last line."""
+    from mech2ep.nn.model import Mech2epModel
+    from mech2ep.nn.network import parameter_table
+
+    model = Mech2epModel(_config(size, 1.0))
+    rows = parameter_table(model.network)
+    width = max(len(name) for name, _, _ in rows)
+    desc = max(len(d) for _, d, _ in rows)
+    typer.echo(f"{'layer':<{width}}  {'kind':<{desc}}  {'parameters':>12}")
+    for name, kind, count in rows:
+        typer.echo(f"{name:<{width}}  {kind:<{desc}}  {count:>12,}")
+    total = sum(count for _, _, count in rows)
+    typer.echo(f"total trainable parameters ({size}): {total:,}")
+
+
+@model_app.command()
+def init(
+    size: str = typer.Option("tiny", "--size", help=_SIZE_HELP),
+    out: Path = typer.Option(..., "--out", "-o", help="Checkpoint file to write (model.pt)."),
+    voxel_size: float = typer.Option(1.0, "--voxel-size", help="Voxel edge, mm."),
+    seed: int = typer.Option(0, "--seed", "-s", help="Seed of the initial weights."),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing --out."),
+) -> None:
+    """Write an untrained checkpoint (the format training writes), e.g. for fine-tuning."""
+    import torch
+
+    from mech2ep.nn.checkpoint import save_checkpoint
+    from mech2ep.nn.model import Mech2epModel
+
+    if out.exists() and not overwrite:
+        raise Mech2epError(f"{out} exists; choose another --out or pass --overwrite")
+    config = _config(size, voxel_size)
+    torch.manual_seed(seed)
+    model = Mech2epModel(config)
+    save_checkpoint(out, model)
+    count = sum(p.numel() for p in model.parameters() if p.requires_grad)
+    typer.echo(f"wrote {out}: untrained {size} ResUNet, {count:,} parameters")

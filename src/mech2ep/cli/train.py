@@ -1,0 +1,90 @@
+"""``mech2ep train``: train the ResUNet on simulation stores (the paper's defaults)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import typer
+
+from mech2ep.errors import Mech2epError
+
+
+def train(
+    data: list[str] = typer.Option(
+        ..., "--data", help="Dataset directory (its sims/*.zarr), store directory or store; repeat."
+    ),
+    out: str = typer.Option(..., "--out", "-o", help="Run directory (checkpoints, metrics)."),
+    val: list[str] | None = typer.Option(
+        None, "--val", help="Validation data (default: --val-fraction of the simulations)."
+    ),
+    config: Path | None = typer.Option(
+        None, "--config", help="YAML with any TrainConfig keys; flags override it."
+    ),
+    size: str | None = typer.Option(None, "--size", help="tiny | small | paper [tiny]."),
+    epochs: int | None = typer.Option(None, "--epochs", help="Epochs [64]."),
+    batch_size: int | None = typer.Option(None, "--batch-size", help="Samples per step [32]."),
+    lr: float | None = typer.Option(None, "--lr", help="AdamW learning rate [0.001]."),
+    weight_decay: float | None = typer.Option(None, "--weight-decay", help="AdamW decay [0.01]."),
+    samples_per_epoch: int | None = typer.Option(
+        None, "--samples-per-epoch", help="Random subset of the samples each epoch [all]."
+    ),
+    voxel_size: float | None = typer.Option(
+        None, "--voxel-size", help="Voxel edge, mm [the stores' particle spacing]."
+    ),
+    stride: int | None = typer.Option(None, "--stride", help="Frames between windows [1]."),
+    val_fraction: float | None = typer.Option(
+        None, "--val-fraction", help="Held-out simulations when no --val [0.1]."
+    ),
+    no_augment: bool = typer.Option(False, "--no-augment", help="Train without augmentation."),
+    seed: int | None = typer.Option(None, "--seed", "-s", help="Seed of weights, order, augment."),
+    device: str | None = typer.Option(None, "--device", help="auto | cpu | cuda[:K] [auto]."),
+    workers: int | None = typer.Option(None, "--workers", help="Data-loader processes [0]."),
+    resume: bool = typer.Option(False, "--resume", help="Continue --out from its last.pt."),
+) -> None:
+    """Train the sparse ResUNet: MSE, AdamW; checkpoints every epoch, best by validation MAE.
+
+    Multi-GPU: torchrun --nproc-per-node G -m mech2ep train ... (batch size per GPU).
+    """
+    from pydantic import ValidationError
+
+    from mech2ep.nn.training import TrainConfig, load_config
+    from mech2ep.nn.training import train as run_training
+
+    flags: dict[str, Any] = {
+        "data": data,
+        "out": out,
+        "val": val or None,
+        "size": size,
+        "epochs": epochs,
+        "batch_size": batch_size,
+        "lr": lr,
+        "weight_decay": weight_decay,
+        "samples_per_epoch": samples_per_epoch,
+        "voxel_size": voxel_size,
+        "stride": stride,
+        "val_fraction": val_fraction,
+        "seed": seed,
+        "device": device,
+        "workers": workers,
+        "augment": False if no_augment else None,
+    }
+    if config is not None:
+        settings = load_config(config, **flags)
+    else:
+        try:
+            settings = TrainConfig.model_validate({k: v for k, v in flags.items() if v is not None})
+        except ValidationError as exc:
+            first = exc.errors()[0]
+            where = "--" + str(first["loc"][0]).replace("_", "-")
+            raise Mech2epError(f"{where}: {first['msg']}") from None
+    history = run_training(settings, resume=resume)
+    if not history:
+        typer.echo(f"{out}: all {settings.epochs} epochs were already done")
+        return
+    last = history[-1]
+    tail = f", validation MAE {last['val_mae']:.4f}" if "val_mae" in last else ""
+    typer.echo(
+        f"trained {settings.out}: epoch {last['epoch']}/{settings.epochs}, "
+        f"train loss {last['train_loss']:.4g}{tail}, {last['samples_per_s']:.1f} samples/s"
+    )

@@ -1,0 +1,30 @@
+"""The sparse ResUNet: voxelisation, network, training and prediction (needs torch and ocnn).
+
+Python API mirroring the CLI::
+
+    from mech2ep import nn
+    history = nn.train(nn.TrainConfig(data=["dataset/"], out="run", size="tiny", epochs=4))
+    model = nn.load("run/best.pt")
+    voltage = model.predict(positions)   # (T, N, 3) mm → (T, N), NaN before the 6th frame
+"""
+
+from mech2ep.nn.checkpoint import load, save_checkpoint
+from mech2ep.nn.model import Mech2epModel, ModelConfig
+from mech2ep.nn.network import SIZES, NetworkConfig, ResUNet, network_config
+from mech2ep.nn.training import TrainConfig, train
+from mech2ep.nn.voxel import Voxels, voxelise
+
+__all__ = [
+    "SIZES",
+    "Mech2epModel",
+    "ModelConfig",
+    "NetworkConfig",
+    "ResUNet",
+    "TrainConfig",
+    "Voxels",
+    "load",
+    "network_config",
+    "save_checkpoint",
+    "train",
+    "voxelise",
+]

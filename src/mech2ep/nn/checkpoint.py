@@ -1,0 +1,114 @@
+"""Checkpoints: one file per state, written atomically, the same format for init and training.
+
+A checkpoint is a ``torch.save`` dictionary:
+
+``format``          ``"mech2ep-checkpoint"`` and ``format_version`` 1
+``version``         the mech2ep version that wrote it
+``model_config``    ``ModelConfig`` as JSON-like dict (network, voxel size, window, features)
+``model``           the network's ``state_dict``
+``epoch``           epochs completed (0 for an untrained model)
+``optimizer``, ``scheduler``, ``scaler``   their ``state_dict`` (``None`` before training)
+``rng``             torch, numpy and Python generator states (``None`` before training)
+``train_config``    the training configuration as a dict (``None`` before training)
+``history``         one dict of metrics per completed epoch
+``best``            ``{"epoch", "by", "value"}``: the best epoch so far by validation MAE (by
+                    training loss when there is no validation data), or ``None``
+
+Only plain containers, tensors and numbers are stored, so ``load`` uses
+``torch.load(weights_only=True)``: a checkpoint cannot run code when opened.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from mech2ep import __version__
+from mech2ep._atomic import atomic_path
+from mech2ep.errors import Mech2epError
+from mech2ep.nn.model import Mech2epModel, ModelConfig
+
+__all__ = ["FORMAT", "load", "read_checkpoint", "save_checkpoint"]
+
+FORMAT = "mech2ep-checkpoint"
+FORMAT_VERSION = 1
+
+
+def save_checkpoint(path: str | Path, model: Mech2epModel, **state: Any) -> Path:
+    """Write ``model`` and the training ``state`` (keys of the module docstring) atomically."""
+    unknown = set(state) - {
+        "epoch",
+        "optimizer",
+        "scheduler",
+        "scaler",
+        "rng",
+        "train_config",
+        "history",
+        "best",
+    }
+    if unknown:
+        raise ValueError(f"unknown checkpoint entries {sorted(unknown)}")
+    payload = {
+        "format": FORMAT,
+        "format_version": FORMAT_VERSION,
+        "version": __version__,
+        "model_config": model.config.model_dump(mode="json"),
+        "model": {k: v.detach().cpu() for k, v in model.state_dict().items()},
+        "epoch": 0,
+        "optimizer": None,
+        "scheduler": None,
+        "scaler": None,
+        "rng": None,
+        "train_config": None,
+        "history": [],
+        "best": None,
+    }
+    payload.update(state)
+    path = Path(path)
+    with atomic_path(path) as temp:
+        torch.save(payload, temp)
+    return path
+
+
+def read_checkpoint(path: str | Path) -> dict[str, Any]:
+    """The checkpoint dictionary at ``path``, checked to be a mech2ep checkpoint."""
+    path = Path(path)
+    if not path.is_file():
+        raise Mech2epError(f"{path}: no such checkpoint file")
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # torch raises several types for a file that is not a checkpoint
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise Mech2epError(f"{path}: not a readable checkpoint ({first[:120]})") from None
+    if not isinstance(payload, dict) or payload.get("format") != FORMAT:
+        raise Mech2epError(f"{path}: not a mech2ep checkpoint")
+    if payload.get("format_version", 0) > FORMAT_VERSION:
+        raise Mech2epError(
+            f"{path}: checkpoint format {payload['format_version']} is newer than this mech2ep "
+            f"({__version__}) reads"
+        )
+    return payload
+
+
+def model_from_checkpoint(payload: dict[str, Any]) -> Mech2epModel:
+    """The model held in a checkpoint dictionary (on the CPU, eval mode)."""
+    model = Mech2epModel(ModelConfig.model_validate(payload["model_config"]))
+    model.network.load_state_dict(_network_state(payload["model"]))
+    model.eval()
+    return model
+
+
+def _network_state(state: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    prefix = "network."
+    return {k.removeprefix(prefix): v for k, v in state.items()}
+
+
+def load(path: str | Path, device: str | torch.device = "cpu") -> Mech2epModel:
+    """The model of a checkpoint (``model init`` or training), in eval mode on ``device``.
+
+    >>> model = load("run/best.pt")                        # doctest: +SKIP
+    >>> voltage = model.predict(positions)  # (T, N, 3) mm → (T, N)  # doctest: +SKIP
+    """
+    return model_from_checkpoint(read_checkpoint(path)).to(device)

@@ -1,0 +1,139 @@
+"""The trained model as users hold it: network + voxelisation + input convention, and prediction.
+
+``Mech2epModel`` maps a batch of point clouds with 5 displacement fields per point to the
+normalised voltage per point. Its ``ModelConfig`` fixes everything prediction must repeat from
+training: the voxel size, the window length, how displacements are formed (frame-to-frame or
+relative to the window's first frame) and the scale dividing them.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+import torch
+from numpy.typing import NDArray
+from pydantic import BaseModel, ConfigDict, Field
+
+from mech2ep.nn.network import NetworkConfig, ResUNet
+from mech2ep.nn.voxel import voxelise
+
+__all__ = ["Mech2epModel", "ModelConfig", "window_features"]
+
+
+class ModelConfig(BaseModel):
+    """What a model needs besides its weights (saved in every checkpoint)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    network: NetworkConfig = Field(default_factory=NetworkConfig)
+    voxel_size: float = Field(
+        default=1.0, gt=0, description="voxel edge, mm (the particle spacing)"
+    )
+    window: int = Field(
+        default=6, ge=2, description="frames per window (window − 1 displacement fields)"
+    )
+    displacement: Literal["frame", "first"] = "frame"
+    feature_scale: float = Field(
+        default=1.0,
+        gt=0,
+        description="mm; displacements are divided by it (RMS of the training data)",
+    )
+
+
+def window_features(
+    positions: NDArray[np.floating], displacement: Literal["frame", "first"]
+) -> NDArray[np.float32]:
+    """Positions of one window (W, N, 3), mm → displacement features (N, 3·(W−1)), mm.
+
+    The same convention as ``mech2ep.data.SampleDataset``: ``frame`` gives x(f_k) − x(f_{k−1}),
+    ``first`` gives x(f_k) − x(f₀), k = 1…W−1, ordered [d₁x, d₁y, d₁z, d₂x, …].
+    """
+    x = np.asarray(positions, dtype=np.float64)
+    d = np.diff(x, axis=0) if displacement == "frame" else x[1:] - x[:1]
+    return np.ascontiguousarray(d.transpose(1, 0, 2).reshape(x.shape[1], -1), dtype=np.float32)
+
+
+class Mech2epModel(torch.nn.Module):
+    """Point clouds with displacement features → normalised voltage per point."""
+
+    def __init__(self, config: ModelConfig) -> None:
+        super().__init__()
+        if config.network.in_channels != 3 * (config.window - 1):
+            raise ValueError(
+                f"network in_channels {config.network.in_channels} != 3 × (window − 1) = "
+                f"{3 * (config.window - 1)}"
+            )
+        self.config = config
+        self.network = ResUNet(config.network)
+
+    def forward(
+        self,
+        points: torch.Tensor,
+        features: torch.Tensor,
+        batch: torch.Tensor,
+        batch_size: int,
+    ) -> torch.Tensor:
+        """(ΣN, 3) mm, (ΣN, F) mm, (ΣN,) sample index → (ΣN,) voltage in (0, 1)."""
+        voxels = voxelise(
+            points, features / self.config.feature_scale, batch, batch_size, self.config.voxel_size
+        )
+        return voxels.to_points(self.network(voxels.features, voxels.octree, voxels.depth))
+
+    @property
+    def device(self) -> torch.device:
+        return next(self.parameters()).device
+
+    @torch.no_grad()
+    def predict(
+        self,
+        positions: NDArray[np.floating],
+        *,
+        batch_size: int = 4,
+        progress: bool = False,
+    ) -> NDArray[np.float32]:
+        """Voltage at every frame of a motion sequence.
+
+        Parameters
+        ----------
+        positions : (T, N, 3) positions of the same N points in T frames, mm
+        batch_size : windows per network call
+        progress : show a progress bar
+
+        Returns
+        -------
+        (T, N) float32 normalised voltage; frame t ≥ window − 1 is predicted from frames
+        t − window + 1 … t, earlier frames are NaN.
+        """
+        x = np.asarray(positions)
+        if x.ndim != 3 or x.shape[2] != 3:
+            raise ValueError(f"positions of shape {x.shape}: need (T, N, 3)")
+        w = self.config.window
+        frames, n = x.shape[0], x.shape[1]
+        out = np.full((frames, n), np.nan, dtype=np.float32)
+        targets = list(range(w - 1, frames))
+        was_training = self.training
+        self.eval()
+        device = self.device
+        try:
+            chunks = [targets[i : i + batch_size] for i in range(0, len(targets), batch_size)]
+            if progress:
+                from rich.progress import track
+
+                chunks = list(track(chunks, description="predicting", transient=True))
+            for chunk in chunks:
+                pts = np.concatenate([x[t] for t in chunk]).astype(np.float32)
+                feats = np.concatenate(
+                    [window_features(x[t - w + 1 : t + 1], self.config.displacement) for t in chunk]
+                )
+                batch = np.repeat(np.arange(len(chunk)), n)
+                v = self(
+                    torch.from_numpy(pts).to(device),
+                    torch.from_numpy(feats).to(device),
+                    torch.from_numpy(batch).to(device),
+                    len(chunk),
+                )
+                out[chunk] = v.float().cpu().numpy().reshape(len(chunk), n)
+        finally:
+            self.train(was_training)
+        return out

@@ -1,0 +1,554 @@
+"""Training of the ResUNet on simulation stores (paper: MSE, AdamW, lr 0.001, wd 0.01, batch 32,
+64 epochs), with exact resume, atomic checkpoints, CSV and TensorBoard metrics, and DDP.
+
+Every random choice is a function of (seed, epoch): the model's initial weights come from
+``torch.manual_seed(seed)``, the order of epoch e's samples from
+``numpy.random.default_rng([seed, e])``, and sample k's augmentation from
+``default_rng([seed, e, k])`` (``SampleDataset``). An interrupted run resumed from its last
+checkpoint therefore continues with the very batches, augmentations and optimiser state the
+uninterrupted run would have had.
+
+A run directory holds ``config.yaml`` (this configuration), ``last.pt`` (after every epoch),
+``best.pt`` (the epoch of lowest validation MAE), ``metrics.csv`` and ``tensorboard/``.
+
+Multi-GPU / multi-node: launch with ``torchrun`` (``WORLD_SIZE`` > 1 turns on
+DistributedDataParallel); ``batch_size`` is per process, epoch e's batches are dealt round-robin
+to the processes, and only rank 0 writes the run directory.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import os
+import random
+import time
+from collections.abc import Callable, Iterator
+from contextlib import nullcontext
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import torch
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from mech2ep._atomic import atomic_path
+from mech2ep.data.augment import Augmentation
+from mech2ep.data.samples import Batch, SampleDataset, collate, split_by_simulation
+from mech2ep.data.store import open_store
+from mech2ep.errors import Mech2epError
+from mech2ep.nn.checkpoint import read_checkpoint, save_checkpoint
+from mech2ep.nn.model import Mech2epModel, ModelConfig
+from mech2ep.nn.network import NetworkConfig, network_config
+
+__all__ = ["TrainConfig", "collect_stores", "load_config", "train"]
+
+_SCALE_SAMPLES = 64  # samples (evenly spaced) that set the displacement scale
+_BASELINE_SAMPLES = 256  # samples (evenly spaced) that set the training-mean baseline
+
+
+class TrainConfig(BaseModel):
+    """Everything a training run depends on (saved as ``RUN/config.yaml``)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    data: list[str] = Field(..., min_length=1, description="dataset dirs, store dirs or stores")
+    val: list[str] | None = Field(
+        default=None, description="validation data (default: split of data)"
+    )
+    val_fraction: float = Field(
+        default=0.1, ge=0, lt=1, description="held-out simulations if no val"
+    )
+    out: str = Field(..., description="run directory")
+    size: Literal["tiny", "small", "paper"] = "tiny"
+    network: NetworkConfig | None = Field(default=None, description="overrides size")
+    voxel_size: float | None = Field(
+        default=None, gt=0, description="mm; default the stores' dp_mm"
+    )
+    displacement: Literal["frame", "first"] = "frame"
+    window: int = Field(default=6, ge=2)
+    stride: int = Field(default=1, ge=1, description="frames between consecutive windows")
+    epochs: int = Field(default=64, ge=1)
+    batch_size: int = Field(
+        default=32, ge=1, description="samples per step (per process under DDP)"
+    )
+    samples_per_epoch: int | None = Field(default=None, ge=1, description="random subset per epoch")
+    lr: float = Field(default=1e-3, gt=0)
+    weight_decay: float = Field(default=0.01, ge=0)
+    scheduler: Literal["constant", "cosine"] = "constant"
+    augment: bool = True
+    augmentation: dict[str, Any] = Field(default_factory=dict, description="Augmentation args")
+    seed: int = 0
+    device: str = "auto"
+    amp: bool = Field(default=True, description="bfloat16 autocast on CUDA (ignored on the CPU)")
+    workers: int = Field(default=0, ge=0, description="DataLoader worker processes")
+
+    def network_config(self) -> NetworkConfig:
+        base = self.network or network_config(self.size)
+        return base.model_copy(update={"in_channels": 3 * (self.window - 1)})
+
+    def augmentation_object(self) -> Augmentation | None:
+        if not self.augment:
+            return None
+        try:
+            return Augmentation(**self.augmentation)
+        except TypeError as exc:
+            raise Mech2epError(f"augmentation settings: {exc}") from None
+
+
+def collect_stores(paths: list[str]) -> list[str]:
+    """Simulation stores named by ``paths``: a store itself, a dataset directory (its
+    ``sims/*.zarr``) or a directory of ``*.zarr`` stores; in name order, each once."""
+    found: list[str] = []
+    for given in paths:
+        path = Path(given)
+        if not path.exists():
+            raise Mech2epError(f"{path}: no such dataset or store")
+        if (path / "frames").is_dir():
+            found.append(str(path))
+            continue
+        folder = path / "sims" if (path / "sims").is_dir() else path
+        stores = sorted(str(p) for p in folder.glob("*.zarr") if (p / "frames").is_dir())
+        if not stores:
+            raise Mech2epError(f"{path}: holds no simulation stores (*.zarr)")
+        found.extend(stores)
+    return list(dict.fromkeys(found))
+
+
+def _dp_of(store: str) -> float:
+    dp = open_store(store).attrs.get("dp_mm")
+    if dp is None:
+        raise Mech2epError(f"{store}: the store does not record dp_mm; pass --voxel-size")
+    return float(dp)
+
+
+def _device(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name.startswith("cuda") and not torch.cuda.is_available():
+        raise Mech2epError(f"device {name!r}: no CUDA device is available")
+    try:
+        return torch.device(name)
+    except RuntimeError:
+        raise Mech2epError(f"device {name!r}: use cpu, cuda or cuda:K") from None
+
+
+class _Distributed:
+    """Rank and world size (1 process without torchrun)."""
+
+    def __init__(self, device: torch.device) -> None:
+        self.world = int(os.environ.get("WORLD_SIZE", "1"))
+        self.rank = int(os.environ.get("RANK", "0"))
+        self.local_rank = int(os.environ.get("LOCAL_RANK", "0"))
+        self.device = device
+        if self.world > 1:
+            import torch.distributed as dist
+
+            if device.type == "cuda":
+                self.device = torch.device("cuda", self.local_rank)
+                torch.cuda.set_device(self.device)
+            if not dist.is_initialized():
+                dist.init_process_group("nccl" if device.type == "cuda" else "gloo")
+
+    @property
+    def main(self) -> bool:
+        return self.rank == 0
+
+    def sum(self, values: list[float]) -> list[float]:
+        if self.world == 1:
+            return values
+        import torch.distributed as dist
+
+        t = torch.tensor(values, dtype=torch.float64, device=self.device)
+        dist.all_reduce(t)
+        return t.tolist()
+
+    def barrier(self) -> None:
+        if self.world > 1:
+            import torch.distributed as dist
+
+            dist.barrier()
+
+
+def _evenly(n: int, k: int) -> list[int]:
+    return sorted({int(i) for i in np.linspace(0, n - 1, min(n, k))}) if n else []
+
+
+def _feature_scale(dataset: SampleDataset) -> float:
+    """RMS displacement component over evenly spaced training samples, mm."""
+    total, count = 0.0, 0
+    for k in _evenly(len(dataset), _SCALE_SAMPLES):
+        _, d, _ = dataset.window_arrays(k)
+        total += float(np.sum(d * d))
+        count += d.size
+    rms = math.sqrt(total / max(count, 1))
+    if not rms > 0:
+        raise Mech2epError("the training stores do not move (all displacements are zero)")
+    return rms
+
+
+def _target_mean(dataset: SampleDataset) -> float:
+    picks = _evenly(len(dataset), _BASELINE_SAMPLES)
+    values = [dataset.window_arrays(k)[2].astype(np.float64) for k in picks]
+    return float(np.mean(np.concatenate(values)))
+
+
+def _epoch_batches(n: int, config: TrainConfig, epoch: int, dist: _Distributed) -> list[list[int]]:
+    """This process's batches of sample indices for ``epoch`` (a function of seed and epoch)."""
+    order = np.random.default_rng([config.seed, epoch]).permutation(n)
+    if config.samples_per_epoch is not None:
+        order = order[: config.samples_per_epoch]
+    b = config.batch_size
+    batches = [order[i : i + b].tolist() for i in range(0, len(order), b)]
+    if dist.world > 1:
+        usable = len(batches) - len(batches) % dist.world
+        if usable == 0:
+            raise Mech2epError(f"{len(batches)} batches cannot be shared by {dist.world} processes")
+        batches = batches[dist.rank : usable : dist.world]
+    return batches
+
+
+def _loader(
+    dataset: SampleDataset, batches: list[list[int]], workers: int
+) -> torch.utils.data.DataLoader[Batch]:
+    loader: torch.utils.data.DataLoader[Batch] = torch.utils.data.DataLoader(
+        dataset,  # type: ignore[arg-type]  # yields Samples that collate batches
+        batch_sampler=batches,
+        collate_fn=collate,
+        num_workers=workers,
+        persistent_workers=False,
+    )
+    return loader
+
+
+def _rng_state() -> dict[str, Any]:
+    return {
+        "torch": torch.get_rng_state(),
+        "python": repr(random.getstate()),
+    }
+
+
+class _Metrics:
+    """metrics.csv (rewritten atomically from the history) and TensorBoard scalars."""
+
+    def __init__(self, run: Path, start_epoch: int) -> None:
+        from torch.utils.tensorboard import SummaryWriter
+
+        self.run = run
+        self.board = SummaryWriter(str(run / "tensorboard"), purge_step=start_epoch + 1)
+
+    def write(self, history: list[dict[str, Any]]) -> None:
+        fields = list(history[0])
+        buffer = io.StringIO()
+        writer = csv.DictWriter(buffer, fieldnames=fields)
+        writer.writeheader()
+        writer.writerows(history)
+        with atomic_path(self.run / "metrics.csv") as temp:
+            temp.write_text(buffer.getvalue())
+        row = history[-1]
+        for key, value in row.items():
+            if key != "epoch" and isinstance(value, float) and math.isfinite(value):
+                self.board.add_scalar(key, value, row["epoch"])
+        self.board.flush()
+
+    def close(self) -> None:
+        self.board.close()
+
+
+def _check_resume(saved: dict[str, Any], config: TrainConfig, run: Path) -> None:
+    old = TrainConfig.model_validate(saved).model_dump()
+    new = config.model_dump()
+    differ = [k for k in new if k not in ("epochs", "device", "workers") and old[k] != new[k]]
+    if differ:
+        raise Mech2epError(
+            f"{run}: --resume with a different configuration ({', '.join(differ)}); "
+            "use the original settings or a new --out"
+        )
+
+
+def _model_and_data(
+    config: TrainConfig, stores: list[str], val_stores: list[str]
+) -> tuple[ModelConfig, SampleDataset, SampleDataset | None]:
+    common: dict[str, Any] = {
+        "window": config.window,
+        "stride": config.stride,
+        "displacement": config.displacement,
+    }
+    train_set = SampleDataset(
+        stores, augment=config.augmentation_object(), seed=config.seed, **common
+    )
+    if len(train_set) == 0:
+        raise Mech2epError(f"the training stores give no windows of {config.window} frames")
+    val_set = SampleDataset(val_stores, **common) if val_stores else None
+    voxel = config.voxel_size if config.voxel_size is not None else _dp_of(stores[0])
+    model_config = ModelConfig(
+        network=config.network_config(),
+        voxel_size=voxel,
+        window=config.window,
+        displacement=config.displacement,
+        feature_scale=_feature_scale(train_set),
+    )
+    return model_config, train_set, val_set
+
+
+def _forward(model: torch.nn.Module, batch: Batch) -> torch.Tensor:
+    out: torch.Tensor = model(batch.points, batch.features, batch.batch, len(batch))
+    return out
+
+
+@torch.no_grad()
+def _validate(
+    model: torch.nn.Module,
+    dataset: SampleDataset,
+    config: TrainConfig,
+    dist: _Distributed,
+    autocast: Callable[[], Any],
+    target_mean: float,
+) -> dict[str, float]:
+    model.eval()
+    ks = list(range(len(dataset)))[dist.rank :: dist.world]
+    batches = [ks[i : i + config.batch_size] for i in range(0, len(ks), config.batch_size)]
+    sq = ab = base = count = 0.0
+    for batch in _loader(dataset, batches, config.workers):
+        batch = batch.to(dist.device)
+        with autocast():
+            pred = _forward(model, batch).float()
+        err = pred - batch.target
+        sq += float((err * err).sum())
+        ab += float(err.abs().sum())
+        base += float((batch.target - target_mean).abs().sum())
+        count += len(err)
+    sq, ab, base, count = dist.sum([sq, ab, base, count])
+    model.train()
+    return {"val_loss": sq / count, "val_mae": ab / count, "val_mae_mean": base / count}
+
+
+def train(
+    config: TrainConfig,
+    *,
+    resume: bool = False,
+    progress: bool = True,
+    stop_after: int | None = None,
+) -> list[dict[str, Any]]:
+    """Train (or resume) a run; return its history, one dict of metrics per epoch.
+
+    Parameters
+    ----------
+    config : the run's configuration
+    resume : continue ``config.out`` from its ``last.pt`` (same settings; ``epochs`` may grow)
+    progress : show a progress bar with samples/s
+    stop_after : stop after this many epochs of this call (an interruption, for tests)
+    """
+    run = Path(config.out)
+    dist = _Distributed(_device(config.device))
+    device = dist.device
+    last = run / "last.pt"
+    saved: dict[str, Any] | None = None
+    if resume:
+        if not last.is_file():
+            raise Mech2epError(f"{run}: nothing to resume (no last.pt)")
+        saved = read_checkpoint(last)
+        _check_resume(saved["train_config"], config, run)
+    elif last.exists():
+        raise Mech2epError(f"{run} already holds a run; pass --resume or choose another --out")
+
+    stores = collect_stores(config.data)
+    if config.val is not None:
+        val_stores = collect_stores(config.val)
+        overlap = set(stores) & set(val_stores)
+        if overlap:
+            raise Mech2epError(f"{sorted(overlap)[0]}: in both the training and validation data")
+    elif config.val_fraction > 0 and len(stores) > 1:
+        f = config.val_fraction
+        stores, val_stores = split_by_simulation(stores, (1 - f, f), seed=config.seed)
+        if not val_stores:
+            stores, val_stores = stores[:-1], stores[-1:]
+    else:
+        val_stores = []
+
+    torch.manual_seed(config.seed)
+    model_config, train_set, val_set = _model_and_data(config, stores, val_stores)
+    if saved is not None:
+        model_config = ModelConfig.model_validate(saved["model_config"])
+    model = Mech2epModel(model_config).to(device)
+    optimizer = torch.optim.AdamW(
+        model.parameters(), lr=config.lr, weight_decay=config.weight_decay
+    )
+    batches0 = _epoch_batches(len(train_set), config, 0, dist)
+    total_steps = config.epochs * len(batches0)
+    if config.scheduler == "cosine":
+        scheduler: torch.optim.lr_scheduler.LRScheduler = (
+            torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, T_max=max(total_steps, 1))
+        )
+    else:
+        scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, lambda _: 1.0)
+    history: list[dict[str, Any]] = []
+    best: dict[str, Any] | None = None
+    start = 0
+    if saved is not None:
+        model.network.load_state_dict(
+            {k.removeprefix("network."): v for k, v in saved["model"].items()}
+        )
+        optimizer.load_state_dict(saved["optimizer"])
+        scheduler.load_state_dict(saved["scheduler"])
+        history, best, start = list(saved["history"]), saved["best"], int(saved["epoch"])
+    use_amp = config.amp and device.type == "cuda"
+
+    def autocast() -> Any:
+        return torch.autocast("cuda", dtype=torch.bfloat16) if use_amp else nullcontext()
+
+    net: torch.nn.Module = model
+    if dist.world > 1:
+        net = torch.nn.parallel.DistributedDataParallel(
+            model, device_ids=[device.index] if device.type == "cuda" else None
+        )
+    target_mean = _target_mean(train_set)
+    metrics = None
+    if dist.main:
+        run.mkdir(parents=True, exist_ok=True)
+        with atomic_path(run / "config.yaml") as temp:
+            temp.write_text(yaml.safe_dump(config.model_dump(mode="json"), sort_keys=False))
+        metrics = _Metrics(run, start)
+    end = config.epochs if stop_after is None else min(config.epochs, start + stop_after)
+    try:
+        for epoch in range(start, end):
+            row = _train_epoch(
+                net, optimizer, scheduler, train_set, config, epoch, dist, autocast, progress
+            )
+            if val_set is not None and len(val_set) > 0:
+                row.update(_validate(net, val_set, config, dist, autocast, target_mean))
+            row["lr"] = float(optimizer.param_groups[0]["lr"])
+            history.append(row)
+            key = "val_mae" if "val_mae" in row else "train_loss"
+            improved = best is None or row[key] < best["value"]
+            if improved:
+                best = {"epoch": epoch + 1, "by": key, "value": row[key]}
+            if dist.main and metrics is not None:
+                names = ["last.pt", "best.pt"] if improved else ["last.pt"]
+                for name in names:
+                    state = (optimizer, scheduler, config, history, best, epoch, name)
+                    _save_epoch(run, model, *state)
+                metrics.write(history)
+            dist.barrier()
+    finally:
+        if metrics is not None:
+            metrics.close()
+    return history
+
+
+def _save_epoch(
+    run: Path,
+    model: Mech2epModel,
+    optimizer: torch.optim.Optimizer,
+    scheduler: torch.optim.lr_scheduler.LRScheduler,
+    config: TrainConfig,
+    history: list[dict[str, Any]],
+    best: dict[str, Any] | None,
+    epoch: int,
+    name: str = "last.pt",
+) -> None:
+    save_checkpoint(
+        run / name,
+        model,
+        epoch=epoch + 1,
+        optimizer=optimizer.state_dict(),
+        scheduler=scheduler.state_dict(),
+        rng=_rng_state(),
+        train_config=config.model_dump(mode="json"),
+        history=history,
+        best=best,
+    )
+
+
+def _train_epoch(
+    net: torch.nn.Module,
+    optimizer: torch.optim.Optimizer,
+    scheduler: torch.optim.lr_scheduler.LRScheduler,
+    dataset: SampleDataset,
+    config: TrainConfig,
+    epoch: int,
+    dist: _Distributed,
+    autocast: Callable[[], Any],
+    progress: bool,
+) -> dict[str, Any]:
+    dataset.set_epoch(epoch)
+    batches = _epoch_batches(len(dataset), config, epoch, dist)
+    net.train()
+    loss_sum = points = samples = 0.0
+    started = time.perf_counter()
+    loader = _loader(dataset, batches, config.workers)
+    for batch in _progress(loader, len(batches), epoch, config, progress and dist.main):
+        batch = batch.to(dist.device)
+        with autocast():
+            pred = _forward(net, batch).float()
+        loss = torch.nn.functional.mse_loss(pred, batch.target)
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        optimizer.step()
+        scheduler.step()
+        loss_sum += float(loss.detach()) * len(pred)
+        points += len(pred)
+        samples += len(batch)
+    wall = time.perf_counter() - started
+    loss_sum, points, samples = dist.sum([loss_sum, points, samples])
+    return {
+        "epoch": epoch + 1,
+        "train_loss": loss_sum / points,
+        "samples": int(samples),
+        "samples_per_s": samples / wall if wall > 0 else float("nan"),
+        "wall_s": wall,
+    }
+
+
+def _progress(
+    loader: torch.utils.data.DataLoader[Batch],
+    total: int,
+    epoch: int,
+    config: TrainConfig,
+    show: bool,
+) -> Iterator[Batch]:
+    if not show:
+        yield from loader
+        return
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeRemainingColumn,
+    )
+
+    columns = (
+        TextColumn(f"epoch {epoch + 1}/{config.epochs}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("{task.fields[rate]} samples/s"),
+        TimeRemainingColumn(),
+    )
+    started = time.perf_counter()
+    done = 0
+    with Progress(*columns, transient=True) as bar:
+        task = bar.add_task("train", total=total, rate="-")
+        for batch in loader:
+            yield batch
+            done += len(batch)
+            rate = done / max(time.perf_counter() - started, 1e-9)
+            bar.update(task, advance=1, rate=f"{rate:.1f}")
+
+
+def load_config(path: str | Path, **overrides: Any) -> TrainConfig:
+    """A ``TrainConfig`` from a YAML file, with keyword overrides (``None`` values ignored)."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except (OSError, yaml.YAMLError) as exc:
+        raise Mech2epError(f"{path}: cannot read the training configuration ({exc})") from None
+    data.update({k: v for k, v in overrides.items() if v is not None})
+    try:
+        return TrainConfig.model_validate(data)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        where = ".".join(str(p) for p in first["loc"])
+        raise Mech2epError(f"{path}: {where}: {first['msg']}") from None

@@ -1,0 +1,129 @@
+"""Training: seeded determinism, exact resume, run-directory contents, CLI errors."""
+
+from __future__ import annotations
+
+import csv
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+from cli_run import mech2ep, mech2ep_all
+from mech2ep.errors import Mech2epError
+from mech2ep.nn.checkpoint import load, read_checkpoint
+from mech2ep.nn.training import TrainConfig, collect_stores, train
+from waves import write_wave_store
+
+
+@pytest.fixture(scope="module")
+def wave_data(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A dataset directory of 3 tiny wave stores (6³ points, 8 frames: 3 windows each)."""
+    root = tmp_path_factory.mktemp("waves")
+    for i in range(3):
+        write_wave_store(root / "sims" / f"{i:05d}.zarr", seed=i, side=6, frames=8)
+    return root
+
+
+def _config(data: Path, out: Path, **extra: object) -> TrainConfig:
+    settings = {"data": [str(data)], "out": str(out), "epochs": 3, "batch_size": 2, "seed": 3}
+    settings.update(extra)
+    return TrainConfig.model_validate(settings)
+
+
+def _losses(history: list[dict[str, object]]) -> list[object]:
+    return [(h["train_loss"], h.get("val_mae")) for h in history]
+
+
+def test_same_seed_same_run_and_resume_continues_exactly(wave_data: Path, tmp_path: Path) -> None:
+    whole = train(_config(wave_data, tmp_path / "a"), progress=False)
+    again = train(_config(wave_data, tmp_path / "b"), progress=False)
+    assert _losses(whole) == _losses(again)
+    other = train(_config(wave_data, tmp_path / "c", seed=4, epochs=1), progress=False)
+    assert other[0]["train_loss"] != whole[0]["train_loss"]
+
+    split = _config(wave_data, tmp_path / "d")
+    first = train(split, progress=False, stop_after=1)
+    assert len(first) == 1 and read_checkpoint(tmp_path / "d" / "last.pt")["epoch"] == 1
+    resumed = train(split, resume=True, progress=False)
+    assert _losses(resumed) == _losses(whole)  # bit-identical, not just close
+    a, d = load(tmp_path / "a" / "last.pt"), load(tmp_path / "d" / "last.pt")
+    for (name, p), q in zip(a.state_dict().items(), d.state_dict().values(), strict=True):
+        assert torch.equal(p, q), name
+
+
+def test_run_directory_holds_checkpoints_metrics_and_config(
+    wave_data: Path, tmp_path: Path
+) -> None:
+    run = tmp_path / "run"
+    history = train(_config(wave_data, run, epochs=2), progress=False)
+    names = {p.name for p in run.iterdir()}
+    assert {"last.pt", "best.pt", "metrics.csv", "config.yaml", "tensorboard"} <= names
+    assert not [n for n in names if n.startswith(".")]  # no temporary files left
+    rows = list(csv.DictReader((run / "metrics.csv").open()))
+    assert [int(r["epoch"]) for r in rows] == [1, 2]
+    assert float(rows[-1]["val_mae"]) == pytest.approx(history[-1]["val_mae"])
+    best = read_checkpoint(run / "best.pt")
+    assert best["best"]["by"] == "val_mae"
+    assert best["best"]["value"] == min(h["val_mae"] for h in history)
+    last = read_checkpoint(run / "last.pt")
+    assert last["optimizer"] and last["scheduler"] and last["rng"]
+    assert last["train_config"]["seed"] == 3 and last["version"]
+    # The held-out simulation is not trained on (split by simulation).
+    assert last["train_config"]["val"] is None
+    assert any(p.name.startswith("events") for p in (run / "tensorboard").iterdir())
+    assert load(run / "best.pt").config.feature_scale > 0
+
+
+def test_collect_stores_refuses_folders_without_stores(tmp_path: Path) -> None:
+    with pytest.raises(Mech2epError, match="no such dataset"):
+        collect_stores([str(tmp_path / "missing")])
+    with pytest.raises(Mech2epError, match="holds no simulation stores"):
+        collect_stores([str(tmp_path)])
+
+
+def test_cli_trains_resumes_and_refuses_bad_runs(wave_data: Path, tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    base = ["train", "--data", str(wave_data), "--out", str(run), "--batch-size", "4"]
+    done = mech2ep(*base, "--epochs", "1")
+    assert done.returncode == 0, done.stderr
+    assert "epoch 1/1" in done.stdout and "validation MAE" in done.stdout
+    more = mech2ep(*base, "--epochs", "2", "--resume")
+    assert more.returncode == 0, more.stderr and "epoch 2/2" in more.stdout
+    assert read_checkpoint(run / "last.pt")["epoch"] == 2
+
+    bad = {
+        "already holds a run": [*base, "--epochs", "1"],
+        "different configuration (lr)": [*base, "--epochs", "3", "--lr", "0.01", "--resume"],
+        "nothing to resume": ["train", "--data", str(wave_data), "--out", str(tmp_path / "x"),
+                              "--resume"],
+        "no such dataset": ["train", "--data", str(tmp_path / "nope"), "--out",
+                            str(tmp_path / "y")],
+        "--size": [*base[:-2], "--size", "huge"],
+        "--batch-size": [*base[:-1], "0"],
+    }  # fmt: skip
+    for message, out in zip(bad, mech2ep_all(list(bad.values())), strict=True):
+        assert out.returncode == 1, (message, out.stderr)
+        assert out.stderr.startswith("error:") and message in out.stderr, out.stderr
+        assert "Traceback" not in out.stderr and len(out.stderr.strip().splitlines()) == 1
+    assert read_checkpoint(run / "last.pt")["epoch"] == 2  # the refused runs changed nothing
+
+
+def test_two_process_ddp_on_the_cpu_covers_every_batch_once(
+    wave_data: Path, tmp_path: Path
+) -> None:
+    """torchrun with 2 CPU processes (gloo): rank 0 writes the run; each epoch sees all batches."""
+    run = tmp_path / "ddp"
+    args = ["--data", str(wave_data), "--out", str(run), "--batch-size", "1", "--epochs", "1"]
+    done = subprocess.run(
+        [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc-per-node", "2",
+         "-m", "mech2ep", "train", *args],
+        capture_output=True, text=True, env={**os.environ, "OMP_NUM_THREADS": "1"},
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-2000:]
+    history = read_checkpoint(run / "last.pt")["history"]
+    # 2 training stores × 3 windows = 6 samples = 6 batches of 1, dealt 3 + 3.
+    assert history[0]["samples"] == 6
+    assert "val_mae" in history[0]
