@@ -11,6 +11,7 @@ from mech2ep.cli.dataset import dataset_app
 from mech2ep.cli.export import export
 from mech2ep.cli.geometry import geometry
 from mech2ep.cli.model import model_app
+from mech2ep.cli.predict import predict
 from mech2ep.cli.simulate import simulate
 from mech2ep.cli.train import train
 from mech2ep.cli.verify import verify_app
@@ -31,6 +32,7 @@ app.command(no_args_is_help=True)(export)
 app.add_typer(dataset_app, name="dataset")
 app.add_typer(model_app, name="model")
 app.command(no_args_is_help=True)(train)
+app.command(no_args_is_help=True)(predict)
 
 
 def _version(value: bool) -> None:

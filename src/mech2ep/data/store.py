@@ -121,6 +121,26 @@ class StoreWriter:
             self.positions[index] = np.asarray(positions, dtype=np.float32)
         self.written = max(self.written, index + 1)
 
+    def extra_frames(self, name: str, data: NDArray[Any]) -> None:
+        """Write a whole extra per-frame array ``frames/<name>`` (first axis: the frames).
+
+        For results that belong beside the frames, e.g. ``frames/voltage_pred`` (T, N) of
+        ``mech2ep predict``; the data keep their dtype and are chunked one frame per chunk.
+        """
+        if name in ("time", "voltage", "positions"):
+            raise ValueError(f"frames/{name} is written by frame(), not extra_frames()")
+        values = np.asarray(data)
+        if values.ndim < 1 or values.shape[0] != self.n_frames:
+            raise ValueError(f"frames/{name} of shape {values.shape}: need {self.n_frames} frames")
+        arr = self.group.create_array(
+            f"frames/{name}",
+            shape=values.shape,
+            chunks=(1, *values.shape[1:]),
+            dtype=values.dtype,
+            compressors=_compressor(),
+        )
+        arr[...] = values
+
     def __enter__(self) -> StoreWriter:
         return self
 
@@ -205,6 +225,15 @@ class SimulationStore:
                 f"{self.where}: the store has no deformed positions (a run without mechanics)"
             )
         return np.asarray(self.group["frames/positions"][frames])
+
+    def frames_array(self, name: str, frames: slice | int = slice(None)) -> NDArray[Any]:
+        """Any per-frame array ``frames/<name>`` (e.g. ``voltage_pred``), all frames or one.
+
+        Raises :class:`Mech2epError` if the store has no such array.
+        """
+        if name not in self.group["frames"]:
+            raise Mech2epError(f"{self.where}: the store has no array frames/{name}")
+        return np.asarray(self.group[f"frames/{name}"][frames])
 
 
 def open_store(path: str | Path) -> SimulationStore:

@@ -11,6 +11,7 @@ Python API mirroring the CLI::
 from mech2ep.nn.checkpoint import load, save_checkpoint
 from mech2ep.nn.model import Mech2epModel, ModelConfig
 from mech2ep.nn.network import SIZES, NetworkConfig, ResUNet, network_config
+from mech2ep.nn.predict import predict_to_store
 from mech2ep.nn.training import TrainConfig, train
 from mech2ep.nn.voxel import Voxels, voxelise
 
@@ -24,6 +25,7 @@ __all__ = [
     "Voxels",
     "load",
     "network_config",
+    "predict_to_store",
     "save_checkpoint",
     "train",
     "voxelise",

@@ -1,0 +1,44 @@
+"""``mech2ep predict``: a trained model + motion (store, NPZ, VTU, PVD) → a prediction store."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import typer
+
+
+def predict(
+    model: Path = typer.Option(..., "--model", help="Checkpoint, e.g. RUN/best.pt."),
+    motion: str = typer.Option(
+        ...,
+        "--input",
+        help="Motion: a simulation store (*.zarr), an .npz with positions (T, N, 3) mm "
+        "(optionally time (T,) ms), a directory of .vtu files or a .pvd file.",
+    ),
+    out: Path = typer.Option(..., "--out", help="Prediction store to write (PRED.zarr)."),
+    device: str = typer.Option("cpu", "--device", help="cpu or cuda."),
+    batch_size: int = typer.Option(4, "--batch-size", help="Windows per network call."),
+    overwrite: bool = typer.Option(
+        False, "--overwrite", help="Replace an existing --out once the new store is complete."
+    ),
+) -> None:
+    """Predict the voltage of every frame from the heart's motion; write a store (PRED.zarr)."""
+    from mech2ep.nn.predict import predict as run_prediction
+
+    result = run_prediction(
+        model,
+        motion,
+        out,
+        device=device,
+        batch_size=batch_size,
+        overwrite=overwrite,
+        progress=sys.stdout.isatty(),  # a bar only on a terminal; logs get the summary alone
+    )
+    summary = (
+        f"wrote {result.path}: {result.n_frames} frames × {result.n_points} points, "
+        f"{result.predicted} frames predicted in {result.wall_s:.1f} s"
+    )
+    if result.mae is not None:
+        summary += f", MAE {result.mae:.4f} against the input's voltage"
+    typer.echo(summary)

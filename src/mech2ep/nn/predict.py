@@ -1,0 +1,239 @@
+"""Prediction to a store: a trained model + motion → ``PRED.zarr`` (a simulation store + the
+predicted voltage).
+
+``predict_to_store(model, input, out)`` reads and checks the motion (``mech2ep.nn.inputs``),
+predicts the voltage of every frame from the window of frames ending there, and writes a
+simulation store (the format of ``mech2ep.data.store``) with one extra array:
+
+| array | shape | dtype | meaning |
+|---|---|---|---|
+| frames/voltage_pred | (T, N) | f32 | predicted normalised voltage; NaN before frame window − 1 |
+
+so every reader of stores (``mech2ep export``, ``open_store``) reads a prediction too.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mech2ep import __version__
+from mech2ep.errors import Mech2epError
+
+if TYPE_CHECKING:
+    from mech2ep.nn.inputs import Motion
+
+__all__ = ["PredictionResult", "predict_to_store"]
+
+
+class PredictionResult:
+    """What ``predict_to_store`` wrote: the path and a few numbers for a summary line."""
+
+    def __init__(
+        self,
+        path: Path,
+        n_frames: int,
+        n_points: int,
+        wall_s: float,
+        mae: float | None,
+        predicted: int,
+    ) -> None:
+        self.path = path
+        self.n_frames = n_frames
+        self.predicted = predicted  # frames with a prediction (from frame window − 1 on)
+        self.n_points = n_points
+        self.wall_s = wall_s
+        self.mae = mae
+
+
+def predict_to_store(
+    model_path: str | Path,
+    input_path: str | Path,
+    out_path: str | Path,
+    *,
+    device: str = "cpu",
+    batch_size: int = 4,
+    overwrite: bool = False,
+    progress: bool = True,
+) -> Path:
+    """Predict the voltage of a motion with a checkpoint and write it as ``out_path`` (a store).
+
+    Parameters
+    ----------
+    model_path : a checkpoint (``model init`` or training, e.g. ``RUN/best.pt``)
+    input_path : the motion: a simulation store with positions, an ``.npz`` with
+        ``positions`` (T, N, 3) mm and optionally ``time`` (T,) ms, a directory of ``.vtu``
+        files or a ``.pvd`` (see ``mech2ep.nn.inputs.read_motion``)
+    out_path : the prediction store to write (``*.zarr``)
+    device : torch device, ``cpu`` or ``cuda``
+    batch_size : windows per network call
+    overwrite : replace an existing ``out_path`` once the new store is complete
+    progress : show a progress bar while predicting
+
+    Returns
+    -------
+    Path
+        ``out_path``.
+
+    The store holds
+
+    * ``reference/*``: the input store's reference arrays; for foreign motion (NPZ, VTU, PVD)
+      ``positions`` = frame 0, ``fiber`` and ``sheet`` zeros (unknown), ``scar`` False and
+      ``region`` 255 (unknown);
+    * ``frames/time``: the input's times, ms; when it has none, 0, 1, 2, … with the attribute
+      ``time_is_frame_index`` True;
+    * ``frames/positions``: the input's positions, mm;
+    * ``frames/voltage``: the input store's voltage (ground truth); for foreign motion NaN in
+      every frame (attribute ``ground_truth`` False, as for an input store whose voltage is
+      not finite everywhere, e.g. an earlier prediction of foreign motion);
+    * ``frames/voltage_pred``: the prediction, float32, NaN before frame ``window − 1``;
+    * attributes: ``kind`` = ``"prediction"``, ``model`` (checkpoint path), ``model_config``,
+      ``model_epoch``, ``input`` (what was read), ``version``, ``predict_wall_s`` (load,
+      read, predict and write), ``wall_s`` (writing), ``ground_truth``, and with ground
+      truth ``mae``: the mean absolute error of ``voltage_pred`` against ``voltage`` over the
+      predicted frames. An input store's ``config`` and ``seed`` are copied, its other
+      attributes kept under ``input_attrs``.
+
+    The store is written under a temporary name and renamed when complete: an interrupted or
+    failed run leaves no partial store and any old ``out_path`` as it was.
+
+    Raises
+    ------
+    Mech2epError
+        If ``out_path`` exists without ``overwrite`` (or is the input itself), the checkpoint
+        cannot be read, the input is not usable motion, or the device is not available.
+    """
+    return predict(
+        model_path,
+        input_path,
+        out_path,
+        device=device,
+        batch_size=batch_size,
+        overwrite=overwrite,
+        progress=progress,
+    ).path
+
+
+def predict(
+    model_path: str | Path,
+    input_path: str | Path,
+    out_path: str | Path,
+    *,
+    device: str = "cpu",
+    batch_size: int = 4,
+    overwrite: bool = False,
+    progress: bool = True,
+) -> PredictionResult:
+    """``predict_to_store`` returning the summary numbers as well (for the CLI)."""
+    started = time.perf_counter()
+    out = Path(out_path)
+    if isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1:
+        raise Mech2epError(f"batch size {batch_size!r}: must be a whole number ≥ 1")
+    if out.exists() and not overwrite:
+        raise Mech2epError(f"{out} exists; choose another --out or pass --overwrite")
+    if (
+        "://" not in str(input_path)
+        and out.exists()
+        and out.resolve() == Path(input_path).resolve()
+    ):
+        raise Mech2epError(f"{out}: the output would replace the input; choose another --out")
+    from mech2ep.nn.inputs import check_frames, read_motion
+
+    # The motion first: its checks need no torch, so a bad input is reported in a moment.
+    motion = read_motion(input_path, min_frames=2)
+
+    from mech2ep.nn.checkpoint import model_from_checkpoint, read_checkpoint
+
+    torch_device = _device(device)
+    payload = read_checkpoint(model_path)
+    try:
+        model = model_from_checkpoint(payload)
+    except Exception as exc:  # a checkpoint whose config or weights do not fit the network
+        raise Mech2epError(
+            f"{model_path}: the checkpoint's model cannot be built ({exc})"
+        ) from None
+    model = model.to(torch_device)
+    window = model.config.window
+    check_frames(motion, input_path, window)
+
+    voltage_pred = model.predict(motion.positions, batch_size=batch_size, progress=progress)
+
+    n_frames, n = motion.n_frames, motion.n_points
+    voltage = (
+        np.asarray(motion.voltage, dtype=np.float32)
+        if motion.voltage is not None
+        else np.full((n_frames, n), np.nan, dtype=np.float32)
+    )
+    # a store's voltage is ground truth unless it holds none (e.g. a prediction of foreign motion)
+    ground_truth = motion.voltage is not None and bool(np.isfinite(voltage).all())
+    mae = (
+        float(np.mean(np.abs(voltage_pred[window - 1 :] - voltage[window - 1 :])))
+        if ground_truth
+        else None
+    )
+    times = motion.time if motion.time is not None else np.arange(n_frames, dtype=np.float32)
+    attrs: dict[str, Any] = {
+        "kind": "prediction",
+        "model": str(model_path),
+        "model_config": model.config.model_dump(mode="json"),
+        "model_epoch": payload.get("epoch"),
+        "input": motion.source,
+        "version": __version__,
+        "ground_truth": ground_truth,
+        "time_is_frame_index": motion.time is None
+        or bool((motion.attrs or {}).get("time_is_frame_index", False)),
+        "particles": n,
+    }
+    if motion.attrs is not None:
+        for key in ("config", "seed"):
+            if key in motion.attrs:
+                attrs[key] = motion.attrs[key]
+        attrs["input_attrs"] = {
+            k: v for k, v in motion.attrs.items() if k not in ("config", "seed")
+        }
+    if mae is not None:
+        attrs["mae"] = mae
+
+    from mech2ep.data.store import StoreWriter
+
+    reference = motion.reference if motion.reference is not None else _foreign_reference(motion)
+    with StoreWriter(
+        out, reference, n_frames, attrs, with_positions=True, overwrite=overwrite
+    ) as writer:
+        for k in range(n_frames):
+            writer.frame(k, float(times[k]), voltage[k], motion.positions[k])
+        writer.extra_frames("voltage_pred", voltage_pred.astype(np.float32))
+        wall = time.perf_counter() - started
+        writer.finish(predict_wall_s=round(wall, 3))
+    return PredictionResult(out, n_frames, n, wall, mae, n_frames - window + 1)
+
+
+def _foreign_reference(motion: Motion) -> dict[str, NDArray[Any]]:
+    """Reference arrays for motion without them: frame 0, unknown directions and regions."""
+    n = motion.n_points
+    return {
+        "positions": motion.positions[0],
+        "fiber": np.zeros((n, 3), dtype=np.float32),
+        "sheet": np.zeros((n, 3), dtype=np.float32),
+        "scar": np.zeros(n, dtype=bool),
+        "region": np.full(n, 255, dtype=np.uint8),
+    }
+
+
+def _device(device: str) -> Any:
+    """A torch device that exists here, or a one-line error."""
+    import torch
+
+    try:
+        chosen = torch.device(device)
+    except (RuntimeError, TypeError):
+        raise Mech2epError(f"--device {device!r}: not a torch device (use cpu or cuda)") from None
+    if chosen.type == "cuda" and not torch.cuda.is_available():
+        raise Mech2epError(f"--device {device}: no CUDA device is available here; use cpu")
+    if chosen.type not in ("cpu", "cuda"):
+        raise Mech2epError(f"--device {device}: only cpu and cuda are supported")
+    return chosen

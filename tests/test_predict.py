@@ -1,0 +1,257 @@
+"""``mech2ep predict`` and ``predict_to_store``: every input kind, the store written, the errors."""
+
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from numpy.typing import NDArray
+
+from cli_run import mech2ep_all
+from mech2ep.data import StoreWriter, export_vtu, open_store
+from mech2ep.data.export import vertex_grid
+from mech2ep.errors import Mech2epError
+from mech2ep.nn.checkpoint import load, save_checkpoint
+from mech2ep.nn.inputs import _natural_key, read_motion
+from mech2ep.nn.model import Mech2epModel, ModelConfig
+from mech2ep.nn.network import SIZES
+from mech2ep.nn.predict import predict_to_store
+
+FRAMES, SIDE, DP, DT = 8, 10, 2.0, 5.0  # 1000 points, 18 mm across, frames 5 ms apart
+WINDOW = 6
+
+
+def motion() -> NDArray[np.float32]:
+    """(FRAMES, SIDE³, 3) positions, mm: a lattice contracting and twisting over the frames."""
+    axis = DP * np.arange(SIDE)
+    x = np.stack(np.meshgrid(axis, axis, axis, indexing="ij"), axis=-1).reshape(-1, 3)
+    frames = []
+    for k in range(FRAMES):
+        s = 0.02 * k
+        d = np.stack([-s * x[:, 1], s * x[:, 0], -0.5 * s * x[:, 2]], axis=1)
+        frames.append(x + d + 0.05 * np.sin(x / 3.0 + k))
+    return np.stack(frames).astype(np.float32)
+
+
+def truth() -> NDArray[np.float64]:
+    """(FRAMES, N) ground-truth voltage: a ramp along x moving with the frames."""
+    x = motion()[0]
+    return np.stack([np.clip(x[:, 0] / 18.0 + 0.1 * k - 0.4, 0, 1) for k in range(FRAMES)])
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """The same motion as a store, an NPZ, a VTU directory and a PVD; a tiny checkpoint."""
+    root = tmp_path_factory.mktemp("predict")
+    x = motion()
+    n = x.shape[1]
+    model = Mech2epModel(ModelConfig(network=SIZES["tiny"], voxel_size=3.0))
+    checkpoint = save_checkpoint(root / "m.pt", model)
+
+    store = root / "sim.zarr"
+    reference = {
+        "positions": x[0],
+        "fiber": np.tile([0.0, 0.6, 0.8], (n, 1)),
+        "sheet": np.tile([1.0, 0.0, 0.0], (n, 1)),
+        "scar": np.arange(n) % 7 == 0,
+        "region": (np.arange(n) % 4).astype(np.uint8),
+    }
+    attrs = {"config": {"ep": {"model": "AP"}}, "seed": 3}
+    with StoreWriter(store, reference, FRAMES, attrs, with_positions=True) as writer:
+        for k in range(FRAMES):
+            writer.frame(k, DT * k, truth()[k], x[k])
+
+    npz = root / "motion.npz"
+    np.savez(npz, positions=x, time=DT * np.arange(FRAMES))
+    vtu = root / "vtu"
+    vtu.mkdir()
+    for k in range(FRAMES):
+        vertex_grid(x[k], {}).save(vtu / f"beat_{k}.vtu")
+    pvd = export_vtu(store, root / "export")
+    return {"model": checkpoint, "store": store, "npz": npz, "vtu": vtu, "pvd": pvd, "root": root}
+
+
+@pytest.fixture(scope="module")
+def predictions(files: dict[str, Path]) -> dict[str, Path]:
+    """PRED.zarr for each input kind."""
+    return {
+        kind: predict_to_store(
+            files["model"], files[kind], files["root"] / f"pred_{kind}.zarr", progress=False
+        )
+        for kind in ("store", "npz", "vtu", "pvd")
+    }
+
+
+def test_every_input_kind_gives_the_direct_prediction(
+    files: dict[str, Path], predictions: dict[str, Path]
+) -> None:
+    direct = load(files["model"]).predict(motion())
+    assert np.isnan(direct[: WINDOW - 1]).all() and np.isfinite(direct[WINDOW - 1 :]).all()
+    for kind, path in predictions.items():
+        pred = open_store(path).frames_array("voltage_pred")
+        assert pred.dtype == np.float32 and pred.shape == direct.shape, kind
+        assert np.isnan(pred[: WINDOW - 1]).all(), kind
+        assert np.isfinite(pred[WINDOW - 1 :]).all(), kind
+        np.testing.assert_allclose(pred, direct, atol=1e-6, err_msg=kind)
+
+
+def test_prediction_store_keeps_the_input_frames(
+    files: dict[str, Path], predictions: dict[str, Path]
+) -> None:
+    x = motion()
+    source = open_store(files["store"])
+    for kind, path in predictions.items():
+        pred = open_store(path)
+        np.testing.assert_array_equal(pred.positions(), x, err_msg=kind)
+        assert pred.attrs["kind"] == "prediction"
+        assert pred.attrs["model"] == str(files["model"])
+        assert pred.attrs["model_config"]["window"] == WINDOW
+        assert pred.attrs["version"] and pred.attrs["predict_wall_s"] >= 0
+        expected_time = np.arange(FRAMES) * (1.0 if kind == "vtu" else DT)
+        np.testing.assert_array_equal(pred.time, expected_time, err_msg=kind)
+        assert pred.attrs["time_is_frame_index"] is (kind == "vtu")
+        if kind == "store":
+            for name in ("positions", "fiber", "sheet", "scar", "region"):
+                np.testing.assert_array_equal(pred.reference(name), source.reference(name))
+            np.testing.assert_array_equal(pred.voltage(), source.voltage())
+            assert pred.attrs["ground_truth"] is True
+            assert pred.attrs["config"] == {"ep": {"model": "AP"}} and pred.attrs["seed"] == 3
+            v = pred.frames_array("voltage_pred")[WINDOW - 1 :]
+            mae = np.mean(np.abs(v - source.voltage()[WINDOW - 1 :].astype(np.float32)))
+            assert pred.attrs["mae"] == pytest.approx(float(mae), rel=1e-6)
+        else:
+            np.testing.assert_array_equal(pred.reference("positions"), x[0])
+            assert (pred.reference("region") == 255).all() and not pred.reference("scar").any()
+            assert (pred.reference("fiber") == 0).all()
+            assert np.isnan(pred.voltage().astype(np.float32)).all()
+            assert pred.attrs["ground_truth"] is False and "mae" not in pred.attrs
+
+
+def test_no_temporary_is_left_and_the_frame_array_is_named(
+    files: dict[str, Path], predictions: dict[str, Path]
+) -> None:
+    assert not [p.name for p in files["root"].iterdir() if p.name.startswith(".")]
+    with pytest.raises(Mech2epError, match="no array frames/nope"):
+        open_store(predictions["npz"]).frames_array("nope")
+
+
+def test_vtu_files_are_read_in_natural_order(tmp_path: Path) -> None:
+    names = ["f10.vtu", "f2.vtu", "f1.vtu", "f9.vtu", "f11.vtu", "f3.vtu"]
+    assert sorted(names, key=_natural_key) == [f"f{k}.vtu" for k in (1, 2, 3, 9, 10, 11)]
+    x = motion()
+    for k, name in enumerate(sorted(names, key=_natural_key)):
+        vertex_grid(x[k], {}).save(tmp_path / name)
+    np.testing.assert_array_equal(read_motion(tmp_path).positions, x[:6])
+
+
+def test_time_must_increase(tmp_path: Path) -> None:
+    npz = tmp_path / "t.npz"
+    np.savez(npz, positions=motion(), time=[0, 1, 2, 2, 3, 4, 5, 6])
+    with pytest.raises(Mech2epError, match="not strictly increasing"):
+        read_motion(npz)
+
+
+def test_too_large_extent_looks_like_micrometres(tmp_path: Path) -> None:
+    npz = tmp_path / "um.npz"
+    np.savez(npz, positions=motion() * 1000.0)
+    with pytest.raises(Mech2epError, match="µm"):
+        read_motion(npz)
+
+
+def _bad_inputs(root: Path, files: dict[str, Path]) -> dict[str, tuple[list[str], str]]:
+    """Case → (predict arguments, expected part of the message); files written here."""
+    x = motion()
+    np.savez(root / "no_positions.npz", pos=x)
+    np.savez(root / "five.npz", positions=x[:5])
+    nan = x.copy()
+    nan[3, 17, 1] = np.nan
+    np.savez(root / "nan.npz", positions=nan)
+    np.savez(root / "metres.npz", positions=x / 1000.0)
+    varying = root / "varying"
+    varying.mkdir()
+    for k in range(FRAMES):
+        points = x[k] if k != 4 else x[k, :-10]
+        vertex_grid(points, {}).save(varying / f"frame_{k}.vtu")
+    (root / "not_a_model.pt").write_bytes(b"hello, I am not a checkpoint")
+    old = root / "old.zarr"
+    old.mkdir()
+    (old / "keep.txt").write_text("old")
+    model = str(files["model"])
+    return {
+        "missing": ([model, str(root / "nowhere.npz")], "no such file or directory"),
+        "no positions": ([model, str(root / "no_positions.npz")], "no array 'positions'"),
+        "five frames": ([model, str(root / "five.npz")], "5 frames; prediction needs at least 6"),
+        "varying points": ([model, str(varying)], "the same points in every frame"),
+        "nan": ([model, str(root / "nan.npz")], "frame 3 has non-finite positions"),
+        "metres": ([model, str(root / "metres.npz")], "look like metres"),
+        "not a checkpoint": ([str(root / "not_a_model.pt"), str(files["npz"])], "checkpoint"),
+        "existing out": ([model, str(files["npz"]), str(old)], "exists; choose another --out"),
+        "unknown kind": ([model, str(files["model"])], "unknown input kind"),
+    }
+
+
+#: A good run, started beside the bad ones: (arguments, expected part of the summary line).
+GOOD = "good"
+
+
+@pytest.fixture(scope="module")
+def cli_runs(
+    files: dict[str, Path], tmp_path_factory: pytest.TempPathFactory
+) -> dict[str, tuple[subprocess.CompletedProcess[str], str, Path]]:
+    """Every bad-input case run through the real CLI, all at once (each start costs seconds)."""
+    root = tmp_path_factory.mktemp("bad")
+    cases = _bad_inputs(root, files)
+    cases[GOOD] = ([str(files["model"]), str(files["store"])], f"{FRAMES} frames × {SIDE**3}")
+    outs, commands = {}, []
+    for case, (args, _) in cases.items():
+        out = args[2] if len(args) > 2 else str(root / f"{case.replace(' ', '_')}.zarr")
+        outs[case] = Path(out)
+        commands.append(["predict", "--model", args[0], "--input", args[1], "--out", out])
+    done = mech2ep_all(commands, parallel=len(commands), timeout=120)
+    return {
+        case: (result, cases[case][1], outs[case]) for case, result in zip(cases, done, strict=True)
+    }
+
+
+@pytest.mark.parametrize(
+    "case",
+    [
+        "missing",
+        "no positions",
+        "five frames",
+        "varying points",
+        "nan",
+        "metres",
+        "not a checkpoint",
+        "existing out",
+        "unknown kind",
+    ],
+)
+def test_bad_input_is_one_line_error(
+    cli_runs: dict[str, tuple[subprocess.CompletedProcess[str], str, Path]], case: str
+) -> None:
+    result, message, out = cli_runs[case]
+    assert result.returncode == 1, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error:"), result.stderr
+    assert message in lines[0]
+    assert "Traceback" not in result.stderr
+    if case == "existing out":
+        assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]  # the old one intact
+        assert not [p for p in out.parent.iterdir() if p.name.startswith(".old.zarr")]
+    else:
+        assert not out.exists()
+
+
+def test_cli_summary_and_overwrite(
+    cli_runs: dict[str, tuple[subprocess.CompletedProcess[str], str, Path]], files: dict[str, Path]
+) -> None:
+    result, summary, out = cli_runs[GOOD]
+    assert result.returncode == 0, result.stderr
+    assert summary in result.stdout and "MAE" in result.stdout
+    assert open_store(out).attrs["ground_truth"] is True
+    again = predict_to_store(files["model"], files["npz"], out, overwrite=True, progress=False)
+    assert open_store(again).attrs["ground_truth"] is False  # replaced: no ground truth now
+    assert not [p.name for p in out.parent.iterdir() if p.name.startswith(f".{out.name}")]
