@@ -255,3 +255,19 @@ def test_cli_summary_and_overwrite(
     again = predict_to_store(files["model"], files["npz"], out, overwrite=True, progress=False)
     assert open_store(again).attrs["ground_truth"] is False  # replaced: no ground truth now
     assert not [p.name for p in out.parent.iterdir() if p.name.startswith(f".{out.name}")]
+
+
+def test_export_carries_the_prediction_to_paraview(
+    predictions: dict[str, Path], tmp_path: Path
+) -> None:
+    import pyvista as pv
+
+    pred = open_store(predictions["store"])
+    export_vtu(pred, tmp_path / "vtu")
+    frames = sorted((tmp_path / "vtu").glob("*.vtu"))
+    assert len(frames) == FRAMES
+    last = pv.read(frames[-1])
+    np.testing.assert_array_equal(
+        last.point_data["voltage_pred"], pred.frames_array("voltage_pred", -1)
+    )
+    assert np.isnan(pv.read(frames[0]).point_data["voltage_pred"]).all()

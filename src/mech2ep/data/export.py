@@ -11,6 +11,7 @@ positions (deformed, or the reference ones without mechanics) with point data
 | scar | (N,) | u8 | 1 in scar tissue |
 | region | (N,) | u8 | 0 LV, 1 RV, 2 septum, 3 base, 255 unknown |
 | fiber | (N, 3) | f32 | unit fibre direction in the reference configuration |
+| voltage_pred | (N,) | f32 | predicted voltage (`mech2ep predict` stores; NaN before frame 5) |
 
 The PVD lists every VTU with ``timestep`` = frame time, ms. The directory is built under a
 temporary name beside ``out_dir`` and renamed when complete.
@@ -87,6 +88,7 @@ def export_vtu(
             "region": store.reference("region").astype(np.uint8),
             "fiber": store.reference("fiber").astype(np.float32),
         }
+        predicted = "voltage_pred" in store.group["frames"]
         entries = []
         for done, frame in enumerate(chosen, 1):
             positions = store.positions(frame) if store.has_positions else reference
@@ -97,6 +99,11 @@ def export_vtu(
                     "voltage": store.voltage(frame).astype(np.float32),
                     "displacement": (positions - reference).astype(np.float32),
                     **static,
+                    **(
+                        {"voltage_pred": store.frames_array("voltage_pred", frame).astype("f4")}
+                        if predicted
+                        else {}
+                    ),
                 },
             )
             grid.save(temp / name, binary=True)
