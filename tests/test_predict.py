@@ -271,3 +271,27 @@ def test_export_carries_the_prediction_to_paraview(
         last.point_data["voltage_pred"], pred.frames_array("voltage_pred", -1)
     )
     assert np.isnan(pv.read(frames[0]).point_data["voltage_pred"]).all()
+
+
+def test_prediction_figure_with_and_without_ground_truth(
+    predictions: dict[str, Path], tmp_path: Path
+) -> None:
+    import imageio.v3 as iio
+
+    from mech2ep.analysis.prediction import frame_errors, render_prediction
+
+    store = open_store(predictions["store"])
+    errors = frame_errors(store)
+    assert np.isnan(errors[: WINDOW - 1]).all()
+    assert errors[WINDOW - 1 :] == pytest.approx(
+        np.abs(
+            store.frames_array("voltage_pred")[WINDOW - 1 :]
+            - store.voltage()[WINDOW - 1 :].astype(np.float64)
+        ).mean(axis=1)
+    )
+    with_truth = iio.imread(render_prediction(store, tmp_path / "a.png", panels=2))
+    without = iio.imread(render_prediction(predictions["npz"], tmp_path / "b.png", panels=2))
+    assert with_truth.shape[0] > 2 * without.shape[0]  # truth row and error plot added
+    assert with_truth.std() > 0 and without.std() > 0
+    with pytest.raises(Mech2epError, match="PNG"):
+        render_prediction(store, tmp_path / "c.jpg")

@@ -22,9 +22,17 @@ def predict(
     overwrite: bool = typer.Option(
         False, "--overwrite", help="Replace an existing --out once the new store is complete."
     ),
+    png: Path | None = typer.Option(
+        None, "--png", help="Also draw predicted (and true) voltage at a few frames, and the MAE."
+    ),
 ) -> None:
     """Predict the voltage of every frame from the heart's motion; write a store (PRED.zarr)."""
     from mech2ep.nn.predict import predict as run_prediction
+
+    if png is not None:
+        from mech2ep.analysis.render import check_png_path
+
+        check_png_path(png)  # a bad name fails before the prediction, not after
 
     result = run_prediction(
         model,
@@ -42,3 +50,7 @@ def predict(
     if result.mae is not None:
         summary += f", MAE {result.mae:.4f} against the input's voltage"
     typer.echo(summary)
+    if png is not None:
+        from mech2ep.analysis.prediction import render_prediction
+
+        typer.echo(f"wrote {render_prediction(result.path, png)}")
