@@ -7,7 +7,7 @@ from typing import Any
 
 import typer
 
-from mech2ep.errors import Mech2epError
+from mech2ep.errors import Mech2epError, first_problem
 
 
 def train(
@@ -75,9 +75,9 @@ def train(
         try:
             settings = TrainConfig.model_validate({k: v for k, v in flags.items() if v is not None})
         except ValidationError as exc:
-            first = exc.errors()[0]
-            where = "--" + str(first["loc"][0]).replace("_", "-")
-            raise Mech2epError(f"{where}: {first['msg']}") from None
+            where, message = first_problem(exc)
+            flag = "--" + where.split(".")[0].replace("_", "-")
+            raise Mech2epError(f"{flag}: {message}") from None
     history = run_training(settings, resume=resume)
     if not history:
         typer.echo(f"{out}: all {settings.epochs} epochs were already done")

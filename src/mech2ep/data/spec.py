@@ -22,7 +22,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from mech2ep.errors import Mech2epError
+from mech2ep.errors import Mech2epError, first_problem
 from mech2ep.sim.config import DEFAULT_DURATION, SimulationConfig, read_yaml
 
 Model = Literal["AP", "FK", "MS", "BOCF"]
@@ -272,9 +272,8 @@ def parse_spec(data: dict[str, Any], source: str = "dataset spec") -> DatasetSpe
     try:
         return DatasetSpec.model_validate(data)
     except ValidationError as exc:
-        first = exc.errors()[0]
-        loc = ".".join(str(p) for p in first["loc"])
-        raise Mech2epError(f"{source}: {loc}: {first['msg']}") from None
+        loc, message = first_problem(exc)
+        raise Mech2epError(f"{source}: {loc}: {message}") from None
 
 
 def load_spec(path: str | Path) -> DatasetSpec:

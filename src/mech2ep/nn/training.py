@@ -38,7 +38,7 @@ from mech2ep._atomic import atomic_path
 from mech2ep.data.augment import Augmentation
 from mech2ep.data.samples import Batch, SampleDataset, collate, split_by_simulation
 from mech2ep.data.store import open_store
-from mech2ep.errors import Mech2epError
+from mech2ep.errors import Mech2epError, first_problem
 from mech2ep.nn.checkpoint import read_checkpoint, save_checkpoint
 from mech2ep.nn.model import Mech2epModel, ModelConfig
 from mech2ep.nn.network import NetworkConfig, network_config
@@ -549,6 +549,5 @@ def load_config(path: str | Path, **overrides: Any) -> TrainConfig:
     try:
         return TrainConfig.model_validate(data)
     except ValidationError as exc:
-        first = exc.errors()[0]
-        where = ".".join(str(p) for p in first["loc"])
-        raise Mech2epError(f"{path}: {where}: {first['msg']}") from None
+        where, message = first_problem(exc)
+        raise Mech2epError(f"{path}: {where}: {message}") from None

@@ -22,7 +22,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from mech2ep.errors import Mech2epError
+from mech2ep.errors import Mech2epError, first_problem
 from mech2ep.sim.ep import EPConfig
 from mech2ep.sim.solid import SolidConfig
 
@@ -154,10 +154,9 @@ class SimulationConfig(_Strict):
         try:
             return cls.model_validate(data)
         except ValidationError as exc:
-            first = exc.errors()[0]
-            loc = ".".join(str(p) for p in first["loc"])
+            loc, message = first_problem(exc)
             source = f"{path}: " if path is not None else ""
-            raise Mech2epError(f"{source}{loc}: {first['msg']}") from None
+            raise Mech2epError(f"{source}{loc}: {message}") from None
 
 
 def read_yaml(path: Path) -> dict[str, Any]:
