@@ -151,6 +151,50 @@ def test_worker_exception_is_a_failed_row_then_retried(tmp_path, monkeypatch):
     assert json.loads(manifest_path(out, 1).read_text())["status"] == "complete"
 
 
+def _crash_s1s2_tasks() -> None:
+    """Run on a worker process: its next S1–S2 simulation kills the process outright."""
+    import mech2ep.data.simulation as simulation
+
+    original = simulation.build_heart
+
+    def crash(config):
+        if config.electrophysiology.protocol == "S1S2":
+            os._exit(3)  # no exception, no cleanup: the worker process is gone
+        return original(config)
+
+    simulation.build_heart = crash
+
+
+def test_a_worker_process_crash_fails_that_task_only(tmp_path):
+    """A worker that dies mid-task (KilledWorker) fails that row; the build goes on."""
+    import dask
+    from distributed import Client, LocalCluster
+
+    out = tmp_path / "ds"
+    # No retries (the default is 3), and one task at a time on the worker, so that only the task
+    # that was running when the worker died is charged with its death.
+    settings = {
+        "distributed.scheduler.allowed-failures": 0,
+        "distributed.scheduler.worker-saturation": 1.0,
+    }
+    with (
+        dask.config.set(settings),
+        LocalCluster(
+            n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as cluster,
+    ):
+        with Client(cluster) as client:
+            client.run(_crash_s1s2_tasks)
+        summary = build_dataset(tiny_spec(2), out, scheduler=cluster.scheduler_address, **TINY)
+    assert (summary.completed, summary.failed) == (1, 1)
+    row = json.loads(manifest_path(out, 1).read_text())
+    assert row["status"] == "failed" and "KilledWorker" in row["error"]
+    assert "\n" not in row["error"]
+    assert not store_path(out, 1).exists()
+    assert json.loads(manifest_path(out, 0).read_text())["status"] == "complete"
+    assert [p.name for p in (out / "sims").iterdir()] == ["00000.zarr"]  # no half store
+
+
 def test_resume_after_sigkill_of_the_client(tmp_path):
     """SIGKILL the build once a store exists; the rerun completes each index exactly once."""
     spec = tmp_path / "spec.yaml"
