@@ -43,6 +43,8 @@ def test_same_seed_same_run_and_resume_continues_exactly(wave_data: Path, tmp_pa
     assert _losses(whole) == _losses(again)
     other = train(_config(wave_data, tmp_path / "c", seed=4, epochs=1), progress=False)
     assert other[0]["train_loss"] != whole[0]["train_loss"]
+    loaded = train(_config(wave_data, tmp_path / "w", epochs=1, workers=2), progress=False)
+    assert _losses(loaded) == _losses(whole[:1])  # loader processes change nothing
 
     split = _config(wave_data, tmp_path / "d")
     first = train(split, progress=False, stop_after=1)
@@ -89,7 +91,8 @@ def test_cli_trains_resumes_and_refuses_bad_runs(wave_data: Path, tmp_path: Path
     base = ["train", "--data", str(wave_data), "--out", str(run), "--batch-size", "4"]
     done = mech2ep(*base, "--epochs", "1")
     assert done.returncode == 0, done.stderr
-    assert "epoch 1/1" in done.stdout and "validation MAE" in done.stdout
+    assert "epoch 1/1: train loss" in done.stdout  # a line per epoch
+    assert "epoch 1/1" in done.stdout.splitlines()[-1] and "validation MAE" in done.stdout
     more = mech2ep(*base, "--epochs", "2", "--resume")
     assert more.returncode == 0, more.stderr and "epoch 2/2" in more.stdout
     assert read_checkpoint(run / "last.pt")["epoch"] == 2

@@ -219,8 +219,15 @@ def _loader(
         collate_fn=collate,
         num_workers=workers,
         persistent_workers=False,
+        worker_init_fn=_one_thread if workers > 0 else None,
     )
     return loader
+
+
+def _one_thread(_: int) -> None:
+    # Loader workers beside a training process: with several torch threads each, the CPU is
+    # oversubscribed and OpenMP spin-waits (a 10× slower step was measured, docs/training.md).
+    torch.set_num_threads(1)
 
 
 def _rng_state() -> dict[str, Any]:
@@ -431,11 +438,22 @@ def train(
                     state = (optimizer, scheduler, config, history, best, epoch, name)
                     _save_epoch(run, model, *state)
                 metrics.write(history)
+                if progress:
+                    print(_epoch_line(row, config.epochs, improved), flush=True)
             dist.barrier()
     finally:
         if metrics is not None:
             metrics.close()
     return history
+
+
+def _epoch_line(row: dict[str, Any], epochs: int, improved: bool) -> str:
+    """One line per finished epoch (the progress bar disappears when the epoch ends)."""
+    line = f"epoch {row['epoch']}/{epochs}: train loss {row['train_loss']:.4g}"
+    if "val_mae" in row:
+        line += f", validation MAE {row['val_mae']:.4f} (training mean: {row['val_mae_mean']:.4f})"
+    line += f", {row['samples_per_s']:.1f} samples/s, {row['wall_s']:.0f} s"
+    return line + (" *best*" if improved else "")
 
 
 def _save_epoch(
