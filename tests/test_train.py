@@ -94,8 +94,13 @@ def test_cli_trains_resumes_and_refuses_bad_runs(wave_data: Path, tmp_path: Path
     assert "epoch 1/1: train loss" in done.stdout  # a line per epoch
     assert "epoch 1/1" in done.stdout.splitlines()[-1] and "validation MAE" in done.stdout
     more = mech2ep(*base, "--epochs", "2", "--resume")
-    assert more.returncode == 0, more.stderr and "epoch 2/2" in more.stdout
+    assert more.returncode == 0, more.stderr
+    assert "epoch 2/2" in more.stdout
     assert read_checkpoint(run / "last.pt")["epoch"] == 2
+    good_yaml, bad_yaml = tmp_path / "train.yaml", tmp_path / "typo.yaml"
+    good_yaml.write_text("epochs: 1\nbatch_size: 4\nseed: 5\nscheduler: cosine\n")
+    bad_yaml.write_text("epochz: 3\n")
+    from_yaml = ["train", "--data", str(wave_data), "--out", str(tmp_path / "yaml")]
 
     bad = {
         "already holds a run": [*base, "--epochs", "1"],
@@ -106,8 +111,14 @@ def test_cli_trains_resumes_and_refuses_bad_runs(wave_data: Path, tmp_path: Path
                             str(tmp_path / "y")],
         "--size": [*base[:-2], "--size", "huge"],
         "--batch-size": [*base[:-1], "0"],
+        "typo.yaml: epochz: Extra inputs are not permitted": [*from_yaml, "--config",
+                                                              str(bad_yaml)],
     }  # fmt: skip
-    for message, out in zip(bad, mech2ep_all(list(bad.values())), strict=True):
+    *outs, configured = mech2ep_all([*bad.values(), [*from_yaml, "--config", str(good_yaml)]])
+    assert configured.returncode == 0, configured.stderr
+    saved = read_checkpoint(tmp_path / "yaml" / "last.pt")["train_config"]
+    assert (saved["seed"], saved["scheduler"], saved["epochs"]) == (5, "cosine", 1)
+    for message, out in zip(bad, outs, strict=True):
         assert out.returncode == 1, (message, out.stderr)
         assert out.stderr.startswith("error:") and message in out.stderr, out.stderr
         assert "Traceback" not in out.stderr and len(out.stderr.strip().splitlines()) == 1
