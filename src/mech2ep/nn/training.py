@@ -425,7 +425,9 @@ def train(
                 net, optimizer, scheduler, train_set, config, epoch, dist, autocast, progress
             )
             if val_set is not None and len(val_set) > 0:
-                row.update(_validate(net, val_set, config, dist, autocast, target_mean))
+                # the bare model: ranks may hold different numbers of validation batches, and a
+                # DDP forward can hold collectives
+                row.update(_validate(model, val_set, config, dist, autocast, target_mean))
             row["lr"] = float(optimizer.param_groups[0]["lr"])
             history.append(row)
             key = "val_mae" if "val_mae" in row else "train_loss"
