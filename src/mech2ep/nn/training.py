@@ -18,13 +18,10 @@ to the processes, and only rank 0 writes the run directory.
 
 from __future__ import annotations
 
-import csv
-import io
 import math
-import os
 import random
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from contextlib import nullcontext
 from pathlib import Path
 from typing import Any, Literal
@@ -40,8 +37,10 @@ from mech2ep.data.samples import Batch, SampleDataset, collate, split_by_simulat
 from mech2ep.data.store import open_store
 from mech2ep.errors import Mech2epError, first_problem
 from mech2ep.nn.checkpoint import read_checkpoint, save_checkpoint
+from mech2ep.nn.distributed import Distributed, device_from_name
 from mech2ep.nn.model import Mech2epModel, ModelConfig
 from mech2ep.nn.network import NetworkConfig, network_config
+from mech2ep.nn.run_log import RunLog, epoch_line, progress_bar
 
 __all__ = ["TrainConfig", "collect_stores", "load_config", "train"]
 
@@ -124,54 +123,6 @@ def _dp_of(store: str) -> float:
     return float(dp)
 
 
-def _device(name: str) -> torch.device:
-    if name == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    if name.startswith("cuda") and not torch.cuda.is_available():
-        raise Mech2epError(f"device {name!r}: no CUDA device is available")
-    try:
-        return torch.device(name)
-    except RuntimeError:
-        raise Mech2epError(f"device {name!r}: use cpu, cuda or cuda:K") from None
-
-
-class _Distributed:
-    """Rank and world size (1 process without torchrun)."""
-
-    def __init__(self, device: torch.device) -> None:
-        self.world = int(os.environ.get("WORLD_SIZE", "1"))
-        self.rank = int(os.environ.get("RANK", "0"))
-        self.local_rank = int(os.environ.get("LOCAL_RANK", "0"))
-        self.device = device
-        if self.world > 1:
-            import torch.distributed as dist
-
-            if device.type == "cuda":
-                self.device = torch.device("cuda", self.local_rank)
-                torch.cuda.set_device(self.device)
-            if not dist.is_initialized():
-                dist.init_process_group("nccl" if device.type == "cuda" else "gloo")
-
-    @property
-    def main(self) -> bool:
-        return self.rank == 0
-
-    def sum(self, values: list[float]) -> list[float]:
-        if self.world == 1:
-            return values
-        import torch.distributed as dist
-
-        t = torch.tensor(values, dtype=torch.float64, device=self.device)
-        dist.all_reduce(t)
-        return t.tolist()
-
-    def barrier(self) -> None:
-        if self.world > 1:
-            import torch.distributed as dist
-
-            dist.barrier()
-
-
 def _evenly(n: int, k: int) -> list[int]:
     return sorted({int(i) for i in np.linspace(0, n - 1, min(n, k))}) if n else []
 
@@ -195,7 +146,7 @@ def _target_mean(dataset: SampleDataset) -> float:
     return float(np.mean(np.concatenate(values)))
 
 
-def _epoch_batches(n: int, config: TrainConfig, epoch: int, dist: _Distributed) -> list[list[int]]:
+def _epoch_batches(n: int, config: TrainConfig, epoch: int, dist: Distributed) -> list[list[int]]:
     """This process's batches of sample indices for ``epoch`` (a function of seed and epoch)."""
     order = np.random.default_rng([config.seed, epoch]).permutation(n)
     if config.samples_per_epoch is not None:
@@ -235,33 +186,6 @@ def _rng_state() -> dict[str, Any]:
         "torch": torch.get_rng_state(),
         "python": repr(random.getstate()),
     }
-
-
-class _Metrics:
-    """metrics.csv (rewritten atomically from the history) and TensorBoard scalars."""
-
-    def __init__(self, run: Path, start_epoch: int) -> None:
-        from torch.utils.tensorboard import SummaryWriter
-
-        self.run = run
-        self.board = SummaryWriter(str(run / "tensorboard"), purge_step=start_epoch + 1)
-
-    def write(self, history: list[dict[str, Any]]) -> None:
-        fields = list(history[0])
-        buffer = io.StringIO()
-        writer = csv.DictWriter(buffer, fieldnames=fields)
-        writer.writeheader()
-        writer.writerows(history)
-        with atomic_path(self.run / "metrics.csv") as temp:
-            temp.write_text(buffer.getvalue())
-        row = history[-1]
-        for key, value in row.items():
-            if key != "epoch" and isinstance(value, float) and math.isfinite(value):
-                self.board.add_scalar(key, value, row["epoch"])
-        self.board.flush()
-
-    def close(self) -> None:
-        self.board.close()
 
 
 def _check_resume(saved: dict[str, Any], config: TrainConfig, run: Path) -> None:
@@ -310,7 +234,7 @@ def _validate(
     model: torch.nn.Module,
     dataset: SampleDataset,
     config: TrainConfig,
-    dist: _Distributed,
+    dist: Distributed,
     autocast: Callable[[], Any],
     target_mean: float,
 ) -> dict[str, float]:
@@ -349,7 +273,7 @@ def train(
     stop_after : stop after this many epochs of this call (an interruption, for tests)
     """
     run = Path(config.out)
-    dist = _Distributed(_device(config.device))
+    dist = Distributed(device_from_name(config.device))
     device = dist.device
     last = run / "last.pt"
     saved: dict[str, Any] | None = None
@@ -417,7 +341,7 @@ def train(
         run.mkdir(parents=True, exist_ok=True)
         with atomic_path(run / "config.yaml") as temp:
             temp.write_text(yaml.safe_dump(config.model_dump(mode="json"), sort_keys=False))
-        metrics = _Metrics(run, start)
+        metrics = RunLog(run, start)
     end = config.epochs if stop_after is None else min(config.epochs, start + stop_after)
     try:
         for epoch in range(start, end):
@@ -441,21 +365,12 @@ def train(
                     _save_epoch(run, model, *state)
                 metrics.write(history)
                 if progress:
-                    print(_epoch_line(row, config.epochs, improved), flush=True)
+                    print(epoch_line(row, config.epochs, improved), flush=True)
             dist.barrier()
     finally:
         if metrics is not None:
             metrics.close()
     return history
-
-
-def _epoch_line(row: dict[str, Any], epochs: int, improved: bool) -> str:
-    """One line per finished epoch (the progress bar disappears when the epoch ends)."""
-    line = f"epoch {row['epoch']}/{epochs}: train loss {row['train_loss']:.4g}"
-    if "val_mae" in row:
-        line += f", validation MAE {row['val_mae']:.4f} (training mean: {row['val_mae_mean']:.4f})"
-    line += f", {row['samples_per_s']:.1f} samples/s, {row['wall_s']:.0f} s"
-    return line + (" *best*" if improved else "")
 
 
 def _save_epoch(
@@ -489,7 +404,7 @@ def _train_epoch(
     dataset: SampleDataset,
     config: TrainConfig,
     epoch: int,
-    dist: _Distributed,
+    dist: Distributed,
     autocast: Callable[[], Any],
     progress: bool,
 ) -> dict[str, Any]:
@@ -499,7 +414,7 @@ def _train_epoch(
     loss_sum = points = samples = 0.0
     started = time.perf_counter()
     loader = _loader(dataset, batches, config.workers)
-    for batch in _progress(loader, len(batches), epoch, config, progress and dist.main):
+    for batch in progress_bar(loader, len(batches), epoch, config.epochs, progress and dist.main):
         batch = batch.to(dist.device)
         with autocast():
             pred = _forward(net, batch).float()
@@ -520,42 +435,6 @@ def _train_epoch(
         "samples_per_s": samples / wall if wall > 0 else float("nan"),
         "wall_s": wall,
     }
-
-
-def _progress(
-    loader: torch.utils.data.DataLoader[Batch],
-    total: int,
-    epoch: int,
-    config: TrainConfig,
-    show: bool,
-) -> Iterator[Batch]:
-    if not show:
-        yield from loader
-        return
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeRemainingColumn,
-    )
-
-    columns = (
-        TextColumn(f"epoch {epoch + 1}/{config.epochs}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("{task.fields[rate]} samples/s"),
-        TimeRemainingColumn(),
-    )
-    started = time.perf_counter()
-    done = 0
-    with Progress(*columns, transient=True) as bar:
-        task = bar.add_task("train", total=total, rate="-")
-        for batch in loader:
-            yield batch
-            done += len(batch)
-            rate = done / max(time.perf_counter() - started, 1e-9)
-            bar.update(task, advance=1, rate=f"{rate:.1f}")
 
 
 def load_config(path: str | Path, **overrides: Any) -> TrainConfig:

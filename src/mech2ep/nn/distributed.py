@@ -1,0 +1,59 @@
+"""Processes of a training run: one, or several under torchrun (DistributedDataParallel)."""
+
+from __future__ import annotations
+
+import os
+
+import torch
+
+from mech2ep.errors import Mech2epError
+
+__all__ = ["Distributed", "device_from_name"]
+
+
+def device_from_name(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name.startswith("cuda") and not torch.cuda.is_available():
+        raise Mech2epError(f"device {name!r}: no CUDA device is available")
+    try:
+        return torch.device(name)
+    except RuntimeError:
+        raise Mech2epError(f"device {name!r}: use cpu, cuda or cuda:K") from None
+
+
+class Distributed:
+    """Rank and world size (1 process without torchrun)."""
+
+    def __init__(self, device: torch.device) -> None:
+        self.world = int(os.environ.get("WORLD_SIZE", "1"))
+        self.rank = int(os.environ.get("RANK", "0"))
+        self.local_rank = int(os.environ.get("LOCAL_RANK", "0"))
+        self.device = device
+        if self.world > 1:
+            import torch.distributed as dist
+
+            if device.type == "cuda":
+                self.device = torch.device("cuda", self.local_rank)
+                torch.cuda.set_device(self.device)
+            if not dist.is_initialized():
+                dist.init_process_group("nccl" if device.type == "cuda" else "gloo")
+
+    @property
+    def main(self) -> bool:
+        return self.rank == 0
+
+    def sum(self, values: list[float]) -> list[float]:
+        if self.world == 1:
+            return values
+        import torch.distributed as dist
+
+        t = torch.tensor(values, dtype=torch.float64, device=self.device)
+        dist.all_reduce(t)
+        return t.tolist()
+
+    def barrier(self) -> None:
+        if self.world > 1:
+            import torch.distributed as dist
+
+            dist.barrier()
