@@ -12,6 +12,8 @@ __all__ = ["Distributed", "device_from_name"]
 
 
 def device_from_name(name: str) -> torch.device:
+    """``auto`` (CUDA if present, else the CPU), ``cpu``, ``cuda`` or ``cuda:K``; one-line error
+    for a device that is not there."""
     if name == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
     if name.startswith("cuda") and not torch.cuda.is_available():
@@ -23,7 +25,8 @@ def device_from_name(name: str) -> torch.device:
 
 
 class Distributed:
-    """Rank and world size (1 process without torchrun)."""
+    """Rank and world size from torchrun's environment (1 process without torchrun); joins the
+    process group (NCCL on CUDA, gloo on the CPU) and sums metrics over the processes."""
 
     def __init__(self, device: torch.device) -> None:
         self.world = int(os.environ.get("WORLD_SIZE", "1"))
