@@ -351,3 +351,62 @@ def test_s1s2_induces_sustained_reentry(model: str, record_property: Any) -> Non
         f"{obs.last_excited:.0f} ms, max activations after S2 {counts.max()}, cycle length "
         f"{np.median(cycles):.0f} ms, tip in {with_tip:.0%} of the last 500 ms, wall {wall:.1f} s"
     )
+
+
+# --- repeated S2: several scroll waves -----------------------------------------------------
+
+
+def test_a_repeated_s2_site_fires_once_per_window_and_not_on_its_own_pulse() -> None:
+    """Synthetic: two waves cross a 20-particle S2 site (particle k excited 10 + 2k … 110 + 2k
+    ms, then 300 + 2k … 400 + 2k ms). With two pulses the site fires at the back of each
+    (128 and 418 ms, recovery 0); the first pulse's own bump of the site (v = 0.9 for 6 ms, no
+    action potential) does not open a window of its own (it would fire at ≈ 134 ms)."""
+    n = 20
+    sites = [Site("S1", np.array([n]), start=0.0), Site("S2", np.arange(n))]
+    protocol = Protocol("S1S2", 1.0, sites, s2_recovery=0.0, s2_fraction=0.5, s2_repeats=2)
+    k = np.arange(n)
+    stimulated = []
+    for t in np.arange(0.0, 600.0, 0.5):
+        v = np.zeros(n + 1)
+        first = (t >= 10 + 2 * k) & (t < 110 + 2 * k)
+        second = (t >= 300 + 2 * k) & (t < 400 + 2 * k)
+        v[:n] = (first | second).astype(float)
+        fired = protocol.sites[1].fired
+        if fired and 0.0 <= t - fired[-1] < 6.0:
+            v[:n] = np.maximum(v[:n], 0.9)  # the pulse (1 ms) raises the site; it decays in 5
+        v[n] = 1.0  # excitation elsewhere goes on (silent tissue would end the protocol)
+        if len(protocol.active(float(t), v)):
+            stimulated.append(float(t))
+    assert protocol.sites[1].fired == pytest.approx([128.0, 418.0], abs=0.5)
+    assert protocol.firing_times()["S2#1.2"] == pytest.approx(418.0, abs=0.5)
+    assert not protocol.pending()
+    assert any(abs(t - 418.0) < 1.0 for t in stimulated)  # the second pulse is delivered
+    with pytest.raises(Mech2epError, match="repeats"):
+        make_protocol("S1S2", thin_slab(10, 10, 3), np.random.default_rng(0), 1.0, s2_repeats=0)
+
+
+def test_repeating_the_s2_makes_several_scroll_waves_in_a_slab() -> None:
+    """MS slab 80 × 80 × 3 mm (the sustained-reentry case): one S2 pulse leaves one rotor (one
+    phase singularity in the middle layer through the last 500 ms of 2 s); the same site firing
+    in three windows (487.6, 1123.2, 1274.8 ms when measured) leaves more than one on average."""
+    side, s2_radius, seed, _ = REENTRY_CASES["MS"]
+    x = thin_slab(side, side, 3)
+    nx = round(side / DP)
+    mid = np.flatnonzero(np.isclose(x[:, 2], 1.5))
+    tips, fired = {}, {}
+    for repeats in (1, 3):
+        sim = slab_sim(x, model="MS", duration=2000.0, dt_save=2.0, seed=seed, max_restarts=0)
+        sim.fixed_protocol = make_protocol(
+            "S1S2", x, np.random.default_rng(seed), sim.pulse_ms, s2_radius=s2_radius,
+            n_s2=1, model="MS", s2_repeats=repeats,
+        )  # fmt: skip
+        obs = Activations(len(x), plane=mid)
+        result = sim.run([obs])
+        assert obs.last_excited >= 1800.0  # alive either way
+        layers = np.stack(obs.layers).reshape(-1, nx, nx)
+        late = range(len(layers) - 250, len(layers))
+        tips[repeats] = np.mean([phase_singularities(layers[k], layers[k - 20]) for k in late])
+        fired[repeats] = [v for key, v in result.protocol.items() if key.startswith("S2#1")]
+    assert len(fired[1]) == 1 and len(fired[3]) == 3, fired
+    assert np.all(np.diff(fired[3]) > 100.0)  # one window each, not the pulse's own bump
+    assert tips[1] == pytest.approx(1.0, abs=0.2) and tips[3] > 1.5, tips

@@ -64,6 +64,7 @@ class EPParams(_Strict):
     s2_radius: float = Field(default=20.0, gt=0, description="S2 site radius, mm")
     interval: float | None = Field(default=None, gt=0, description="S1 interval, ms (500-1300)")
     n_s2: int | None = Field(default=None, ge=1, description="S2 sites (default 1 or 2)")
+    s2_repeats: int = Field(default=1, ge=1, description="pulses per S2 site, one per window")
     max_restarts: int = Field(default=20, ge=0)
     stimulus_scale: float = Field(default=3.0, gt=0)
 
@@ -128,6 +129,7 @@ class SimulationConfig(_Strict):
             stimulus_scale=ep.stimulus_scale,
             interval=ep.interval,
             n_s2=ep.n_s2,
+            s2_repeats=ep.s2_repeats,
         )
 
     def solid_config(self) -> SolidConfig | None:

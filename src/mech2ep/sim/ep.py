@@ -63,6 +63,7 @@ class EPConfig:
         the time-step error does not change with dp)
     interval : S1 pacing interval [ms] (default: drawn from [500, 1300])
     n_s2 : number of S2 sites (default: 1 or 2, drawn)
+    s2_repeats : pulses per S2 site, each in its own vulnerable window (several scroll waves)
     """
 
     model: str = "AP"
@@ -81,6 +82,7 @@ class EPConfig:
     dt_max: float | None = None
     interval: float | None = None
     n_s2: int | None = None
+    s2_repeats: int = 1
 
     def __post_init__(self) -> None:
         from mech2ep.sim.ionic import get_model
@@ -189,6 +191,7 @@ class EPSimulation:
             interval=self.config.interval,
             n_s2=self.config.n_s2,
             model=self.config.model,
+            s2_repeats=self.config.s2_repeats,
         )
         return state, protocol
 

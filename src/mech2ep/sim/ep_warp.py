@@ -308,10 +308,8 @@ class WarpEPSimulation:
 
 
 def _reads_voltage(protocol: Protocol) -> bool:
-    """Whether ``protocol.active`` reads the voltage at this step: while a site (an S2 site)
-    has neither fired nor given up, its rule watches the tissue; fired sites and S1 pacing
-    follow the clock alone."""
-    return any(site.start is None and not site.given_up for site in protocol.sites)
+    """Whether ``protocol.active`` reads the voltage at this step (``Protocol.watching``)."""
+    return protocol.watching()
 
 
 def _kernels() -> Any:

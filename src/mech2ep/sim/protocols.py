@@ -8,7 +8,10 @@ S2 sites fire), drawn from the rng it is given, so a seed fixes the whole protoc
   non-scar particle) every ``interval`` ms, interval drawn from [500, 1300] ms (paper).
 - **S1–S2 (reentry)**: one S1 pulse at a random site at t = 0, then one or two S2 sites (balls
   of ``s2_radius`` mm around other random particles, more than ``2 s2_radius`` from the S1
-  site) that each fire one pulse inside their own *vulnerable window*, as below.
+  site) that each fire one pulse inside their own *vulnerable window*, as below; with
+  ``s2_repeats`` = k > 1 each site fires again in each of the next k − 1 vulnerable windows it
+  sees (the back of whichever wave passes it next — often its own S2 wave or the rotor it
+  started), each firing breaking another wave: several scroll waves.
 
 S2 timing: the site straddles the back of the S1 wave
 -----------------------------------------------------
@@ -70,6 +73,7 @@ the wave invade the other half at once (FK conducts again before v < 0.2).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -83,6 +87,10 @@ S1_INTERVAL_RANGE = (500.0, 1300.0)
 EXCITED, REPOLARISED = 0.5, 0.2
 #: Below this normalised voltage everywhere the tissue is silent (as the simulator's CEASED).
 QUIET = 0.05
+#: After an S2 pulse, the site watches for its next window from this long after the pulse's
+#: end, ms: tissue the pulse raised without an action potential (still refractory) has decayed
+#: below EXCITED by then, so only real action potentials count towards the next window.
+REARM_MS = 10.0
 #: Time after repolarisation (v < REPOLARISED) from which tissue counts as recovered, per
 #: ionic model, ms (see the module docstring for the measurements behind each value).
 S2_RECOVERY_MS: dict[str, float] = {"AP": 100.0, "MS": 20.0, "FK": 0.0, "BOCF": 40.0}
@@ -108,6 +116,9 @@ class Site:
     label : "S1" or "S2"
     particles : indices of the stimulated particles
     start : start of the site's (first) pulse, ms; None until decided
+    fired : start of every pulse of the site so far, ms (S2 sites may fire repeatedly)
+    armed : an S2 site watches for its window; after a pulse it re-arms ``REARM_MS`` after
+        the pulse's end
     excited : (len(particles),) S2 bookkeeping: which particles have been excited
     repolarised_at : (len(particles),) S2 bookkeeping: when each particle last fell below
         ``REPOLARISED`` after an excitation, ms (inf: not since its latest excitation)
@@ -119,6 +130,8 @@ class Site:
     label: str
     particles: NDArray[np.int64]
     start: float | None = None
+    fired: list[float] = field(default_factory=list)
+    armed: bool = True
     excited: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, bool))
     repolarised_at: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
     recovered: float = float("nan")
@@ -134,10 +147,11 @@ class Protocol:
     kind : "S1" or "S1S2"
     pulse_ms : duration of each pulse, ms
     sites : the stimulus sites; S1 sites fire every ``interval`` ms from ``start``, S2 sites
-        (label "S2", ``start`` None) once, when their vulnerable window opens
+        (label "S2", ``start`` None) when their vulnerable window opens, ``s2_repeats`` times
     interval : S1 pacing interval, ms (inf for a single S1)
     s2_recovery : time after repolarisation from which a particle counts as recovered, ms
     s2_fraction : fraction of an S2 site that must have recovered when it fires, in (0, 1]
+    s2_repeats : pulses per S2 site, each in its own vulnerable window (≥ 1)
     """
 
     kind: str
@@ -146,37 +160,56 @@ class Protocol:
     interval: float = float("inf")
     s2_recovery: float = DEFAULT_S2_RECOVERY_MS
     s2_fraction: float = S2_FRACTION
+    s2_repeats: int = 1
 
     def active(self, t: float, voltage: NDArray[np.float64]) -> NDArray[np.int64]:
         """Particles stimulated at time t (ms), given the normalised voltage now."""
         on: list[NDArray[np.int64]] = []
         for site in self.sites:
-            if site.label == "S2" and site.start is None:
+            if self._waiting(site):
                 self._update_s2(site, t, voltage)
-            if site.start is None or t < site.start:
-                continue
-            since = t - site.start
-            if site.label == "S1" and np.isfinite(self.interval):
-                since = since % self.interval
-            if since < self.pulse_ms:
+            if site.label == "S1":
+                if site.start is None or t < site.start:
+                    continue
+                since = t - site.start
+                if np.isfinite(self.interval):
+                    since = since % self.interval
+                if since < self.pulse_ms:
+                    on.append(site.particles)
+            elif any(0.0 <= t - f < self.pulse_ms for f in site.fired):
                 on.append(site.particles)
         return np.unique(np.concatenate(on)) if on else np.zeros(0, np.int64)
 
+    def _waiting(self, site: Site) -> bool:
+        """An S2 site that has pulses to come and still watches the tissue for its window."""
+        return site.label == "S2" and len(site.fired) < self.s2_repeats and not site.given_up
+
+    def watching(self) -> bool:
+        """Whether ``active`` reads the voltage: an S2 site still waits for a window (S1
+        pacing and fired sites follow the clock alone)."""
+        return any(self._waiting(s) for s in self.sites)
+
     def pending(self) -> bool:
-        """Whether a pulse is still to come (an S2 site not fired yet, or S1 pacing goes on)."""
-        return np.isfinite(self.interval) or any(
-            s.start is None and not s.given_up for s in self.sites
-        )
+        """Whether a pulse is still to come (an S2 site to fire, or S1 pacing goes on)."""
+        return np.isfinite(self.interval) or self.watching()
 
     def firing_times(self) -> dict[str, float | None]:
-        """Start time of each site's first pulse, ms (None: never fired)."""
-        return {f"{s.label}#{k}": s.start for k, s in enumerate(self.sites)}
+        """Start time of each site's first pulse, ms (None: never fired); a repeated S2 site's
+        later pulses as ``S2#k.2``, ``S2#k.3``, …"""
+        times: dict[str, float | None] = {}
+        for k, site in enumerate(self.sites):
+            times[f"{site.label}#{k}"] = site.start
+            for j, t in enumerate(site.fired[1:], 2):
+                times[f"{site.label}#{k}.{j}"] = t
+        return times
 
-    def s2_report(self) -> list[dict[str, float | int | bool | None]]:
-        """Per S2 site: firing time (ms), particles, fraction recovered at firing, gave up."""
+    def s2_report(self) -> list[dict[str, Any]]:
+        """Per S2 site: first and every firing time (ms), particles, fraction recovered at the
+        first firing, gave up."""
         return [
             {
                 "start": s.start,
+                "fired": list(s.fired),
                 "particles": len(s.particles),
                 "recovered": s.recovered,
                 "given_up": s.given_up,
@@ -186,10 +219,15 @@ class Protocol:
         ]
 
     def _update_s2(self, site: Site, t: float, voltage: NDArray[np.float64]) -> None:
-        """Follow an undecided S2 site's recovery to time t; set ``start`` once it fires."""
-        if site.given_up:
-            return
+        """Follow a waiting S2 site's recovery to time t; record a firing when its window
+        opens (and start watching for the next window)."""
         v = voltage[site.particles]
+        if not site.armed:
+            if t - site.fired[-1] < self.pulse_ms + REARM_MS:
+                return
+            site.armed = True
+            site.excited = np.zeros(v.size, dtype=bool)
+            site.repolarised_at = np.full(v.size, np.inf)
         if site.excited.size != v.size:
             site.excited = np.zeros(v.size, dtype=bool)
             site.repolarised_at = np.full(v.size, np.inf)
@@ -207,7 +245,10 @@ class Protocol:
             return
         recovered = float(np.mean(site.repolarised_at <= t - self.s2_recovery))
         if recovered >= self.s2_fraction:
-            site.start, site.recovered = t, recovered
+            if site.start is None:
+                site.start, site.recovered = t, recovered
+            site.fired.append(t)
+            site.armed = False  # the next window: a new wave's back, after this pulse
 
 
 def make_protocol(
@@ -224,6 +265,7 @@ def make_protocol(
     model: str | None = None,
     s2_recovery: float | None = None,
     s2_fraction: float = S2_FRACTION,
+    s2_repeats: int = 1,
 ) -> Protocol:
     """Draw a protocol's sites and timing from ``rng``.
 
@@ -242,6 +284,7 @@ def make_protocol(
     s2_recovery : time after repolarisation from which tissue counts as recovered, ms
         (default: the model's entry in ``S2_RECOVERY_MS``)
     s2_fraction : fraction of an S2 site recovered when it fires, in (0, 1]
+    s2_repeats : pulses per S2 site, each in its own vulnerable window
 
     Returns
     -------
@@ -261,6 +304,8 @@ def make_protocol(
             f"S2 recovery {recovery} ms and fraction {s2_fraction}:"
             " need recovery >= 0 and 0 < fraction <= 1"
         )
+    if s2_repeats < 1:
+        raise Mech2epError(f"S2 repeats {s2_repeats}: need at least 1 pulse per S2 site")
     n = len(positions)
     candidates = np.flatnonzero(np.ones(n, bool) if excitable is None else excitable)
     if len(candidates) == 0:
@@ -286,4 +331,11 @@ def make_protocol(
     far = candidates[gap > 2 * s2_radius]
     pool = far if len(far) else candidates[gap >= 0.75 * gap.max()]
     sites = [s1] + [site_at("S2", int(rng.choice(pool)), s2_radius) for _ in range(count)]
-    return Protocol("S1S2", pulse_ms, sites, s2_recovery=recovery, s2_fraction=s2_fraction)
+    return Protocol(
+        "S1S2",
+        pulse_ms,
+        sites,
+        s2_recovery=recovery,
+        s2_fraction=s2_fraction,
+        s2_repeats=int(s2_repeats),
+    )
