@@ -410,3 +410,33 @@ def test_repeating_the_s2_makes_several_scroll_waves_in_a_slab() -> None:
     assert len(fired[1]) == 1 and len(fired[3]) == 3, fired
     assert np.all(np.diff(fired[3]) > 100.0)  # one window each, not the pulse's own bump
     assert tips[1] == pytest.approx(1.0, abs=0.2) and tips[3] > 1.5, tips
+
+
+# --- reentry in a heart ---------------------------------------------------------------------
+
+
+def test_s1s2_sustains_reentry_in_a_coarse_heart(tmp_path) -> None:
+    """Template 1, seed 3, dp 3 mm (5,915 particles), MS, electrophysiology only, 2 s: one S1
+    beat and one S2 pulse (at 520 ms when measured), yet the tissue is still excited at 2 s
+    and nearly every particle is activated ≥ 3 times after the S2 (median 5: a ≈ 290 ms
+    cycle): a scroll wave in the ventricles, not only in slabs."""
+    from cli_run import mech2ep
+    from mech2ep.data import open_store
+
+    out = tmp_path / "reentry.zarr"
+    done = mech2ep(
+        "simulate", "--no-mechanics", "--template", "1", "--seed", "3", "--dp", "3",
+        "--model", "MS", "--protocol", "S1S2", "--duration", "2000", "--dt-save", "10",
+        "--out", str(out),
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    store = open_store(out)
+    stimuli = store.attrs["stimuli"]
+    last_stimulus = max(t for t in stimuli.values() if t is not None)
+    assert set(stimuli) == {"S1#0", "S2#1"} and last_stimulus < 1000.0, stimuli
+    v = store.voltage().astype(np.float64)
+    t = store.time
+    assert (v[t >= 1900.0] > 0.5).any()  # alive > 0.9 s after the last stimulus
+    upstrokes = (v[1:] > 0.5) & (v[:-1] <= 0.5)
+    after = upstrokes[t[1:] > last_stimulus + 50.0].sum(axis=0)
+    assert np.mean(after >= 3) > 0.9 and np.median(after) >= 4, np.median(after)
