@@ -25,7 +25,14 @@ from mech2ep.data.augment import Augmentation, apply_augmentation
 from mech2ep.data.store import SimulationStore, open_store
 from mech2ep.errors import Mech2epError
 
-__all__ = ["Batch", "Sample", "SampleDataset", "collate", "split_by_simulation"]
+__all__ = [
+    "Batch",
+    "Sample",
+    "SampleDataset",
+    "collate",
+    "split_by_simulation",
+    "window_displacements",
+]
 
 StoreLike = str | Path | SimulationStore
 
@@ -79,6 +86,17 @@ class Batch:
 
     def __len__(self) -> int:
         return len(self.sizes)
+
+
+def window_displacements(
+    positions: NDArray[np.floating], displacement: Literal["frame", "first"]
+) -> NDArray[np.float64]:
+    """Positions of one window (W, N, 3), mm → displacements (N, W−1, 3), mm: x(f_k) − x(f_{k−1})
+    for ``"frame"``, x(f_k) − x(f₀) for ``"first"``, k = 1…W−1 (the one convention of training
+    and prediction)."""
+    x = np.asarray(positions, dtype=np.float64)
+    d = np.diff(x, axis=0) if displacement == "frame" else x[1:] - x[:1]
+    return np.ascontiguousarray(d.transpose(1, 0, 2))
 
 
 def collate(samples: list[Sample]) -> Batch:
@@ -193,13 +211,9 @@ class SampleDataset(Dataset[Sample]):
         s, t0 = (int(v) for v in self.index[k])
         store = self._store(s)
         x = store.positions(slice(t0, t0 + self.window)).astype(np.float64)
-        if self.displacement == "frame":
-            d = np.diff(x, axis=0)
-        else:
-            d = x[1:] - x[:1]
         points = x[self.target_frame]
         target = store.voltage(t0 + self.target_frame).astype(np.float32)
-        return points, np.ascontiguousarray(d.transpose(1, 0, 2)), target
+        return points, window_displacements(x, self.displacement), target
 
     def __getitem__(self, k: int) -> Sample:
         if not -len(self) <= k < len(self):

@@ -15,6 +15,7 @@ import torch
 from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field
 
+from mech2ep.data.samples import window_displacements
 from mech2ep.nn.network import NetworkConfig, ResUNet
 from mech2ep.nn.voxel import voxelise
 
@@ -44,14 +45,10 @@ class ModelConfig(BaseModel):
 def window_features(
     positions: NDArray[np.floating], displacement: Literal["frame", "first"]
 ) -> NDArray[np.float32]:
-    """Positions of one window (W, N, 3), mm → displacement features (N, 3·(W−1)), mm.
-
-    The same convention as ``mech2ep.data.SampleDataset``: ``frame`` gives x(f_k) − x(f_{k−1}),
-    ``first`` gives x(f_k) − x(f₀), k = 1…W−1, ordered [d₁x, d₁y, d₁z, d₂x, …].
-    """
-    x = np.asarray(positions, dtype=np.float64)
-    d = np.diff(x, axis=0) if displacement == "frame" else x[1:] - x[:1]
-    return np.ascontiguousarray(d.transpose(1, 0, 2).reshape(x.shape[1], -1), dtype=np.float32)
+    """Positions of one window (W, N, 3), mm → displacement features (N, 3·(W−1)), mm, ordered
+    [d₁x, d₁y, d₁z, d₂x, …]: ``SampleDataset``'s samples (``window_displacements``)."""
+    d = window_displacements(positions, displacement)
+    return np.ascontiguousarray(d.reshape(len(d), -1), dtype=np.float32)
 
 
 class Mech2epModel(torch.nn.Module):
