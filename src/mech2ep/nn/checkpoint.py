@@ -95,14 +95,9 @@ def read_checkpoint(path: str | Path) -> dict[str, Any]:
 def model_from_checkpoint(payload: dict[str, Any]) -> Mech2epModel:
     """The model held in a checkpoint dictionary (on the CPU, eval mode)."""
     model = Mech2epModel(ModelConfig.model_validate(payload["model_config"]))
-    model.network.load_state_dict(_network_state(payload["model"]))
+    model.load_state_dict(payload["model"])
     model.eval()
     return model
-
-
-def _network_state(state: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-    prefix = "network."
-    return {k.removeprefix(prefix): v for k, v in state.items()}
 
 
 def load(path: str | Path, device: str | torch.device = "cpu") -> Mech2epModel:

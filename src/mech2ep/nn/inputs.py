@@ -105,7 +105,7 @@ def read_motion(path: str | Path, *, min_frames: int = 6) -> Motion:
 
 
 def _read_store(where: str) -> Motion:
-    from mech2ep.data.store import open_store
+    from mech2ep.data.store import REFERENCE_ARRAYS, open_store
 
     store = open_store(where)
     if not store.has_positions:
@@ -113,8 +113,6 @@ def _read_store(where: str) -> Motion:
             f"{where}: the store has no deformed positions (a run without mechanics); "
             "prediction needs motion"
         )
-    from mech2ep.data.store import REFERENCE_ARRAYS
-
     return Motion(
         positions=np.asarray(store.positions(), dtype=np.float32),
         time=np.asarray(store.time, dtype=np.float32),
