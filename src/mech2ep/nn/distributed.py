@@ -11,17 +11,20 @@ from mech2ep.errors import Mech2epError
 __all__ = ["Distributed", "device_from_name"]
 
 
-def device_from_name(name: str) -> torch.device:
-    """``auto`` (CUDA if present, else the CPU), ``cpu``, ``cuda`` or ``cuda:K``; one-line error
-    for a device that is not there."""
-    if name == "auto":
+def device_from_name(name: str, *, auto: bool = True) -> torch.device:
+    """``auto`` (CUDA if present, else the CPU; unless ``auto`` is False), ``cpu``, ``cuda`` or
+    ``cuda:K``; a one-line error for anything else or a device that is not there."""
+    if auto and name == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    if name.startswith("cuda") and not torch.cuda.is_available():
-        raise Mech2epError(f"device {name!r}: no CUDA device is available")
     try:
-        return torch.device(name)
-    except RuntimeError:
-        raise Mech2epError(f"device {name!r}: use cpu, cuda or cuda:K") from None
+        device = torch.device(name)
+    except (RuntimeError, TypeError):
+        raise Mech2epError(f"--device {name!r}: not a torch device (use cpu or cuda)") from None
+    if device.type not in ("cpu", "cuda"):
+        raise Mech2epError(f"--device {name}: only cpu and cuda are supported")
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise Mech2epError(f"--device {name}: no CUDA device is available here; use cpu")
+    return device
 
 
 class Distributed:

@@ -147,8 +147,9 @@ def predict(
     motion = read_motion(input_path, min_frames=2)
 
     from mech2ep.nn.checkpoint import model_from_checkpoint, read_checkpoint
+    from mech2ep.nn.distributed import device_from_name
 
-    torch_device = _device(device)
+    torch_device = device_from_name(device, auto=False)
     payload = read_checkpoint(model_path)
     try:
         model = model_from_checkpoint(payload)
@@ -222,18 +223,3 @@ def _foreign_reference(motion: Motion) -> dict[str, NDArray[Any]]:
         "scar": np.zeros(n, dtype=bool),
         "region": np.full(n, 255, dtype=np.uint8),
     }
-
-
-def _device(device: str) -> Any:
-    """A torch device that exists here, or a one-line error."""
-    import torch
-
-    try:
-        chosen = torch.device(device)
-    except (RuntimeError, TypeError):
-        raise Mech2epError(f"--device {device!r}: not a torch device (use cpu or cuda)") from None
-    if chosen.type == "cuda" and not torch.cuda.is_available():
-        raise Mech2epError(f"--device {device}: no CUDA device is available here; use cpu")
-    if chosen.type not in ("cpu", "cuda"):
-        raise Mech2epError(f"--device {device}: only cpu and cuda are supported")
-    return chosen

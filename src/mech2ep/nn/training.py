@@ -200,8 +200,13 @@ def _check_resume(saved: dict[str, Any], config: TrainConfig, run: Path) -> None
 
 
 def _model_and_data(
-    config: TrainConfig, stores: list[str], val_stores: list[str]
+    config: TrainConfig,
+    stores: list[str],
+    val_stores: list[str],
+    saved: dict[str, Any] | None,
 ) -> tuple[ModelConfig, SampleDataset, SampleDataset | None]:
+    """The model configuration (a resumed run's own, else a new one whose input scale is read
+    from the training data) and the training and validation samples."""
     common: dict[str, Any] = {
         "window": config.window,
         "stride": config.stride,
@@ -213,6 +218,8 @@ def _model_and_data(
     if len(train_set) == 0:
         raise Mech2epError(f"the training stores give no windows of {config.window} frames")
     val_set = SampleDataset(val_stores, **common) if val_stores else None
+    if saved is not None:
+        return ModelConfig.model_validate(saved), train_set, val_set
     voxel = config.voxel_size if config.voxel_size is not None else _dp_of(stores[0])
     model_config = ModelConfig(
         network=config.network_config(),
@@ -300,9 +307,9 @@ def train(
         val_stores = []
 
     torch.manual_seed(config.seed)
-    model_config, train_set, val_set = _model_and_data(config, stores, val_stores)
-    if saved is not None:
-        model_config = ModelConfig.model_validate(saved["model_config"])
+    model_config, train_set, val_set = _model_and_data(
+        config, stores, val_stores, None if saved is None else saved["model_config"]
+    )
     model = Mech2epModel(model_config).to(device)
     optimizer = torch.optim.AdamW(
         model.parameters(), lr=config.lr, weight_decay=config.weight_decay
@@ -319,9 +326,7 @@ def train(
     best: dict[str, Any] | None = None
     start = 0
     if saved is not None:
-        model.network.load_state_dict(
-            {k.removeprefix("network."): v for k, v in saved["model"].items()}
-        )
+        model.load_state_dict(saved["model"])
         optimizer.load_state_dict(saved["optimizer"])
         scheduler.load_state_dict(saved["scheduler"])
         history, best, start = list(saved["history"]), saved["best"], int(saved["epoch"])
