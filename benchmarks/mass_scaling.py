@@ -32,7 +32,7 @@ def run(heart, ep_config: EPConfig, solid_config: SolidConfig, device: str) -> d
     frames: list[np.ndarray] = []
 
     def record(t: float, v: np.ndarray) -> None:
-        frames.append(solid.positions - solid.reference)
+        frames.append(mech.positions() - solid.reference)
 
     started = time.perf_counter()
     ep.run([mech, record])

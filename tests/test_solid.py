@@ -5,6 +5,8 @@ Small lattice blocks (dp = 1 mm, ≤ 300 particles), units mm, ms, kPa.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -160,6 +162,45 @@ def test_stable_dt_is_stable_and_meaningful() -> None:
     except MechanicsFailure:
         grown = np.inf
     assert grown > 1e3 * start
+
+
+def loaded_block(**overrides: float) -> SPHSolid:
+    """A damped block pulled down by a body force from rest, one end held: a transient."""
+    solid = box_solid(BLOCK, 1.0, SolidConfig(**overrides), fixed=BLOCK[:, 0] < 1.0)
+    solid.external[:, 2] = -0.5
+    return solid
+
+
+def test_carried_steps_cover_the_clock_and_match_equal_steps() -> None:
+    """advance(carry=True) over calls of 2.37 dt: ⌈total/dt⌉ steps of dt (not 3 per call),
+    the state trails the clock by lag < dt, catch_up brings it to the clock, and the
+    displacement is within 1.5 % RMS of a run of dt/10 steps (equal steps covering every call,
+    the default, are within 1 %; both are first order in dt)."""
+    calls = 40
+    carried, exact, fine = loaded_block(), loaded_block(), loaded_block()
+    call = 2.37 * carried.dt
+    steps = 0
+    for k in range(1, calls + 1):
+        steps += carried.advance(call, carry=True)
+        assert 0.0 <= carried.lag < carried.dt
+        assert steps * carried.dt + carried.lag == pytest.approx(k * call, rel=1e-12)
+        exact.advance(call)
+    lagging = carried.u.copy()
+    steps += carried.catch_up()
+    assert carried.lag == 0.0
+    assert steps == math.ceil(calls * call / carried.dt)  # 95, where equal steps need 120
+    assert exact.substeps == 3 * calls
+    for _ in range(10 * calls):
+        fine.advance(call / 10)
+
+    def error(u: np.ndarray) -> float:
+        return float(np.sqrt(np.mean(np.sum((u - fine.u) ** 2, axis=1))))
+
+    scale = np.sqrt(np.mean(np.sum(fine.u**2, axis=1)))
+    assert scale > 0.1  # mm: it moved
+    assert error(carried.u) < 0.015 * scale
+    assert error(exact.u) < 0.01 * scale
+    assert error(carried.u) < error(lagging)
 
 
 # ---- boundary ------------------------------------------------------------------------------

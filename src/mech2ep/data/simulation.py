@@ -121,7 +121,7 @@ def simulate_to_store(
                     f"--max-wall {limit:g} s reached at t = {t:.0f} of {ep_config.duration:g}"
                     " ms; stopped, no store written"
                 )
-            positions = mech.solid.positions if mech is not None else None
+            positions = mech.positions() if mech is not None else None
             writer.frame(round(t / ep_config.dt_save), t, v, positions)
             if progress is not None:
                 progress(t, ep_config.duration)

@@ -3,8 +3,11 @@
 The EP loop calls :class:`MechanicsObserver` at every step with the normalised voltage
 (forward coupling only, as in the paper: the voltage drives T_a, nothing flows back). Over
 each EP step of dt ms the solid updates T_a with the voltage at the step's end held fixed
-(the exact exponential step of :mod:`mech2ep.sim.active`), then sub-cycles its explicit steps
-to cover dt exactly, as SPHinXsys does. A restart of the EP run (t back to 0) resets the
+(the exact exponential step of :mod:`mech2ep.sim.active`), then takes as many whole steps
+of its stable step as fit and carries the remainder into the next EP step. (SPHinXsys instead
+shrinks the steps to cover each EP step exactly, which rounds the count up at every EP step.)
+:meth:`MechanicsObserver.positions` integrates the remainder before the state is read, so
+frames are at exactly the EP time. A restart of the EP run (t back to 0) resets the
 solid to rest.
 """
 
@@ -66,11 +69,23 @@ class MechanicsObserver:
             self.substeps = 0
         elif t > self.t:
             try:
-                self.substeps += self.solid.advance(t - self.t, v)
+                self.substeps += self.solid.advance(t - self.t, v, carry=True)
             except MechanicsFailure as exc:
                 raise MechanicsFailure(f"t = {t:.1f} ms: {exc}") from None
         self.t = t
         self.wall_s += time.perf_counter() - started
+
+    def positions(self) -> NDArray[np.float64]:
+        """Current positions (N, 3) mm at the EP clock: the solid first integrates the part of
+        the last EP step it carried (less than one mechanics step)."""
+        started = time.perf_counter()
+        try:
+            self.substeps += self.solid.catch_up()
+        except MechanicsFailure as exc:
+            raise MechanicsFailure(f"t = {self.t:.1f} ms: {exc}") from None
+        positions = self.solid.positions
+        self.wall_s += time.perf_counter() - started
+        return positions
 
     def summary(self) -> dict[str, Any]:
         """Step counts and timing for the store's attributes."""

@@ -203,6 +203,7 @@ class SPHSolid:
         self.v = np.zeros((self.n, 3))
         self.tension = np.zeros(self.n)
         self.substeps = 0
+        self.lag = 0.0  # ms the state trails the caller's clock (see advance(carry=True))
 
     @property
     def positions(self) -> NDArray[np.float64]:
@@ -320,18 +321,48 @@ class SPHSolid:
         self.u += dt * self.v
         self.substeps += 1
 
-    def advance(self, duration: float, voltage: NDArray[np.float64] | None = None) -> int:
+    def advance(
+        self,
+        duration: float,
+        voltage: NDArray[np.float64] | None = None,
+        *,
+        carry: bool = False,
+    ) -> int:
         """Update T_a from the normalised voltage (held over ``duration``), then sub-cycle the
-        mechanics over ``duration`` ms with equal steps ≤ the stable step; returns their number.
+        mechanics over ``duration`` ms; returns the number of sub-steps.
+
+        By default the steps are equal, ≤ the stable step, and end exactly at the end of
+        ``duration``. With ``carry`` every step is the stable step itself and the remainder
+        (< one step) is carried into the next call, so a sequence of short calls (the EP steps)
+        costs ⌈total/dt⌉ steps instead of one rounded-up count per call; :attr:`lag` is then
+        the time the state trails the caller's clock and :meth:`catch_up` integrates it.
         """
         if voltage is not None:
             u = np.where(self.contractile, voltage, 0.0)
             self.set_tension(self.active.step(self.tension, u, duration))
-        n = max(1, math.ceil(duration / self.dt - 1e-9))
-        for _ in range(n):
-            self.substep(duration / n)
+        if carry:
+            self.lag += duration
+            n = math.floor(self.lag / self.dt + 1e-9)
+            for _ in range(n):
+                self.substep(self.dt)
+            self.lag = max(self.lag - n * self.dt, 0.0)
+        else:
+            total, self.lag = self.lag + duration, 0.0
+            n = max(1, math.ceil(total / self.dt - 1e-9))
+            for _ in range(n):
+                self.substep(total / n)
         self._check_after_advance()
         return n
+
+    def catch_up(self) -> int:
+        """Integrate the time carried by :meth:`advance` (one short step); returns 0 or 1."""
+        if self.lag <= 1e-9 * self.dt:
+            self.lag = 0.0
+            return 0
+        self.substep(self.lag)
+        self.lag = 0.0
+        self._check_after_advance()
+        return 1
 
     def set_tension(self, tension: NDArray[np.float64]) -> None:
         """Set T_a (N,), kPa."""

@@ -139,7 +139,9 @@ class WarpSolid(SPHSolid):
         """One symplectic Euler step of dt ms on the device."""
         launches = self._launches.get(dt)
         if launches is None:
-            launches = self._launches[dt] = self._record(dt)
+            launches = self._record(dt)
+            if len(self._launches) < 4:  # the stable step and a few fixed ones; not catch-ups
+                self._launches[dt] = launches
         for command in launches:
             command.launch()
         self.substeps += 1

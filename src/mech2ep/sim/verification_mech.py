@@ -567,7 +567,7 @@ def heart_beat(
         if t == 0.0:
             times.clear()
             displacements.clear()
-        u = solid.displacement() if hasattr(solid, "displacement") else solid.u.copy()
+        u = mech.positions() - solid.reference
         times.append(t)
         displacements.append(u)
 
