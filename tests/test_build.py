@@ -96,8 +96,6 @@ def test_changed_spec_seed_or_override_refused(built):
         build_dataset(None, out, seed=1)
     with pytest.raises(Mech2epError, match="--dp"):
         build_dataset(None, out, dp=4.0)
-    with pytest.raises(Mech2epError, match="local paths"):
-        build_dataset(None, "s3://bucket/ds")
 
 
 def test_info_counts_and_png(built, tmp_path):

@@ -19,7 +19,14 @@ def _opt(help_text: str, *names: str) -> Any:
 
 @dataset_app.command("build")
 def build_command(
-    out: Path = typer.Option(..., "--out", "-o", help="Dataset directory (created or resumed)."),
+    out: str = typer.Option(
+        ...,
+        "--out",
+        "-o",
+        help="Dataset directory (created or resumed): a local path or an fsspec URL "
+        "(s3://bucket/ds, gcs://bucket/ds, file:///path; s3 needs s3fs, gcs gcsfs) that the "
+        "client and every worker can write.",
+    ),
     spec: Path | None = _opt(
         "Dataset spec YAML (`mech2ep dataset spec`); default: the recorded one when resuming, "
         "else Table 3.",
@@ -108,7 +115,9 @@ def spec_command(
 
 @dataset_app.command("info")
 def info_command(
-    directory: Path = typer.Argument(..., help="A dataset directory from `dataset build`."),
+    directory: str = typer.Argument(
+        ..., help="A dataset directory or URL (s3://..., file://...) from `dataset build`."
+    ),
     png: Path | None = _opt("Also write a PNG of the parameter histograms.", "--png"),
 ) -> None:
     """Counts by model × protocol × scar, frames, samples, disk size and failures."""

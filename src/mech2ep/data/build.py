@@ -14,6 +14,10 @@ final names. Manifest rows are written by the client, one file per simulation, e
 atomically, so no two writers ever share a file. A rerun skips every index whose store is
 complete, retries the others, and refuses a spec, seed or override that differs from the
 recorded one.
+
+``DIR`` may also be an fsspec URL (``s3://bucket/ds``, ``gcs://...``, ``file:///...``): each
+worker then writes its store to a local scratch directory and uploads it with the root
+``zarr.json`` last, and the small files are whole-object puts (:mod:`mech2ep.data.location`).
 """
 
 from __future__ import annotations
@@ -21,7 +25,6 @@ from __future__ import annotations
 import json
 import logging
 import os
-import shutil
 import signal
 import threading
 import time
@@ -32,7 +35,8 @@ from pathlib import Path
 from typing import Any
 
 from mech2ep._atomic import atomic_path
-from mech2ep.data.spec import DatasetSpec, draw, load_spec, spec_hash, spec_to_yaml
+from mech2ep.data.location import LocalDir, UrlDir, dataset_dir, is_url
+from mech2ep.data.spec import DatasetSpec, draw, spec_hash, spec_to_yaml
 from mech2ep.errors import Mech2epError
 from mech2ep.sim.config import SimulationConfig
 
@@ -46,7 +50,7 @@ FORMAT = 1
 class BuildSummary:
     """What a build did: counts of this run and the manifest rows of the whole dataset."""
 
-    out: Path
+    out: Path | str  #: the dataset directory, or its URL as given
     n: int
     skipped: int  #: already complete before this run
     ran: int  #: submitted in this run
@@ -124,7 +128,17 @@ def _row(index: int, config: dict[str, Any], status: str, **extra: Any) -> dict[
     return row
 
 
-def _row_from_store(index: int, path: Path) -> dict[str, Any] | None:
+def _is_complete(path: str | Path) -> bool:
+    from mech2ep.data.store import open_store
+
+    try:
+        open_store(path)
+    except Mech2epError:
+        return False
+    return True
+
+
+def _row_from_store(index: int, path: str | Path) -> dict[str, Any] | None:
     """The manifest row of a complete store, or None if the store is not complete."""
     from mech2ep.data.store import open_store
 
@@ -145,15 +159,30 @@ def _row_from_store(index: int, path: Path) -> dict[str, Any] | None:
     )
 
 
+def _simulate_and_upload(heart: Any, settings: SimulationConfig, url: str) -> None:
+    """Simulate into a local scratch store, then upload it to ``url``, root zarr.json last."""
+    from mech2ep.data.location import open_url, scratch_directory, upload_store
+    from mech2ep.data.simulation import simulate_to_store
+
+    fs, root = open_url(url)
+    with scratch_directory() as scratch:
+        local = scratch / root.rstrip("/").rsplit("/", 1)[-1]
+        simulate_to_store(heart, settings, local)
+        if not _is_complete(url):  # else another build completed it meanwhile
+            upload_store(local, fs, root.rstrip("/"))
+
+
 def run_simulation(index: int, config: dict[str, Any], store: str) -> dict[str, Any]:
     """One task on a worker: build the heart, simulate into ``store``, return the row.
 
-    An exception becomes a failed row (its one-line message in ``error``); a store that
-    another build completed meanwhile is reported complete and left alone.
+    ``store`` is a local path (written in place, renamed when complete) or an fsspec URL
+    (written to local scratch, then uploaded with its root zarr.json last). An exception
+    becomes a failed row (its one-line message in ``error``); a store that another build
+    completed meanwhile is reported complete and left alone.
     """
     from mech2ep.data.simulation import build_heart, simulate_to_store
 
-    path = Path(store)
+    path: str | Path = store if is_url(store) else Path(store)
     started = time.perf_counter()
     done = _row_from_store(index, path)
     if done is not None:
@@ -161,7 +190,10 @@ def run_simulation(index: int, config: dict[str, Any], store: str) -> dict[str, 
     try:
         settings = SimulationConfig.model_validate(config)
         heart = build_heart(settings)
-        simulate_to_store(heart, settings, path, overwrite=path.exists())
+        if isinstance(path, Path):
+            simulate_to_store(heart, settings, path, overwrite=path.exists())
+        else:
+            _simulate_and_upload(heart, settings, path)
     except Exception as exc:
         done = _row_from_store(index, path)
         if done is not None:
@@ -169,43 +201,42 @@ def run_simulation(index: int, config: dict[str, Any], store: str) -> dict[str, 
         wall = round(time.perf_counter() - started, 3)
         return _row(index, config, "failed", wall_s=wall, error=_one_line(exc))
     row = _row_from_store(index, path)
-    if row is None:  # pragma: no cover - simulate_to_store renames only complete stores
+    if row is None:  # pragma: no cover - only complete stores are renamed or uploaded
         return _row(index, config, "failed", error=f"{path}: not complete after the run")
     row["wall_s"] = round(time.perf_counter() - started, 3)  # heart build included
     return row
 
 
-def _write_json(path: Path, data: dict[str, Any]) -> None:
-    with atomic_path(path) as temp:
-        temp.write_text(json.dumps(data, indent=1, sort_keys=False) + "\n")
+def _dir(out: str | Path | LocalDir | UrlDir) -> LocalDir | UrlDir:
+    return out if isinstance(out, LocalDir | UrlDir) else dataset_dir(out)
 
 
-def read_manifest(out: str | Path) -> list[dict[str, Any]]:
-    """Every manifest row of a dataset, by index."""
-    folder = Path(out) / "manifest"
+def read_manifest(out: str | Path | LocalDir | UrlDir) -> list[dict[str, Any]]:
+    """Every manifest row of a dataset (a directory or a URL), by index."""
     rows = []
-    for path in sorted(folder.glob("[0-9]*.json")):
+    for name, text in _dir(out).manifest_texts():
         try:
-            rows.append(json.loads(path.read_text()))
-        except (OSError, json.JSONDecodeError) as exc:
-            raise Mech2epError(f"{path}: not a manifest row ({exc})") from None
+            rows.append(json.loads(text))
+        except json.JSONDecodeError as exc:
+            raise Mech2epError(f"{name}: not a manifest row ({exc})") from None
     return rows
 
 
-def read_record(out: str | Path) -> dict[str, Any] | None:
-    """``DIR/dataset.json``, or None for a new dataset."""
-    path = Path(out) / "dataset.json"
-    if not path.exists():
+def read_record(out: str | Path | LocalDir | UrlDir) -> dict[str, Any] | None:
+    """``DIR/dataset.json`` (a directory or a URL), or None for a new dataset."""
+    target = _dir(out)
+    path = target.display("dataset.json")
+    if not target.exists("dataset.json"):
         return None
     try:
-        data: dict[str, Any] = json.loads(path.read_text())
+        data: dict[str, Any] = json.loads(target.read_text("dataset.json"))
     except (OSError, json.JSONDecodeError) as exc:
         raise Mech2epError(f"{path}: not a dataset record ({exc})") from None
     return data
 
 
 def _resolve(
-    out: Path,
+    out: LocalDir | UrlDir,
     spec: DatasetSpec | None,
     n: int | None,
     seed: int | None,
@@ -216,19 +247,20 @@ def _resolve(
     from mech2ep import __version__
 
     record = read_record(out)
-    record_path = out / "dataset.json"
+    record_path = out.display("dataset.json")
+    spec_path = out.display("spec.yaml")
     if record is None:
         spec = spec if spec is not None else DatasetSpec()
         seed = 0 if seed is None else seed
         overrides = {"dp": dp, "duration": duration}
     else:
-        recorded = load_spec(out / "spec.yaml")
+        recorded = out.load_spec("spec.yaml")
         if spec_hash(recorded) != record.get("spec_hash"):
-            raise Mech2epError(f"{out / 'spec.yaml'}: changed since {record_path} was written")
+            raise Mech2epError(f"{spec_path}: changed since {record_path} was written")
         if spec is not None and spec_hash(spec) != record["spec_hash"]:
             raise Mech2epError(
                 f"{record_path}: this dataset was built from a different spec "
-                f"(see {out / 'spec.yaml'}); build into a new --out or pass that spec"
+                f"(see {spec_path}); build into a new --out or pass that spec"
             )
         spec = spec if spec is not None else recorded
         if seed is not None and seed != record.get("seed"):
@@ -249,10 +281,10 @@ def _resolve(
         raise Mech2epError(f"--n {n}: must be at least 1")
     if record is None or n > int(record.get("n", 0)):
         spec = spec.model_copy(update={"n": n})
-        with atomic_path(out / "spec.yaml") as temp:
-            temp.write_text(spec_to_yaml(spec))
-        _write_json(
-            record_path,
+        out.write_text("spec.yaml", spec_to_yaml(spec))
+        _put_json(
+            out,
+            "dataset.json",
             {
                 "format": FORMAT,
                 "spec_hash": spec_hash(spec),
@@ -268,16 +300,9 @@ def _resolve(
     return spec, n, seed, overrides
 
 
-def _remove_leftovers(out: Path) -> None:
-    """Temporary stores and rows of an interrupted build (their names start with a dot)."""
-    for folder in (out / "sims", out / "manifest"):
-        if folder.is_dir():
-            for entry in folder.iterdir():
-                if entry.name.startswith("."):
-                    if entry.is_dir():
-                        shutil.rmtree(entry, ignore_errors=True)
-                    else:
-                        entry.unlink(missing_ok=True)
+def _put_json(out: LocalDir | UrlDir, rel: str, data: dict[str, Any]) -> None:
+    """Replace one small JSON file of the dataset at once (rename, or one whole-object put)."""
+    out.write_text(rel, json.dumps(data, indent=1, sort_keys=False) + "\n")
 
 
 @contextmanager
@@ -315,7 +340,8 @@ def build_dataset(
     Parameters
     ----------
     spec : the parameter space; None: the recorded one (a rerun) or Table 3 (a new dataset)
-    out : dataset directory (a local path)
+    out : dataset directory: a local path, or an fsspec URL (``s3://bucket/ds``,
+        ``gcs://...``, ``file:///...``) that the client and every worker can write
     n : number of simulations (default ``spec.n``); raising it later extends the dataset
     seed : dataset seed (default: the recorded one, or 0)
     scheduler : address of a running Dask scheduler (``tcp://host:8786``); None starts a
@@ -327,41 +353,45 @@ def build_dataset(
     Raises
     ------
     Mech2epError
-        if ``out`` is a URL, or the spec, seed or overrides differ from the recorded ones.
+        if ``out`` is a URL that fsspec cannot open (unknown protocol, backend not installed,
+        ``memory://``), or the spec, seed or overrides differ from the recorded ones.
     """
     started = time.perf_counter()
-    if "://" in str(out):
-        raise Mech2epError(f"--out {out}: only local paths are supported for a dataset build")
+    if is_url(out) and str(out).split("://", 1)[0] == "memory":
+        raise Mech2epError(
+            f"--out {out}: memory:// is private to each process, the workers cannot write it"
+        )
     if workers < 1:
         raise Mech2epError(f"--workers {workers}: must be at least 1")
     if scheduler is None and device not in ("auto", "numpy"):
         from mech2ep.sim._warp import resolve_device
 
         resolve_device(device)  # local workers: an unavailable device fails before any work
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise Mech2epError(f"--out {out}: exists and is not a directory")
-    out.mkdir(parents=True, exist_ok=True)
-    spec, n, seed, overrides = _resolve(out, spec, n, seed, dp, duration)
-    _remove_leftovers(out)
-    (out / "sims").mkdir(exist_ok=True)
-    (out / "manifest").mkdir(exist_ok=True)
+    target = dataset_dir(out)
+    out = target.path if isinstance(target, LocalDir) else target.url
+    target.prepare()
+    spec, n, seed, overrides = _resolve(target, spec, n, seed, dp, duration)
+    target.remove_leftovers()
+    target.make_folders()
 
     todo: list[int] = []
     skipped = 0
+    candidates = target.store_candidates(n)  # a URL: one listing instead of n requests
     for index in range(n):
-        row = _row_from_store(index, store_path(out, index))
+        row = _row_from_store(index, target.store_ref(index)) if index in candidates else None
         if row is None:
+            if index in candidates:
+                target.discard_store(index)  # a URL: a partial upload (no root zarr.json)
             todo.append(index)
             continue
         skipped += 1
-        mpath = manifest_path(out, index)
+        mrel = f"manifest/{index:05d}.json"
         try:
-            recorded = json.loads(mpath.read_text())
+            recorded = json.loads(target.read_text(mrel))
         except (OSError, json.JSONDecodeError):
             recorded = None
         if recorded is None or recorded.get("status") != "complete":
-            _write_json(mpath, row)  # the client died between the rename and the row
+            _put_json(target, mrel, row)  # the client died between the store and the row
 
     done = failed = 0
     if progress is not None:
@@ -381,12 +411,13 @@ def build_dataset(
         with _sigterm_as_interrupt():
             try:
                 with _client(scheduler, workers) as client:
-                    done, failed = _run_tasks(client, out, configs, progress)
+                    done, failed = _run_tasks(client, target, configs, progress)
             except BaseException:
                 if scheduler is None:  # our workers are gone: their temporary stores are garbage
-                    _remove_leftovers(out)
+                    target.remove_leftovers()
+                    target.discard_partial(todo)
                 raise
-    rows = [r for r in read_manifest(out) if r.get("index", n) < n]
+    rows = [r for r in read_manifest(target) if r.get("index", n) < n]
     return BuildSummary(
         out=out,
         n=n,
@@ -400,7 +431,10 @@ def build_dataset(
 
 
 def _run_tasks(
-    client: Any, out: Path, configs: dict[int, dict[str, Any]], progress: BuildProgress | None
+    client: Any,
+    out: LocalDir | UrlDir,
+    configs: dict[int, dict[str, Any]],
+    progress: BuildProgress | None,
 ) -> tuple[int, int]:
     """Submit one task per index, write each row as it arrives; (complete, failed)."""
     from distributed import as_completed
@@ -412,7 +446,7 @@ def _run_tasks(
             run_simulation,
             i,
             config,
-            str(store_path(out, i)),
+            str(out.store_ref(i)),
             key=f"mech2ep-sim-{i:05d}-{token}",
             pure=False,
         ): i
@@ -425,7 +459,7 @@ def _run_tasks(
                 row = future.result()
             except Exception as exc:  # a worker crash (KilledWorker) or a task error
                 row = _row(index, configs[index], "failed", error=_one_line(exc))
-            _write_json(manifest_path(out, index), row)
+            _put_json(out, f"manifest/{index:05d}.json", row)
             if row["status"] == "complete":
                 done += 1
             else:
@@ -488,28 +522,19 @@ DRAWN = (
 WINDOW = 6
 
 
-def _disk_bytes(folder: Path) -> int:
-    total = 0
-    for root, _dirs, files in os.walk(folder):
-        for name in files:
-            try:
-                total += os.lstat(os.path.join(root, name)).st_size
-            except OSError:
-                pass
-    return total
-
-
 def dataset_info(out: str | Path) -> dict[str, Any]:
     """Counts by (model, protocol, scar), frames, windows, disk size and failures.
 
-    ``samples`` counts windows of 6 consecutive frames with stride 1 in complete stores.
+    ``out`` is a dataset directory or URL. ``samples`` counts windows of 6 consecutive frames
+    with stride 1 in complete stores.
     """
-    out = Path(out)
-    record = read_record(out)
+    target = dataset_dir(out)
+    record = read_record(target)
     if record is None:
-        raise Mech2epError(f"{out}: not a dataset (no dataset.json)")
+        raise Mech2epError(f"{target.where}: not a dataset (no dataset.json)")
     n = int(record["n"])
-    rows = {int(r["index"]): r for r in read_manifest(out)}
+    rows = {int(r["index"]): r for r in read_manifest(target)}
+    present, leftovers = target.stores()
     counts: dict[tuple[str, str, bool], dict[str, int]] = {}
     frames = samples = 0
     failures = []
@@ -526,7 +551,7 @@ def dataset_info(out: str | Path) -> dict[str, Any]:
             float(p.get("electrophysiology.p_scar") or 0.0) > 0,
         )
         cell = counts.setdefault(key, {"complete": 0, "failed": 0})
-        complete = row.get("status") == "complete" and store_path(out, index).is_dir()
+        complete = row.get("status") == "complete" and index in present
         if complete:
             cell["complete"] += 1
             frames += int(row.get("frames") or 0)
@@ -534,9 +559,8 @@ def dataset_info(out: str | Path) -> dict[str, Any]:
         else:
             cell["failed"] += 1
             failures.append({"index": index, "error": row.get("error") or row.get("status")})
-    leftovers = sum(1 for e in (out / "sims").glob(".*")) if (out / "sims").is_dir() else 0
     return {
-        "out": str(out),
+        "out": target.where,
         "n": n,
         "seed": record.get("seed"),
         "spec_hash": record.get("spec_hash"),
@@ -549,7 +573,7 @@ def dataset_info(out: str | Path) -> dict[str, Any]:
         "missing": missing,
         "frames": frames,
         "samples": samples,
-        "disk_bytes": _disk_bytes(out),
+        "disk_bytes": target.disk_bytes(),
         "failures": failures,
         "leftovers": leftovers,
     }
