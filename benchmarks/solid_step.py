@@ -3,9 +3,11 @@
 DESIGN.md's anchor: SPHinXsys costs 1.60 µs per particle per mechanics sub-step on its heart
 case (14,333 particles, 39 neighbours; 1.32 µs built for the native instruction set); our
 target is half of its best. Times the three recorded launches of a sub-step (stress,
-velocity, move) and, side by side in the same run, the velocity kernel before the P̃_i term
-was factored out of the pair loop. Minimum over interleaved rounds. Prints a table, writes
-JSON.
+velocity, move) and, side by side in the same run, the velocity kernel as it was before the
+neighbours' P̃_j and v_j were packed into one array and the pair's ∇W and viscous weight into
+one vec4 (five array reads per pair instead of three). The state is a small random displacement
+(no inverted particle, so every particle evaluates the full stress) reset before
+each round. Minimum over interleaved rounds. Prints a table, writes JSON.
 
     taskset -c 0 python benchmarks/solid_step.py [--dp 2] [--rounds 7] [--steps 50]
 """
@@ -28,7 +30,7 @@ wp = warp()
 
 
 @wp.kernel
-def velocity_unfactored(
+def velocity_separate_arrays(
     offsets: wp.array(dtype=wp.int32),
     index: wp.array(dtype=wp.int32),
     gw: wp.array(dtype=wp.vec3),
@@ -47,17 +49,16 @@ def velocity_unfactored(
     dt: float,
     v_new: wp.array(dtype=wp.vec3),
 ) -> None:
-    """The velocity kernel with (P̃_i + P̃_j) summed inside the pair loop (the first version)."""
+    """The velocity kernel with P̃, v, ∇W and the viscous weight in separate arrays (before)."""
     i = wp.tid()
-    pti = pt[i]
     vi = v[i]
-    elastic = wp.vec3(0.0)
+    elastic = pt[i] * gw_sum[i]
     viscous = wp.vec3(0.0)
     k = offsets[i]
     end = offsets[i + 1]
     while k < end:
         j = index[k]
-        elastic += (pti + pt[j]) * gw[k]
+        elastic += pt[j] * gw[k]
         viscous += visc[k] * (v[j] - vi)
         k += 1
     force = volume[i] * (elastic + eta * viscous - spring[i] * u[i] + external[i])
@@ -75,16 +76,36 @@ def main() -> None:
     heart = make_heart(1, 116, args.dp)
     solid = heart_solid(heart, SolidConfig(), None, device="cpu")
     rng = np.random.default_rng(0)
-    solid.set_state(1e-3 * rng.standard_normal((solid.n, 3)), np.zeros((solid.n, 3)))
+    u0 = 1e-3 * rng.standard_normal((solid.n, 3))
+    v0 = 1e-3 * rng.standard_normal((solid.n, 3))
+    solid.set_state(u0, v0)
+    solid.set_tension(5.0 * rng.random(solid.n))
     solid.substep(solid.dt)
     stress, velocity, move = solid._launches[solid.dt]
+    nb, device = solid.neighbours, solid.device
+    gw = wp.array(
+        (solid.volume[nb.index][:, None] * solid.gradient).astype(np.float32),
+        dtype=wp.vec3,
+        device=device,
+    )
+    visc = wp.array(solid.visc_weight.astype(np.float32), dtype=wp.float32, device=device)
+    pt = wp.zeros(solid.n, dtype=wp.mat33, device=device)
+    v_new = wp.zeros(solid.n, dtype=wp.vec3, device=device)
+
+    def reset() -> None:
+        """Same state before every round; P̃ of it in both layouts."""
+        solid.set_state(u0, v0)
+        stress.launch()
+        pt.assign(solid._state.numpy()[:, :3, :])
+
+    reset()
     inputs = [
         solid._offsets,
         solid._index,
-        solid._gw,
+        gw,
         solid._gw_sum,
-        solid._visc,
-        solid._pt,
+        visc,
+        pt,
         solid._u,
         solid._v,
         solid._volume,
@@ -95,20 +116,24 @@ def main() -> None:
         solid._free,
         float(solid.config.viscosity),
         float(solid.dt),
-        solid._v_new,
+        v_new,
     ]
     old = wp.launch(
-        velocity_unfactored, dim=solid.n, inputs=inputs, record_cmd=True, device=solid.device
+        velocity_separate_arrays, dim=solid.n, inputs=inputs, record_cmd=True, device=device
     )
+    velocity.launch()
+    old.launch()
+    agree = float(np.abs(v_new.numpy() - solid._v_new.numpy()).max())
     variants = {
         "sub-step (stress + velocity + move)": [stress, velocity, move],
         "stress kernel": [stress],
         "velocity kernel": [velocity],
-        "velocity kernel, unfactored (before)": [old],
+        "velocity kernel, separate arrays (before)": [old],
     }
     best = {name: float("inf") for name in variants}
     for _ in range(args.rounds):
         for name, launches in variants.items():
+            reset()
             started = time.perf_counter()
             for _ in range(args.steps):
                 for command in launches:
@@ -121,8 +146,8 @@ def main() -> None:
         us = 1e6 * seconds / solid.n
         rows.append({"what": name, "ms": 1e3 * seconds, "us_per_particle": us})
         print(f"{name:40s} {1e3 * seconds:8.3f} ms  {us:.3f} µs/particle")
-    ratio = best["velocity kernel, unfactored (before)"] / best["velocity kernel"]
-    print(f"velocity kernel: before/after = {ratio:.2f}")
+    ratio = best["velocity kernel, separate arrays (before)"] / best["velocity kernel"]
+    print(f"velocity kernel: before/after = {ratio:.2f} (max |Δv_new| {agree:.1e} mm/ms)")
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(
         json.dumps(
@@ -132,6 +157,7 @@ def main() -> None:
                 "pairs_per_particle": pairs,
                 "rows": rows,
                 "velocity_before_over_after": ratio,
+                "velocity_max_abs_difference": agree,
             },
             indent=2,
         )

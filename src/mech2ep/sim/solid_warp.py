@@ -67,9 +67,8 @@ class WarpSolid(SPHSolid):
         self._offsets = upload(nb.offsets, wp.int32)
         self._index = upload(nb.index, wp.int32)
         self._g = upload(vj * self.corrected, wp.vec3)
-        self._gw = upload(vj * self.gradient, wp.vec3)
+        self._pair = upload(np.hstack([vj * self.gradient, self.visc_weight[:, None]]), wp.vec4)
         self._gw_sum = upload(self._grad_w_sum, wp.vec3)
-        self._visc = upload(self.visc_weight, wp.float32)
         self._fiber = upload(self.fiber, wp.vec3)
         self._sheet = upload(self.sheet, wp.vec3)
         self._bt = upload(self.correction.transpose(0, 2, 1), wp.mat33)
@@ -85,7 +84,7 @@ class WarpSolid(SPHSolid):
         self._u = wp.zeros(n, dtype=wp.vec3, device=where)
         self._v = wp.zeros(n, dtype=wp.vec3, device=where)
         self._v_new = wp.zeros(n, dtype=wp.vec3, device=where)
-        self._pt = wp.zeros(n, dtype=wp.mat33, device=where)
+        self._state = wp.zeros(n, dtype=_k().mat43, device=where)  # (P̃_i; v_i)
         self._jac = wp.zeros(n, dtype=wp.float32, device=where)
         self._inv1 = wp.zeros(n, dtype=wp.float32, device=where)
         self._bounds = wp.zeros(2, dtype=wp.float32, device=where)
@@ -186,7 +185,8 @@ class WarpSolid(SPHSolid):
                     self._bt,
                     self._tension,
                     self._params,
-                    self._pt,
+                    self._v,
+                    self._state,
                     self._jac,
                     self._inv1,
                     self._bounds,
@@ -197,12 +197,10 @@ class WarpSolid(SPHSolid):
                 [
                     self._offsets,
                     self._index,
-                    self._gw,
+                    self._pair,
                     self._gw_sum,
-                    self._visc,
-                    self._pt,
+                    self._state,
                     self._u,
-                    self._v,
                     self._volume,
                     self._inv_mass,
                     self._spring,

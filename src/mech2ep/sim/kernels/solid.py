@@ -1,13 +1,19 @@
 """Warp kernels of the SPH solid (``mech2ep.sim.solid_warp``); float32, int32 indices.
 
-Per-pair arrays carry the neighbour's volume already: ``g[k] = V_j B_iᵀ ∇_i W_ij``,
-``gw[k] = V_j ∇_i W_ij`` (``gw_sum[i]`` = Σ_k gw[k] over i's pairs) and
-``visc[k] = 2 V_j |W′_ij| / r_ij``. Units: mm, ms, kPa.
+Per-pair arrays carry the neighbour's volume already: ``g[k] = V_j B_iᵀ ∇_i W_ij`` and
+``pair[k] = (V_j ∇_i W_ij, 2 V_j |W′_ij| / r_ij)`` (``gw_sum[i]`` = Σ_k of the first three
+over i's pairs). The stress kernel writes each particle's ``state`` = (P̃_i; v_i), the four
+rows the velocity kernel gathers from every neighbour, so the pair loop reads one per-pair and
+one per-neighbour array (Warp's CPU code pays for every array access: 10 % faster than
+separate P̃ and v arrays, benchmarks/solid_step.py). Units: mm, ms, kPa.
 """
 
 from mech2ep.sim._warp import warp
 
 wp = warp()
+
+#: Rows 0–2: P̃ = P Bᵀ (kPa); row 3: the velocity (mm/ms).
+mat43 = wp.types.matrix(shape=(4, 3), dtype=wp.float32)
 
 
 @wp.func
@@ -29,12 +35,14 @@ def solid_stress(
     bt: wp.array(dtype=wp.mat33),
     tension: wp.array(dtype=wp.float32),
     params: wp.array(dtype=wp.float32),
-    pt: wp.array(dtype=wp.mat33),
+    v: wp.array(dtype=wp.vec3),
+    state: wp.array(dtype=mat43),
     jac: wp.array(dtype=wp.float32),
     inv1: wp.array(dtype=wp.float32),
     bounds: wp.array(dtype=wp.float32),
 ) -> None:
-    """F_i = I + Σ_k (u_j − u_i) ⊗ g_k; P̃_i = P(F_i) B_iᵀ (Holzapfel–Ogden + T_a F f₀⊗f₀).
+    """F_i = I + Σ_k (u_j − u_i) ⊗ g_k; P̃_i = P(F_i) B_iᵀ (Holzapfel–Ogden + T_a F f₀⊗f₀);
+    state_i = (P̃_i; v_i).
 
     ``params`` = (a, b, a_f, b_f, a_s, b_s, a_fs, b_fs, K). Writes det F to ``jac``, I₁ to
     ``inv1``, and reduces bounds[0] = min det F, bounds[1] = max I₁ (atomics; reset by the host).
@@ -54,7 +62,7 @@ def solid_stress(
     wp.atomic_min(bounds, 0, det)
     wp.atomic_max(bounds, 1, i1)
     if not (det > 0.0):
-        pt[i] = wp.mat33(0.0)
+        _store(state, i, wp.mat33(0.0), v[i])
         return
     f0 = fiber[i]
     s0 = sheet[i]
@@ -70,19 +78,40 @@ def solid_stress(
     p += (2.0 * psi_f + tension[i]) * wp.outer(ff, f0)
     p += 2.0 * psi_s * wp.outer(ss, s0)
     p += psi_fs * (wp.outer(ff, s0) + wp.outer(ss, f0))
-    pt[i] = p * bt[i]
+    _store(state, i, p * bt[i], v[i])
+
+
+@wp.func
+def _store(state: wp.array(dtype=mat43), i: int, q: wp.mat33, vi: wp.vec3) -> None:
+    state[i] = mat43(
+        q[0, 0], q[0, 1], q[0, 2], q[1, 0], q[1, 1], q[1, 2], q[2, 0], q[2, 1], q[2, 2],
+        vi[0], vi[1], vi[2],
+    )  # fmt: skip
+
+
+@wp.func
+def _stress_times(s: mat43, w: wp.vec4) -> wp.vec3:
+    """P̃ (rows 0–2 of s) times the first three components of w."""
+    return wp.vec3(
+        s[0, 0] * w[0] + s[0, 1] * w[1] + s[0, 2] * w[2],
+        s[1, 0] * w[0] + s[1, 1] * w[1] + s[1, 2] * w[2],
+        s[2, 0] * w[0] + s[2, 1] * w[1] + s[2, 2] * w[2],
+    )
+
+
+@wp.func
+def _velocity(s: mat43) -> wp.vec3:
+    return wp.vec3(s[3, 0], s[3, 1], s[3, 2])
 
 
 @wp.kernel
 def solid_velocity(
     offsets: wp.array(dtype=wp.int32),
     index: wp.array(dtype=wp.int32),
-    gw: wp.array(dtype=wp.vec3),
+    pair: wp.array(dtype=wp.vec4),
     gw_sum: wp.array(dtype=wp.vec3),
-    visc: wp.array(dtype=wp.float32),
-    pt: wp.array(dtype=wp.mat33),
+    state: wp.array(dtype=mat43),
     u: wp.array(dtype=wp.vec3),
-    v: wp.array(dtype=wp.vec3),
     volume: wp.array(dtype=wp.float32),
     inv_mass: wp.array(dtype=wp.float32),
     spring: wp.array(dtype=wp.float32),
@@ -97,15 +126,18 @@ def solid_velocity(
     + η Σ_k visc_k (v_j − v_i) − k_b,i u_i + b_i], the dashpot c_i implicit:
     v_new = (v + dt f/m)/(1 + dt c_i V_i/m_i); ``free`` is 0 on held particles."""
     i = wp.tid()
-    vi = v[i]
-    elastic = pt[i] * gw_sum[i]  # the P̃_i half of the pair sum, factored out
+    si = state[i]
+    vi = _velocity(si)
+    g = gw_sum[i]
+    elastic = _stress_times(si, wp.vec4(g[0], g[1], g[2], 0.0))  # the P̃_i half, factored out
     viscous = wp.vec3(0.0)
     k = offsets[i]
     end = offsets[i + 1]
     while k < end:
-        j = index[k]
-        elastic += pt[j] * gw[k]
-        viscous += visc[k] * (v[j] - vi)
+        sj = state[index[k]]
+        w = pair[k]
+        elastic += _stress_times(sj, w)
+        viscous += w[3] * (_velocity(sj) - vi)
         k += 1
     force = volume[i] * (elastic + eta * viscous - spring[i] * u[i] + external[i])
     relax = 1.0 + dt * damping[i] * volume[i] * inv_mass[i]  # local dashpots, implicit
