@@ -66,7 +66,10 @@ class WarpSolid(SPHSolid):
 
         self._offsets = upload(nb.offsets, wp.int32)
         self._index = upload(nb.index, wp.int32)
-        self._g = upload(vj * self.corrected, wp.vec3)
+        offsets4, index4, g4 = pairs_in_fours(nb.offsets, nb.index, vj * self.corrected)
+        self._offsets4 = upload(offsets4, wp.int32)
+        self._index4 = upload(index4, wp.vec4i)
+        self._g4 = upload(g4, _k().mat43)
         self._pair = upload(np.hstack([vj * self.gradient, self.visc_weight[:, None]]), wp.vec4)
         self._gw_sum = upload(self._grad_w_sum, wp.vec3)
         self._fiber = upload(self.fiber, wp.vec3)
@@ -176,9 +179,9 @@ class WarpSolid(SPHSolid):
             record(
                 k.solid_stress,
                 [
-                    self._offsets,
-                    self._index,
-                    self._g,
+                    self._offsets4,
+                    self._index4,
+                    self._g4,
                     self._u,
                     self._fiber,
                     self._sheet,
@@ -214,6 +217,29 @@ class WarpSolid(SPHSolid):
             ),
             record(k.solid_move, [self._u, self._v, self._v_new, float(dt)]),
         ]
+
+
+def pairs_in_fours(
+    offsets: NDArray[np.int64], index: NDArray[np.int64], values: NDArray[np.float64]
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
+    """A CSR pair list regrouped four pairs at a time for kernels that read vec4 blocks.
+
+    Row i's pairs fill ⌈n_i/4⌉ groups; the slots left over point at i itself with zero values
+    (a pair with itself adds u_i − u_i = 0). Returns the group offsets (N + 1,), the neighbour
+    indices (G, 4) and the values (G, 4, …).
+    """
+    n = len(offsets) - 1
+    counts = np.diff(offsets)
+    groups = (counts + 3) // 4
+    offsets4 = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(groups, out=offsets4[1:])
+    slot = np.arange(len(index)) - np.repeat(offsets[:-1], counts)  # position within its row
+    group = np.repeat(offsets4[:-1], counts) + slot // 4
+    index4 = np.repeat(np.arange(n), 4 * groups).reshape(-1, 4)
+    index4[group, slot % 4] = index
+    values4 = np.zeros((len(index4), 4, *values.shape[1:]))
+    values4[group, slot % 4] = values
+    return offsets4, index4, values4
 
 
 def _k() -> Any:
