@@ -7,6 +7,7 @@ displacement difference to the first run, relative to the first run's RMS displa
 with the mechanics step and wall time. Prints a table and writes JSON.
 
     python benchmarks/mass_scaling.py [--dp 3] [--duration 600] [--drag 0.3]
+        [--material goktepe] [--young 10] [--k-t 100]
         [--variants mass_scaling=4 poisson=0.495 "poisson=0.495,mass_scaling=4"]
 """
 
@@ -58,6 +59,9 @@ def main() -> None:
     parser.add_argument("--drag", type=float, default=SolidConfig.drag)
     parser.add_argument("--viscosity", type=float, default=SolidConfig.viscosity)
     parser.add_argument("--base-stiffness", type=float, default=SolidConfig.base_stiffness)
+    parser.add_argument("--material", default=SolidConfig.material)
+    parser.add_argument("--young", type=float, default=SolidConfig.young, help="E, kPa")
+    parser.add_argument("--k-t", type=float, default=SolidConfig.k_t)
     parser.add_argument("--json", type=Path, default=Path("benchmarks/results/mass_scaling.json"))
     args = parser.parse_args()
     heart = make_heart(1, 116, args.dp)
@@ -69,6 +73,11 @@ def main() -> None:
         "drag": args.drag,
         "viscosity": args.viscosity,
         "base_stiffness": args.base_stiffness,
+        "material": args.material,
+        "young": args.young,
+        "k_t": args.k_t,
+        "poisson": 0.4995,  # the paper's ν and its bulk modulus: the unscaled model
+        "max_bulk_modulus": None,
     }
     for variant in ["reference", *args.variants]:
         overrides = (
@@ -107,6 +116,9 @@ def main() -> None:
         "drag": args.drag,
         "viscosity": args.viscosity,
         "base_stiffness": args.base_stiffness,
+        "material": args.material,
+        "young": args.young,
+        "k_t": args.k_t,
         "particles": heart.n_particles,
         "duration_ms": args.duration,
         "rows": rows,

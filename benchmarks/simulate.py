@@ -6,7 +6,11 @@ duration (2600 ms) through :func:`mech2ep.data.simulation.simulate_to_store` on 
 wall time between EP and mechanics, and µs per particle per mechanics sub-step. Prints a
 table and writes JSON.
 
+With ``--baseline`` each dp also runs, first, with the paper's bulk modulus (no
+``max_bulk_modulus`` cap: the default before the cap) and the table gives the ratio.
+
     taskset -c 0 python benchmarks/simulate.py [--dp 3 2] [--duration 2600] [--device auto]
+        [--baseline]
 """
 
 from __future__ import annotations
@@ -29,10 +33,15 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=2600.0)
     parser.add_argument("--device", default="auto")
     parser.add_argument("--mass-scaling", type=float, default=None)
+    parser.add_argument(
+        "--baseline", action="store_true", help="also run without the bulk-modulus cap"
+    )
     parser.add_argument("--json", type=Path, default=Path("benchmarks/results/simulate.json"))
     args = parser.parse_args()
     rows = []
-    for dp in args.dp:
+    variants = (["uncapped"] if args.baseline else []) + ["default"]
+    runs = [(dp, variant) for dp in args.dp for variant in variants]
+    for dp, variant in runs:
         overrides = {
             "seed": 116,
             "geometry.dp": dp,
@@ -42,6 +51,8 @@ def main() -> None:
         }
         if args.mass_scaling is not None:
             overrides["mechanics.mass_scaling"] = args.mass_scaling
+        if variant == "uncapped":
+            overrides["mechanics.max_bulk_modulus"] = None
         config = SimulationConfig.from_sources(None, overrides)
         started = time.perf_counter()
         heart = build_heart(config)
@@ -53,6 +64,8 @@ def main() -> None:
         mech = attrs["mechanics_wall_s"]
         row = {
             "dp_mm": dp,
+            "variant": variant,
+            "bulk_modulus_kpa": attrs["bulk_modulus_kpa"],
             "particles": heart.n_particles,
             "heart_s": round(heart_s, 1),
             "ep_steps": attrs["steps"],
@@ -68,11 +81,16 @@ def main() -> None:
             "backend": attrs["backend"],
         }
         rows.append(row)
+        before = [r for r in rows if r["dp_mm"] == dp and r["variant"] == "uncapped"]
+        if variant == "default" and before:
+            row["speedup_over_uncapped"] = round(before[0]["simulation_s"] / total, 2)
         print(
+            f"{variant:8s} K {row['bulk_modulus_kpa']:5.0f} kPa  "
             f"dp {dp:3g} mm  {row['particles']:6d} particles  EP {row['ep_steps']:6d} steps  "
             f"mech {row['mechanics_substeps']:7d} sub-steps (dt {row['mechanics_dt_ms']:.4f})  "
             f"total {total:7.1f} s = mech {mech:7.1f} + EP/IO {row['ep_and_io_s']:6.1f}  "
-            f"{row['us_per_particle_substep']:.3f} µs/particle/sub-step",
+            f"{row['us_per_particle_substep']:.3f} µs/particle/sub-step"
+            + (f"  ({row['speedup_over_uncapped']}x)" if "speedup_over_uncapped" in row else ""),
             flush=True,
         )
     out = {

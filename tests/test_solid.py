@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from conftest import warp_devices
+from mech2ep.errors import Mech2epError
 from mech2ep.sim.material import strain_energy
 from mech2ep.sim.solid import MechanicsFailure, SolidConfig, SPHSolid
 from mech2ep.sim.verification_mech import affine, box_solid, lattice_box, patch_test
@@ -98,15 +99,23 @@ def test_linear_momentum_is_conserved() -> None:
 
 
 def test_energy_is_conserved_without_damping() -> None:
+    """Undamped, the energy stays within 1 % over 500 steps; from a random state (energy in
+    every mode up to the highest) within 2 % at the stable step, and halving the step divides
+    the deviation by ≥ 3 (symplectic Euler's error is O(dt²) where the force is the exact
+    gradient of the energy; the measure is exact only for a linear law, Holzapfel–Ogden is
+    not, and the bulk-modulus cap makes the step twice as long as with the paper's K)."""
     solid = box_solid(BLOCK, 1.0, SolidConfig(viscosity=0.0, drag=0.0))
     solid.u = smooth_field(BLOCK, 0.02)
     e = energies(solid, 500)
     assert np.abs(e / e[0] - 1).max() < 0.01
-    # from a random state too (energy in every mode up to the highest)
-    solid.reset()
-    solid.u = 1e-3 * np.random.default_rng(5).standard_normal(solid.u.shape)
-    e = energies(solid, 500)
-    assert np.abs(e / e[0] - 1).max() < 0.01
+    deviation = []
+    for cfl in (0.9, 0.45):
+        solid = box_solid(BLOCK, 1.0, SolidConfig(viscosity=0.0, drag=0.0, cfl=cfl))
+        solid.u = 1e-3 * np.random.default_rng(5).standard_normal(solid.u.shape)
+        e = energies(solid, round(450 / cfl))
+        deviation.append(np.abs(e / e[0] - 1).max())
+    assert deviation[0] < 0.02
+    assert deviation[0] > 3 * deviation[1]
 
 
 def test_viscosity_never_moves_an_equilibrium() -> None:
@@ -173,7 +182,7 @@ def loaded_block(**overrides: float) -> SPHSolid:
 
 def test_carried_steps_cover_the_clock_and_match_equal_steps() -> None:
     """advance(carry=True) over calls of 2.37 dt: ⌈total/dt⌉ steps of dt (not 3 per call),
-    the state trails the clock by lag < dt, catch_up brings it to the clock, and the
+    the state trails the clock by lag < dt, catch_up integrates exactly that lag, and the
     displacement is within 1.5 % RMS of a run of dt/10 steps (equal steps covering every call,
     the default, are within 1 %; both are first order in dt)."""
     calls = 40
@@ -185,8 +194,10 @@ def test_carried_steps_cover_the_clock_and_match_equal_steps() -> None:
         assert 0.0 <= carried.lag < carried.dt
         assert steps * carried.dt + carried.lag == pytest.approx(k * call, rel=1e-12)
         exact.advance(call)
-    lagging = carried.u.copy()
+    lagging, lag = carried.u.copy(), carried.lag
+    assert lag > 0.1 * carried.dt
     steps += carried.catch_up()
+    assert np.abs(carried.u - lagging - lag * carried.v).max() < 1e-12  # one step of the lag
     assert carried.lag == 0.0
     assert steps == math.ceil(calls * call / carried.dt)  # 95, where equal steps need 120
     assert exact.substeps == 3 * calls
@@ -200,7 +211,20 @@ def test_carried_steps_cover_the_clock_and_match_equal_steps() -> None:
     assert scale > 0.1  # mm: it moved
     assert error(carried.u) < 0.015 * scale
     assert error(exact.u) < 0.01 * scale
-    assert error(carried.u) < error(lagging)
+
+
+def test_bulk_modulus_cap() -> None:
+    """K = min(E/(3(1 − 2ν)), cap): the paper's K below the cap, the cap above it, none when
+    disabled; the stable step of a block (bulk waves set ω_max) grows as √(K_phys/K)."""
+    assert SolidConfig(young=2.0).bulk == pytest.approx(2.0 / 0.003)  # 667 < 833: physical
+    assert SolidConfig(young=15.0).bulk == 833.0
+    assert SolidConfig(young=15.0, max_bulk_modulus=None).bulk == pytest.approx(5000.0)
+    with pytest.raises(Mech2epError, match="max_bulk_modulus"):
+        SolidConfig(max_bulk_modulus=-1.0)
+    x = lattice_box((6, 6, 6), 1.0)
+    capped = box_solid(x, 1.0, SolidConfig(viscosity=0.0, drag=0.0))
+    paper = box_solid(x, 1.0, SolidConfig(viscosity=0.0, drag=0.0, max_bulk_modulus=None))
+    assert capped.dt / paper.dt == pytest.approx(np.sqrt(paper.bulk / capped.bulk), rel=0.05)
 
 
 # ---- boundary ------------------------------------------------------------------------------
@@ -278,6 +302,27 @@ def random_pair(device: str):
     dev.set_tension(tension)
     dev.set_external(body)
     return ref, dev
+
+
+def test_pairs_in_fours_keeps_every_pair_and_pads_with_self() -> None:
+    """Regrouped rows hold the same pairs (and values) plus self-pairs of value 0."""
+    pytest.importorskip("warp")
+    from mech2ep.sim.solid_warp import pairs_in_fours
+
+    rng = np.random.default_rng(1)
+    counts = np.array([0, 1, 4, 5, 7])
+    offsets = np.concatenate([[0], np.cumsum(counts)])
+    index = rng.integers(0, 5, offsets[-1])
+    values = rng.standard_normal((offsets[-1], 3))
+    offsets4, index4, values4 = pairs_in_fours(offsets, index, values)
+    assert np.diff(offsets4).tolist() == [0, 1, 1, 2, 2]
+    for i in range(5):
+        rows = slice(offsets4[i], offsets4[i + 1])
+        pairs = slice(offsets[i], offsets[i + 1])
+        got, want = index4[rows].ravel(), index[pairs]
+        assert sorted(got[values4[rows].reshape(-1, 3).any(axis=1)]) == sorted(want)
+        assert (got[len(want) :] == i).all() and not values4[rows].reshape(-1, 3)[len(want) :].any()
+        assert np.allclose(values4[rows].sum(axis=(0, 1)), values[pairs].sum(axis=0))
 
 
 @pytest.mark.parametrize("device", warp_devices())

@@ -83,6 +83,9 @@ class MechanicsParams(_Strict):
     k_t: float = Field(default=100.0, ge=0, description="active tension parameter (80-120)")
     young: float = Field(default=10.0, gt=0, description="E, kPa (5-15)")
     poisson: float = Field(default=SolidConfig.poisson, gt=-1, lt=0.5)
+    max_bulk_modulus: float | None = Field(
+        default=SolidConfig.max_bulk_modulus, gt=0, description="kPa; null: the physical K"
+    )
     tension_scale: float = Field(default=SolidConfig.tension_scale, ge=0, description="kPa per k_T")
     viscosity: float = Field(default=SolidConfig.viscosity, ge=0, description="kPa·ms")
     base_stiffness: float = Field(default=SolidConfig.base_stiffness, ge=0, description="kPa/mm")

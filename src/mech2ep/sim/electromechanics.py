@@ -91,6 +91,7 @@ class MechanicsObserver:
         """Step counts and timing for the store's attributes."""
         return {
             "mechanics_dt_ms": self.solid.dt,
+            "bulk_modulus_kpa": self.solid.bulk,
             "mechanics_substeps": self.substeps,
             "mechanics_wall_s": round(self.wall_s, 3),
         }

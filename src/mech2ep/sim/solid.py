@@ -48,6 +48,14 @@ class SolidConfig:
     k_a : scale of a, a_f, a_s, a_fs (paper: 0.8–1.2)
     young : E [kPa], giving the bulk modulus μ_k = E/(3(1 − 2ν)) (paper: 5–15)
     poisson : ν (paper: 0.4995)
+    max_bulk_modulus : the largest bulk modulus the solver uses, kPa; a bulk modulus from E
+        and ν above it is lowered to it (None: never). The stable step scales as 1/√K: a
+        documented speed option, like mass scaling. Default 833 kPa, the K of E = 10 kPa at
+        ν = 0.498 (a quarter of the paper's 3333 kPa at that E): with mass × 4 it moved the
+        particles by 3.2 % (dp 2) and 4.2 % (dp 3) RMS of the displacement against the
+        unscaled run, ≤ 4.5 % over the measured corners of Table 3 (docs/mechanics.md). A
+        cap, not a lower ν, bounds the change of compliance 1/K − 1/K_phys over E ∈ [5, 15]
+        by 0.001/kPa (a lower ν would change it most for the softest bulk, E = 5).
     k_t : the paper's active-tension parameter k_T (Table 3: 80–120)
     tension_scale : kPa of T_a per unit of k_T u. Default 0.1: the paper's simulator builds
         T_a as 100·k_a·V with k_a = k_T·10⁻⁶ MPa, i.e. a peak of k_T/10 kPa (SPH.md §4; see
@@ -73,6 +81,7 @@ class SolidConfig:
     k_a: float = 1.0
     young: float = 10.0
     poisson: float = POISSON
+    max_bulk_modulus: float | None = 833.0
     k_t: float = 100.0
     tension_scale: float = 0.1
     density: float = DENSITY
@@ -105,6 +114,9 @@ class SolidConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise Mech2epError(f"mechanics: {name} = {value} must be ≥ 0")
+        cap = self.max_bulk_modulus
+        if cap is not None and not (math.isfinite(cap) and cap > 0):
+            raise Mech2epError(f"mechanics: max_bulk_modulus = {cap} must be a positive number")
         if self.base_damping is not None and not self.base_damping >= 0:
             raise Mech2epError(f"mechanics: base_damping = {self.base_damping} must be ≥ 0")
         bulk_modulus(self.young, self.poisson)
@@ -123,8 +135,10 @@ class SolidConfig:
 
     @property
     def bulk(self) -> float:
-        """Bulk modulus μ_k, kPa."""
-        return bulk_modulus(self.young, self.poisson)
+        """Bulk modulus μ_k the solver uses, kPa: E/(3(1 − 2ν)), at most max_bulk_modulus."""
+        physical = bulk_modulus(self.young, self.poisson)
+        cap = self.max_bulk_modulus
+        return physical if cap is None else min(physical, cap)
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready parameters."""

@@ -379,7 +379,9 @@ def cantilever(dp: float, tolerance: float = 1e-4) -> dict[str, Any]:
     length, height = BEAM_LENGTH, BEAM_HEIGHT
     nx, ny = round(length / dp), round(height / dp)
     x = lattice_box((nx + CLAMP_LAYERS, ny, ny), dp, start=(-CLAMP_LAYERS, 0, 0), centre_yz=True)
-    config = SolidConfig(young=3 * bulk, poisson=0.0, viscosity=1.0, drag=0.0)
+    config = SolidConfig(
+        young=3 * bulk, poisson=0.0, max_bulk_modulus=None, viscosity=1.0, drag=0.0
+    )
     solid = box_solid(x, dp, config, fixed=x[:, 0] < 0)
     solid.material = law
     solid.dt = solid.stable_dt()
