@@ -149,14 +149,18 @@ def test_worker_exception_is_a_failed_row_then_retried(tmp_path, monkeypatch):
     assert json.loads(manifest_path(out, 1).read_text())["status"] == "complete"
 
 
-def _crash_s1s2_tasks() -> None:
-    """Run on a worker process: its next S1–S2 simulation kills the process outright."""
+def _crash_s1s2_tasks(first_row: str) -> None:
+    """Run on a worker process: its next S1–S2 simulation kills the process outright, once
+    the client has the other simulation's row (whichever task the worker started first)."""
     import mech2ep.data.simulation as simulation
 
     original = simulation.build_heart
 
     def crash(config):
         if config.electrophysiology.protocol == "S1S2":
+            deadline = time.monotonic() + 120
+            while not Path(first_row).exists() and time.monotonic() < deadline:
+                time.sleep(0.05)
             os._exit(3)  # no exception, no cleanup: the worker process is gone
         return original(config)
 
@@ -169,20 +173,20 @@ def test_a_worker_process_crash_fails_that_task_only(tmp_path):
     from distributed import Client, LocalCluster
 
     out = tmp_path / "ds"
-    # No retries (the default is 3), and one task at a time on the worker, so that only the task
-    # that was running when the worker died is charged with its death.
-    settings = {
-        "distributed.scheduler.allowed-failures": 0,
-        "distributed.scheduler.worker-saturation": 1.0,
-    }
+    # No retries (the default is 3). Dask charges a worker's death to every task assigned to it,
+    # running or waiting; both tasks run at once on two threads and the crash waits until the
+    # client has written the other one's row, so only the crashing task is charged whatever
+    # the order (with one
+    # thread, the S1 task waiting behind a crashing S1–S2 task failed too: a flaky test).
+    settings = {"distributed.scheduler.allowed-failures": 0}
     with (
         dask.config.set(settings),
         LocalCluster(
-            n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None
+            n_workers=1, threads_per_worker=2, processes=True, dashboard_address=None
         ) as cluster,
     ):
         with Client(cluster) as client:
-            client.run(_crash_s1s2_tasks)
+            client.run(_crash_s1s2_tasks, str(manifest_path(out, 0)))
         summary = build_dataset(tiny_spec(2), out, scheduler=cluster.scheduler_address, **TINY)
     assert (summary.completed, summary.failed) == (1, 1)
     row = json.loads(manifest_path(out, 1).read_text())
