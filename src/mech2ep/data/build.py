@@ -35,7 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from mech2ep._atomic import atomic_path
-from mech2ep.data.location import LocalDir, UrlDir, dataset_dir, is_url
+from mech2ep.data.location import LocalDir, UrlDir, dataset_dir, is_url, row_name, store_name
 from mech2ep.data.spec import DatasetSpec, draw, spec_hash, spec_to_yaml
 from mech2ep.errors import Mech2epError
 from mech2ep.sim.config import SimulationConfig
@@ -62,12 +62,12 @@ class BuildSummary:
 
 def store_path(out: Path, index: int) -> Path:
     """The final store of simulation ``index``."""
-    return out / "sims" / f"{index:05d}.zarr"
+    return out / store_name(index)
 
 
 def manifest_path(out: Path, index: int) -> Path:
     """The manifest row of simulation ``index``."""
-    return out / "manifest" / f"{index:05d}.json"
+    return out / row_name(index)
 
 
 def flatten(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -115,7 +115,7 @@ def _row(index: int, config: dict[str, Any], status: str, **extra: Any) -> dict[
     row: dict[str, Any] = {
         "index": index,
         "status": status,
-        "store": f"sims/{index:05d}.zarr",
+        "store": store_name(index),
         "wall_s": None,
         "restarts": None,
         "frames": None,
@@ -385,7 +385,7 @@ def build_dataset(
             todo.append(index)
             continue
         skipped += 1
-        mrel = f"manifest/{index:05d}.json"
+        mrel = row_name(index)
         try:
             recorded = json.loads(target.read_text(mrel))
         except (OSError, json.JSONDecodeError):
@@ -459,7 +459,7 @@ def _run_tasks(
                 row = future.result()
             except Exception as exc:  # a worker crash (KilledWorker) or a task error
                 row = _row(index, configs[index], "failed", error=_one_line(exc))
-            _put_json(out, f"manifest/{index:05d}.json", row)
+            _put_json(out, row_name(index), row)
             if row["status"] == "complete":
                 done += 1
             else:

@@ -157,6 +157,16 @@ def scratch_directory() -> Iterator[Path]:
         shutil.rmtree(folder, ignore_errors=True)
 
 
+def store_name(index: int) -> str:
+    """Where simulation ``index``'s store lies in a dataset: ``sims/00003.zarr``."""
+    return f"sims/{index:05d}.zarr"
+
+
+def row_name(index: int) -> str:
+    """Where simulation ``index``'s manifest row lies in a dataset: ``manifest/00003.json``."""
+    return f"manifest/{index:05d}.json"
+
+
 def _index(name: str) -> int | None:
     """The index of a store name ``00003.zarr`` (None for anything else)."""
     stem, dot, suffix = name.partition(".")
@@ -176,7 +186,7 @@ class LocalDir:
 
     def store_ref(self, index: int) -> Path:
         """The store of simulation ``index``, as ``open_store`` and a worker take it."""
-        return self.path / "sims" / f"{index:05d}.zarr"
+        return self.path / store_name(index)
 
     def prepare(self) -> None:
         """Create the directory (a file of that name is an error)."""
@@ -280,7 +290,7 @@ class UrlDir:
         return f"{self.url.rstrip('/')}/{rel}"
 
     def store_ref(self, index: int) -> str:
-        return str(self.fs.unstrip_protocol(self._path(f"sims/{index:05d}.zarr")))
+        return str(self.fs.unstrip_protocol(self._path(store_name(index))))
 
     @contextmanager
     def _errors(self, what: str) -> Iterator[None]:
@@ -360,17 +370,17 @@ class UrlDir:
 
     def discard_store(self, index: int) -> None:
         """Delete a partial store (no root zarr.json: an interrupted upload) before a retry."""
-        path = self._path(f"sims/{index:05d}.zarr")
-        with self._errors(f"remove the partial store sims/{index:05d}.zarr"):
+        rel = store_name(index)
+        with self._errors(f"remove the partial store {rel}"):
             try:
-                self.fs.rm(path, recursive=True)
+                self.fs.rm(self._path(rel), recursive=True)
             except FileNotFoundError:
                 pass
 
     def discard_partial(self, indices: list[int]) -> None:
         """Delete the partial stores among ``indices`` (after our own workers were stopped)."""
         for index in indices:
-            rel = f"sims/{index:05d}.zarr"
+            rel = store_name(index)
             if self.exists(rel) and not self.exists(f"{rel}/{ROOT}"):
                 self.discard_store(index)
 
