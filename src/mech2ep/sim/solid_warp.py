@@ -142,7 +142,9 @@ class WarpSolid(SPHSolid):
         launches = self._launches.get(dt)
         if launches is None:
             launches = self._record(dt)
-            if len(self._launches) < 4:  # the stable step and a few fixed ones; not catch-ups
+            # bounded: the first few step sizes (the stable step, equal sub-steps of a fixed
+            # duration); later one-off sizes, such as most catch-up steps, are not kept
+            if len(self._launches) < 4:
                 self._launches[dt] = launches
         for command in launches:
             command.launch()
