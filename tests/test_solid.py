@@ -280,7 +280,7 @@ def test_inverted_particle_raises_naming_it() -> None:
 
 
 # ---- Warp vs NumPy -------------------------------------------------------------------------
-def random_pair(device: str):
+def random_pair(device: str, by_pair: bool | None = None):
     """The same small random body on both paths (random fibres, base, held particles, loads)."""
     from mech2ep.sim.solid_warp import WarpSolid
 
@@ -292,7 +292,7 @@ def random_pair(device: str):
     config = SolidConfig(material="wang")
     kwargs = dict(base=x[:, 2] < 1.0, fixed=x[:, 0] < 1.0, contractile=rng.random(n) > 0.2)
     ref = SPHSolid(x, volume, fiber, sheet, 1.0, config, **kwargs)
-    dev = WarpSolid(x, volume, fiber, sheet, 1.0, config, device=device, **kwargs)
+    dev = WarpSolid(x, volume, fiber, sheet, 1.0, config, device=device, by_pair=by_pair, **kwargs)
     u = 0.03 * rng.standard_normal((n, 3))
     v = 0.01 * rng.standard_normal((n, 3))
     tension = rng.uniform(0, 10, n)
@@ -325,18 +325,45 @@ def test_pairs_in_fours_keeps_every_pair_and_pads_with_self() -> None:
         assert np.allclose(values4[rows].sum(axis=(0, 1)), values[pairs].sum(axis=0))
 
 
+@pytest.mark.parametrize("by_pair", [True, False], ids=["by-pair", "by-particle"])
 @pytest.mark.parametrize("device", warp_devices())
-def test_warp_substep_matches_numpy(device: str) -> None:
-    ref, dev = random_pair(device)
+def test_warp_substep_matches_numpy(device: str, by_pair: bool) -> None:
+    """Both force sums (scatter by pair, gather by particle) agree with the float64 reference
+    to float32 rounding, over three steps (the by-pair path must leave its force buffer at 0)."""
+    ref, dev = random_pair(device, by_pair)
     assert dev.dt == ref.dt
     v0, u0 = ref.v.copy(), ref.u.copy()
-    ref.substep(ref.dt)
-    dev.substep(ref.dt)
+    for _ in range(3):
+        ref.substep(ref.dt)
+        dev.substep(ref.dt)
     dv_ref, dv_dev = ref.v - v0, dev.velocity() - v0
     assert np.abs(dv_ref).max() > 0
     assert np.abs(dv_dev - dv_ref).max() < 1e-4 * np.abs(dv_ref).max()
     du_ref, du_dev = ref.u - u0, dev.displacement() - u0
     assert np.abs(du_dev - du_ref).max() < 1e-4 * np.abs(du_ref).max()
+
+
+@pytest.mark.parametrize("device", warp_devices())
+def test_warp_deformation_gradient_exact_for_large_affine_motion(device: str) -> None:
+    """F from Σ u_j ⊗ g_k − u_i ⊗ Σ g_k (no per-pair difference) stays exact in float32 for
+    an affine motion with a 20 mm translation: det F and I₁ the kernel reduces match the
+    affine map's to 1e-5 (the translation cancels in the float64 reference by construction)."""
+    from mech2ep.sim.solid_warp import WarpSolid
+
+    x = lattice_box((6, 6, 6), 1.0)
+    n = len(x)
+    a = np.array([[1.1, 0.05, 0.0], [0.0, 0.95, 0.02], [0.03, 0.0, 1.0]])
+    u = x @ (a - np.eye(3)).T + np.array([20.0, -15.0, 10.0])
+    solid = WarpSolid(
+        x, np.ones(n), np.tile([1.0, 0, 0], (n, 1)), np.tile([0, 1.0, 0], (n, 1)), 1.0,
+        SolidConfig(correction_floor=1e-6), device=device,
+    )  # fmt: skip
+    solid.set_state(u, np.zeros_like(u))
+    solid.substep(1e-9)
+    jac = solid._jac.numpy()
+    i1 = solid._inv1.numpy()
+    assert np.abs(jac - np.linalg.det(a)).max() < 1e-5
+    assert np.abs(i1 - np.sum(a * a)).max() < 1e-5
 
 
 @pytest.mark.parametrize("device", warp_devices())

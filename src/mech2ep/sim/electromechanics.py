@@ -29,10 +29,12 @@ def heart_solid(
     config: SolidConfig,
     scar: NDArray[np.bool_] | None = None,
     device: str = "numpy",
+    by_pair: bool | None = None,
 ) -> SPHSolid:
     """The SPH solid of a heart: the base layer held by springs, scar passive.
 
-    ``device``: "numpy" (float64 SciPy reference) or a Warp device ("cpu", "cuda", …).
+    ``device``: "numpy" (float64 SciPy reference) or a Warp device ("cpu", "cuda", …);
+    ``by_pair``: the Warp solid's force sum (see :class:`~mech2ep.sim.solid_warp.WarpSolid`).
     """
     base = heart.region == Region.BASE
     contractile = None if scar is None else ~np.asarray(scar, bool)
@@ -41,7 +43,7 @@ def heart_solid(
         return SPHSolid(*args, base=base, contractile=contractile)
     from mech2ep.sim.solid_warp import WarpSolid
 
-    return WarpSolid(*args, base=base, contractile=contractile, device=device)
+    return WarpSolid(*args, base=base, contractile=contractile, device=device, by_pair=by_pair)
 
 
 class MechanicsObserver:

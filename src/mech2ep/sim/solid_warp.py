@@ -2,9 +2,10 @@
 
 Set-up (neighbours, correction matrices, time step) is the NumPy reference's; the state
 (u, v), the stresses and the per-pair arrays live on the device. One sub-step is three
-recorded launches (stress, velocity, move). Per call of :meth:`WarpSolid.advance` the host
-uploads T_a (N floats) and reads two numbers (min det F, max I₁) to check the state; the
-displacement comes back only when :attr:`positions` is read.
+recorded launches: stress, then the forces by pair and the update (CPU), or the forces by
+particle and the update (GPU; see :mod:`mech2ep.sim.kernels.solid`). Per call of
+:meth:`WarpSolid.advance` the host uploads T_a (N floats) and reads two numbers (min det F,
+max I₁) to check the state; the displacement comes back only when :attr:`positions` is read.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mech2ep.sim.material import HolzapfelOgden
+from mech2ep.sim.neighbours import sum_by_row
 from mech2ep.sim.solid import STRETCH_LIMIT, SolidConfig, SPHSolid, check_state
 
 
@@ -24,6 +26,10 @@ class WarpSolid(SPHSolid):
     The state lives on the device: read it with :meth:`displacement`, :meth:`velocity` and
     :attr:`positions`, write it with :meth:`set_state`, :meth:`set_tension` and
     :meth:`set_external` (the inherited host arrays ``u``, ``v`` are not kept in step).
+
+    ``by_pair``: sum the forces once per pair with atomic scatter (default on the CPU, where
+    it is 1.4× faster) instead of once per particle over all its pairs (default on a GPU:
+    no atomics, deterministic).
     """
 
     def __init__(
@@ -40,10 +46,12 @@ class WarpSolid(SPHSolid):
         fixed: NDArray[np.bool_] | None = None,
         material: HolzapfelOgden | None = None,
         device: str | None = "cpu",
+        by_pair: bool | None = None,
     ) -> None:
         from mech2ep.sim._warp import resolve_device, warp
 
         self.device = resolve_device(device)
+        self.by_pair = not self.device.startswith("cuda") if by_pair is None else by_pair
         self._ready = False
         super().__init__(
             positions,
@@ -64,14 +72,27 @@ class WarpSolid(SPHSolid):
             host = np.int32 if dtype is wp.int32 else np.float32
             return wp.array(np.ascontiguousarray(data, dtype=host), dtype=dtype, device=where)
 
-        self._offsets = upload(nb.offsets, wp.int32)
-        self._index = upload(nb.index, wp.int32)
-        offsets4, index4, g4 = pairs_in_fours(nb.offsets, nb.index, vj * self.corrected)
+        g = vj * self.corrected
+        offsets4, index4, g4 = pairs_in_fours(nb.offsets, nb.index, g)
         self._offsets4 = upload(offsets4, wp.int32)
         self._index4 = upload(index4, wp.vec4i)
         self._g4 = upload(g4, _k().mat43)
-        self._pair = upload(np.hstack([vj * self.gradient, self.visc_weight[:, None]]), wp.vec4)
-        self._gw_sum = upload(self._grad_w_sum, wp.vec3)
+        self._g_sum = upload(sum_by_row(g, nb.offsets), wp.vec3)
+        pair = np.hstack([vj * self.gradient, self.visc_weight[:, None]])
+        if self.by_pair:
+            up = nb.index > nb.row
+            offsets_up = np.zeros(self.n + 1, dtype=np.int64)
+            np.cumsum(np.bincount(nb.row[up], minlength=self.n), out=offsets_up[1:])
+            self._offsets_up = upload(offsets_up, wp.int32)
+            self._index_up = upload(nb.index[up], wp.int32)
+            self._pair_up = upload(self.volume[nb.row[up], None] * pair[up], wp.vec4)
+            self._force = wp.zeros(self.n, dtype=wp.vec3, device=where)
+        else:
+            self._offsets = upload(nb.offsets, wp.int32)
+            self._index = upload(nb.index, wp.int32)
+            self._pair = upload(pair, wp.vec4)
+            self._gw_sum = upload(self._grad_w_sum, wp.vec3)
+            self._v_new = wp.zeros(self.n, dtype=wp.vec3, device=where)
         self._fiber = upload(self.fiber, wp.vec3)
         self._sheet = upload(self.sheet, wp.vec3)
         self._bt = upload(self.correction.transpose(0, 2, 1), wp.mat33)
@@ -86,7 +107,6 @@ class WarpSolid(SPHSolid):
         n = self.n
         self._u = wp.zeros(n, dtype=wp.vec3, device=where)
         self._v = wp.zeros(n, dtype=wp.vec3, device=where)
-        self._v_new = wp.zeros(n, dtype=wp.vec3, device=where)
         self._state = wp.zeros(n, dtype=_k().mat43, device=where)  # (P̃_i; v_i)
         self._jac = wp.zeros(n, dtype=wp.float32, device=where)
         self._inv1 = wp.zeros(n, dtype=wp.float32, device=where)
@@ -104,6 +124,8 @@ class WarpSolid(SPHSolid):
             self._u.zero_()
             self._v.zero_()
             self._tension.zero_()
+            if self.by_pair:
+                self._force.zero_()
 
     def set_state(self, u: NDArray[np.float64], v: NDArray[np.float64]) -> None:
         """Put displacements and velocities (N, 3) on the device (tests, restarts)."""
@@ -177,26 +199,49 @@ class WarpSolid(SPHSolid):
         def record(kernel: Any, inputs: list[Any]) -> Any:
             return wp.launch(kernel, dim=n, inputs=inputs, device=where, record_cmd=True)
 
+        stress = record(
+            k.solid_stress,
+            [
+                self._offsets4,
+                self._index4,
+                self._g4,
+                self._g_sum,
+                self._u,
+                self._fiber,
+                self._sheet,
+                self._bt,
+                self._tension,
+                self._params,
+                self._v,
+                self._state,
+                self._jac,
+                self._inv1,
+                self._bounds,
+            ],
+        )
+        eta = float(self.config.viscosity)
+        local = [self._volume, self._inv_mass, self._spring, self._damping, self._external]
+        if self.by_pair:
+            return [
+                stress,
+                record(
+                    k.solid_pair_forces,
+                    [
+                        self._offsets_up,
+                        self._index_up,
+                        self._pair_up,
+                        self._state,
+                        eta,
+                        self._force,
+                    ],
+                ),
+                record(
+                    k.solid_finish,
+                    [self._force, *local, self._free, float(dt), self._u, self._v],
+                ),
+            ]
         return [
-            record(
-                k.solid_stress,
-                [
-                    self._offsets4,
-                    self._index4,
-                    self._g4,
-                    self._u,
-                    self._fiber,
-                    self._sheet,
-                    self._bt,
-                    self._tension,
-                    self._params,
-                    self._v,
-                    self._state,
-                    self._jac,
-                    self._inv1,
-                    self._bounds,
-                ],
-            ),
+            stress,
             record(
                 k.solid_velocity,
                 [
@@ -206,13 +251,9 @@ class WarpSolid(SPHSolid):
                     self._gw_sum,
                     self._state,
                     self._u,
-                    self._volume,
-                    self._inv_mass,
-                    self._spring,
-                    self._damping,
-                    self._external,
+                    *local,
                     self._free,
-                    float(self.config.viscosity),
+                    eta,
                     float(dt),
                     self._v_new,
                 ],
@@ -227,7 +268,7 @@ def pairs_in_fours(
     """A CSR pair list regrouped four pairs at a time for kernels that read vec4 blocks.
 
     Row i's pairs fill ⌈n_i/4⌉ groups; the slots left over point at i itself with zero values
-    (a pair with itself adds u_i − u_i = 0). Returns the group offsets (N + 1,), the neighbour
+    (a zero value adds nothing). Returns the group offsets (N + 1,), the neighbour
     indices (G, 4) and the values (G, 4, …).
     """
     n = len(offsets) - 1

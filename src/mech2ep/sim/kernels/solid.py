@@ -2,12 +2,23 @@
 
 Per-pair arrays carry the neighbour's volume already: ``g[k] = V_j B_iᵀ ∇_i W_ij`` (read by
 the stress kernel four pairs at a time: ``index4``/``g4``, each row padded to a multiple of
-four with zero-weight pairs of the particle with itself — 12 % faster than pair by pair) and
-``pair[k] = (V_j ∇_i W_ij, 2 V_j |W′_ij| / r_ij)`` (``gw_sum[i]`` = Σ_k of the first three
-over i's pairs). The stress kernel writes each particle's ``state`` = (P̃_i; v_i), the four
-rows the velocity kernel gathers from every neighbour, so the pair loop reads one per-pair and
-one per-neighbour array (Warp's CPU code pays for every array access: 10 % faster than
-separate P̃ and v arrays, benchmarks/solid_step.py). Units: mm, ms, kPa.
+four with zero-weight pairs of the particle with itself — 12 % faster than pair by pair) with
+``g_sum[i]`` = Σ_k g[k] over i's pairs, so that F_i = I + Σ_k u_j ⊗ g_k − u_i ⊗ g_sum_i needs
+no difference per pair (the stress kernel 21 % faster, benchmarks/solid_step.py). The stress
+kernel writes each particle's ``state`` = (P̃_i; v_i), the four rows the force kernels gather
+from every neighbour (one per-neighbour array: Warp's CPU code pays for every array access).
+
+Two ways to the forces, the same sums:
+
+- by particle (``solid_velocity`` + ``solid_move``, the GPU's): every particle gathers over
+  all its pairs, ``pair[k] = (V_j ∇_i W_ij, 2 V_j |W′_ij| / r_ij)`` (``gw_sum[i]`` = Σ_k of the
+  first three); no two threads write the same place.
+- by pair (``solid_pair_forces`` + ``solid_finish``, the CPU's): each pair i < j once,
+  ``pair_up[k] = V_i V_j (∇_i W_ij, 2 |W′_ij| / r_ij)``; the pair's force q goes to i and −q to
+  j (both terms are antisymmetric, Newton's third law), atomically. Half the pair reads and
+  arithmetic: 1.4× faster than the gather on one core, where the atomics are plain adds.
+
+Units: mm, ms, kPa.
 """
 
 from mech2ep.sim._warp import warp
@@ -33,6 +44,7 @@ def solid_stress(
     offsets4: wp.array(dtype=wp.int32),
     index4: wp.array(dtype=wp.vec4i),
     g4: wp.array(dtype=mat43),
+    g_sum: wp.array(dtype=wp.vec3),
     u: wp.array(dtype=wp.vec3),
     fiber: wp.array(dtype=wp.vec3),
     sheet: wp.array(dtype=wp.vec3),
@@ -45,27 +57,26 @@ def solid_stress(
     inv1: wp.array(dtype=wp.float32),
     bounds: wp.array(dtype=wp.float32),
 ) -> None:
-    """F_i = I + Σ_k (u_j − u_i) ⊗ g_k; P̃_i = P(F_i) B_iᵀ (Holzapfel–Ogden + T_a F f₀⊗f₀);
-    state_i = (P̃_i; v_i).
+    """F_i = I + Σ_k u_j ⊗ g_k − u_i ⊗ g_sum_i (= I + Σ_k (u_j − u_i) ⊗ g_k);
+    P̃_i = P(F_i) B_iᵀ (Holzapfel–Ogden + T_a F f₀⊗f₀); state_i = (P̃_i; v_i).
 
     ``params`` = (a, b, a_f, b_f, a_s, b_s, a_fs, b_fs, K). Writes det F to ``jac``, I₁ to
     ``inv1``, and reduces bounds[0] = min det F, bounds[1] = max I₁ (atomics; reset by the host).
     """
     i = wp.tid()
-    ui = u[i]
-    f = wp.identity(n=3, dtype=wp.float32)
+    f = wp.identity(n=3, dtype=wp.float32) - wp.outer(u[i], g_sum[i])
     k = offsets4[i]
     end = offsets4[i + 1]
-    while k < end:  # four pairs: Σ (u_j − u_i) ⊗ g_k = [u_j − u_i]_(3×4) · [g_k]_(4×3)
+    while k < end:  # four pairs: Σ u_j ⊗ g_k = [u_j]_(3×4) · [g_k]_(4×3)
         j = index4[k]
-        d0 = u[j[0]] - ui
-        d1 = u[j[1]] - ui
-        d2 = u[j[2]] - ui
-        d3 = u[j[3]] - ui
-        differences = mat34(
-            d0[0], d1[0], d2[0], d3[0], d0[1], d1[1], d2[1], d3[1], d0[2], d1[2], d2[2], d3[2]
+        u0 = u[j[0]]
+        u1 = u[j[1]]
+        u2 = u[j[2]]
+        u3 = u[j[3]]
+        columns = mat34(
+            u0[0], u1[0], u2[0], u3[0], u0[1], u1[1], u2[1], u3[1], u0[2], u1[2], u2[2], u3[2]
         )  # fmt: skip
-        f += differences * g4[k]
+        f += columns * g4[k]
         k += 1
     det = wp.determinant(f)
     i1 = wp.ddot(f, f)
@@ -108,6 +119,16 @@ def _stress_times(s: mat43, w: wp.vec4) -> wp.vec3:
         s[0, 0] * w[0] + s[0, 1] * w[1] + s[0, 2] * w[2],
         s[1, 0] * w[0] + s[1, 1] * w[1] + s[1, 2] * w[2],
         s[2, 0] * w[0] + s[2, 1] * w[1] + s[2, 2] * w[2],
+    )
+
+
+@wp.func
+def _stress_sum_times(s: mat43, t: mat43, w: wp.vec4) -> wp.vec3:
+    """(P̃_s + P̃_t) times the first three components of w (one product instead of two)."""
+    return wp.vec3(
+        (s[0, 0] + t[0, 0]) * w[0] + (s[0, 1] + t[0, 1]) * w[1] + (s[0, 2] + t[0, 2]) * w[2],
+        (s[1, 0] + t[1, 0]) * w[0] + (s[1, 1] + t[1, 1]) * w[1] + (s[1, 2] + t[1, 2]) * w[2],
+        (s[2, 0] + t[2, 0]) * w[0] + (s[2, 1] + t[2, 1]) * w[1] + (s[2, 2] + t[2, 2]) * w[2],
     )
 
 
@@ -168,6 +189,60 @@ def solid_move(
     vn = v_new[i]
     v[i] = vn
     u[i] = u[i] + dt * vn
+
+
+@wp.kernel
+def solid_pair_forces(
+    offsets_up: wp.array(dtype=wp.int32),
+    index_up: wp.array(dtype=wp.int32),
+    pair_up: wp.array(dtype=wp.vec4),
+    state: wp.array(dtype=mat43),
+    eta: float,
+    force: wp.array(dtype=wp.vec3),
+) -> None:
+    """force_i += q_ij and force_j −= q_ij over i's pairs with j > i, where
+    q_ij = V_i V_j [(P̃_i + P̃_j) ∇_i W_ij + η 2 |W′_ij|/r_ij (v_j − v_i)]; ``force`` must be 0
+    before (``solid_finish`` leaves it so)."""
+    i = wp.tid()
+    si = state[i]
+    vi = _velocity(si)
+    total = wp.vec3(0.0)
+    k = offsets_up[i]
+    end = offsets_up[i + 1]
+    while k < end:
+        j = index_up[k]
+        sj = state[j]
+        w = pair_up[k]
+        q = _stress_sum_times(si, sj, w) + (eta * w[3]) * (_velocity(sj) - vi)
+        total += q
+        wp.atomic_sub(force, j, q)
+        k += 1
+    wp.atomic_add(force, i, total)
+
+
+@wp.kernel
+def solid_finish(
+    force: wp.array(dtype=wp.vec3),
+    volume: wp.array(dtype=wp.float32),
+    inv_mass: wp.array(dtype=wp.float32),
+    spring: wp.array(dtype=wp.float32),
+    damping: wp.array(dtype=wp.float32),
+    external: wp.array(dtype=wp.vec3),
+    free: wp.array(dtype=wp.float32),
+    dt: float,
+    u: wp.array(dtype=wp.vec3),
+    v: wp.array(dtype=wp.vec3),
+) -> None:
+    """f_i = force_i + V_i (b_i − k_b,i u_i); v ← (v + dt f/m)/(1 + dt c_i V_i/m_i) (dashpot
+    implicit; ``free`` is 0 on held particles); u ← u + dt v; force_i ← 0."""
+    i = wp.tid()
+    ui = u[i]
+    f = force[i] + volume[i] * (external[i] - spring[i] * ui)
+    force[i] = wp.vec3(0.0)
+    relax = 1.0 + dt * damping[i] * volume[i] * inv_mass[i]
+    vn = (free[i] / relax) * (v[i] + (dt * inv_mass[i]) * f)
+    v[i] = vn
+    u[i] = ui + dt * vn
 
 
 @wp.kernel
