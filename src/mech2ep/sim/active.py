@@ -40,6 +40,22 @@ class ActiveTension:
     def step(
         self, tension: NDArray[np.float64], u: NDArray[np.float64], dt: float
     ) -> NDArray[np.float64]:
-        """T_a after dt ms with u held fixed (exact), kPa."""
-        target = self.k_t * u
-        return target + (tension - target) * np.exp(-self.rate(u) * dt)
+        """T_a after dt ms with u held fixed (exact), kPa.
+
+        The same arithmetic as ``target + (tension − target) exp(−rate(u) dt)``, in place on
+        two buffers (it runs at every EP step on every particle: 0.53 → 0.25 ms at 19k).
+        """
+        decay = np.clip(u, -1.0, 2.0)
+        decay -= self.u_0
+        decay *= -self.xi_t
+        np.exp(decay, out=decay)
+        np.negative(decay, out=decay)
+        np.exp(decay, out=decay)  # the switch exp(−exp(−ξ_T (u − u₀)))
+        decay *= (self.eps_0 - self.eps_inf) * dt / self.time_unit
+        decay -= self.eps_0 * dt / self.time_unit  # −rate(u) dt
+        np.exp(decay, out=decay)
+        target = self.k_t * np.asarray(u, dtype=np.float64)
+        out = np.subtract(tension, target)
+        out *= decay
+        out += target
+        return out
