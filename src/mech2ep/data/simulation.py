@@ -12,15 +12,17 @@ import math
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from mech2ep.data.store import StoreWriter
 from mech2ep.errors import Mech2epError
-from mech2ep.geometry import Heart
 from mech2ep.sim.config import SimulationConfig
 from mech2ep.sim.ep import EPConfig, EPSimulation
+
+if TYPE_CHECKING:
+    from mech2ep.geometry.heart import Heart
 
 Progress = Callable[[float, float], None]
 

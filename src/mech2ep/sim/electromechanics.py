@@ -14,14 +14,16 @@ solid to rest.
 from __future__ import annotations
 
 import time
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from mech2ep.geometry import Heart
 from mech2ep.geometry.labels import Region
 from mech2ep.sim.solid import MechanicsFailure, SolidConfig, SPHSolid
+
+if TYPE_CHECKING:
+    from mech2ep.geometry.heart import Heart
 
 
 def heart_solid(
