@@ -5,10 +5,11 @@ case (14,333 particles, 39 neighbours; 1.32 µs built for the native instruction
 target is half of its best. Times the recorded launches of a sub-step, side by side in the
 same run:
 
-- before: the stress kernel forming u_j − u_i for every pair (kept here as it was), the
-  forces gathered by particle over all pairs, the move;
-- by particle (the GPU's default): today's stress kernel (F = I + Σ u_j ⊗ g_k − u_i ⊗ Σ g_k),
-  the same gather;
+- before (the 5th session's kernels): the stress kernel forming u_j − u_i for every pair and
+  calling exp/log where each term is formed (kept here as it was), the forces gathered by
+  particle over all pairs, the move;
+- by particle (the GPU's default): today's stress kernel (F = I + Σ u_j ⊗ g_k − u_i ⊗ Σ g_k,
+  the library calls first and branch-free), the same gather;
 - by pair (the CPU's default): today's stress kernel, the forces once per pair i < j with
   scatter to both, the update.
 
@@ -31,10 +32,18 @@ import numpy as np
 from mech2ep.geometry import make_heart
 from mech2ep.sim._warp import warp
 from mech2ep.sim.electromechanics import heart_solid
-from mech2ep.sim.kernels.solid import _store, _tension_only, mat34, mat43
+from mech2ep.sim.kernels.solid import _store, mat34, mat43
 from mech2ep.sim.solid import SolidConfig
 
 wp = warp()
+
+
+@wp.func
+def _tension_only(e: float, a: float, b: float) -> float:
+    """ψ = a e exp(b e²) for e > 0, else 0 (as the law was written before)."""
+    if e > 0.0:
+        return a * e * wp.exp(b * e * e)
+    return 0.0
 
 
 @wp.kernel
@@ -54,7 +63,8 @@ def stress_with_differences(
     inv1: wp.array(dtype=wp.float32),
     bounds: wp.array(dtype=wp.float32),
 ) -> None:
-    """The stress kernel before: F_i = I + Σ_k (u_j − u_i) ⊗ g_k, a difference per pair."""
+    """The stress kernel before: F_i = I + Σ_k (u_j − u_i) ⊗ g_k, a difference per pair, and
+    each library call (exp, log) where its term is formed, behind a branch for fibre/sheet."""
     i = wp.tid()
     ui = u[i]
     f = wp.identity(n=3, dtype=wp.float32)

@@ -31,14 +31,6 @@ mat43 = wp.types.matrix(shape=(4, 3), dtype=wp.float32)
 mat34 = wp.types.matrix(shape=(3, 4), dtype=wp.float32)
 
 
-@wp.func
-def _tension_only(e: float, a: float, b: float) -> float:
-    """ψ = a e exp(b e²) for e > 0, else 0 (fibre and sheet terms act only in tension)."""
-    if e > 0.0:
-        return a * e * wp.exp(b * e * e)
-    return 0.0
-
-
 @wp.kernel
 def solid_stress(
     offsets4: wp.array(dtype=wp.int32),
@@ -92,12 +84,21 @@ def solid_stress(
     ff = f * f0
     ss = f * s0
     i8 = wp.dot(ff, ss)
-    psi_f = _tension_only(wp.dot(ff, ff) - 1.0, params[2], params[3])
-    psi_s = _tension_only(wp.dot(ss, ss) - 1.0, params[4], params[5])
-    psi_fs = params[6] * i8 * wp.exp(params[7] * i8 * i8)
+    e_f = wp.max(wp.dot(ff, ff) - 1.0, 0.0)  # I4f − 1; fibre and sheet terms act only in
+    e_s = wp.max(wp.dot(ss, ss) - 1.0, 0.0)  # tension: ψ = a e exp(b e²) for e > 0, else 0
+    # The library calls first, while few values are live, and without branches: the stress
+    # kernel 1.13× faster than calling them where the terms are formed (solid_step.py).
+    x_iso = wp.exp(params[1] * (i1 - 3.0))
+    x_f = wp.exp(params[3] * e_f * e_f)
+    x_s = wp.exp(params[5] * e_s * e_s)
+    x_fs = wp.exp(params[7] * i8 * i8)
+    log_j = wp.log(det)
+    psi_f = params[2] * e_f * x_f
+    psi_s = params[4] * e_s * x_s
+    psi_fs = params[6] * i8 * x_fs
     inv_t = wp.transpose(wp.inverse(f))
-    p = params[0] * wp.exp(params[1] * (i1 - 3.0)) * f
-    p += (params[8] * wp.log(det) - params[0]) * inv_t
+    p = params[0] * x_iso * f
+    p += (params[8] * log_j - params[0]) * inv_t
     p += (2.0 * psi_f + tension[i]) * wp.outer(ff, f0)
     p += 2.0 * psi_s * wp.outer(ss, s0)
     p += psi_fs * (wp.outer(ff, s0) + wp.outer(ss, f0))
