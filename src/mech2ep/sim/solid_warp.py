@@ -78,21 +78,7 @@ class WarpSolid(SPHSolid):
         self._index4 = upload(index4, wp.vec4i)
         self._g4 = upload(g4, _k().mat43)
         self._g_sum = upload(sum_by_row(g, nb.offsets), wp.vec3)
-        pair = np.hstack([vj * self.gradient, self.visc_weight[:, None]])
-        if self.by_pair:
-            up = nb.index > nb.row
-            offsets_up = np.zeros(self.n + 1, dtype=np.int64)
-            np.cumsum(np.bincount(nb.row[up], minlength=self.n), out=offsets_up[1:])
-            self._offsets_up = upload(offsets_up, wp.int32)
-            self._index_up = upload(nb.index[up], wp.int32)
-            self._pair_up = upload(self.volume[nb.row[up], None] * pair[up], wp.vec4)
-            self._force = wp.zeros(self.n, dtype=wp.vec3, device=where)
-        else:
-            self._offsets = upload(nb.offsets, wp.int32)
-            self._index = upload(nb.index, wp.int32)
-            self._pair = upload(pair, wp.vec4)
-            self._gw_sum = upload(self._grad_w_sum, wp.vec3)
-            self._v_new = wp.zeros(self.n, dtype=wp.vec3, device=where)
+        self._upload_force_pairs(upload, np.hstack([vj * self.gradient, self.visc_weight[:, None]]))
         self._fiber = upload(self.fiber, wp.vec3)
         self._sheet = upload(self.sheet, wp.vec3)
         self._bt = upload(self.correction.transpose(0, 2, 1), wp.mat33)
@@ -116,6 +102,27 @@ class WarpSolid(SPHSolid):
         self._ready = True
         self.reset()
         self._reset_bounds()
+
+    def _upload_force_pairs(self, upload: Any, pair: NDArray[np.float64]) -> None:
+        """The force kernels' pair arrays from pair = (V_j ∇_i W_ij, 2 V_j |W′_ij|/r_ij):
+        pairs i < j times V_i (by pair), or every pair with Σ_k V_j ∇_i W_ij (by particle)."""
+        from mech2ep.sim._warp import warp
+
+        wp, nb, n = warp(), self.neighbours, self.n
+        if self.by_pair:
+            up = nb.index > nb.row
+            offsets_up = np.zeros(n + 1, dtype=np.int64)
+            np.cumsum(np.bincount(nb.row[up], minlength=n), out=offsets_up[1:])
+            self._offsets_up = upload(offsets_up, wp.int32)
+            self._index_up = upload(nb.index[up], wp.int32)
+            self._pair_up = upload(self.volume[nb.row[up], None] * pair[up], wp.vec4)
+            self._force = wp.zeros(n, dtype=wp.vec3, device=self.device)
+        else:
+            self._offsets = upload(nb.offsets, wp.int32)
+            self._index = upload(nb.index, wp.int32)
+            self._pair = upload(pair, wp.vec4)
+            self._gw_sum = upload(self._grad_w_sum, wp.vec3)
+            self._v_new = wp.zeros(n, dtype=wp.vec3, device=self.device)
 
     def reset(self) -> None:
         """Back to the reference configuration at rest, no tension."""
