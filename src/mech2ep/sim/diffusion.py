@@ -62,10 +62,14 @@ def _angular_tensors(
     e = nb.direction
     s = 0.5 * radial * nb.distance**2
     psi = np.stack([e[:, p] * e[:, q] for p, q in _SYM], axis=1)  # components of e⊗e
-    phi = psi * np.array([1.0, 1.0, 1.0, 2.0, 2.0, 2.0])  # e·A e = phi · a
-    k = sum_by_row(s[:, None, None] * psi[:, :, None] * phi[:, None, :], nb.offsets)
-    d = np.stack([tensors[:, p, q] for p, q in _SYM], axis=1)
+    weight = np.array([1.0, 1.0, 1.0, 2.0, 2.0, 2.0])  # e·A e = (psi * weight) · a
     n = len(tensors)
+    k = np.empty((n, 6, 6))  # Σ_j s psi ⊗ psi, one (P,) product at a time, not a (P, 6, 6)
+    for a in range(6):
+        for b in range(a, 6):
+            k[:, a, b] = k[:, b, a] = np.bincount(nb.row, s * psi[:, a] * psi[:, b], minlength=n)
+    k *= weight[None, None, :]
+    d = np.stack([tensors[:, p, q] for p, q in _SYM], axis=1)
     a_vec = np.zeros((n, 6))
     ok = np.linalg.cond(k) < 1e8
     if fit is not None:
