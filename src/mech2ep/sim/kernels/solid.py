@@ -4,7 +4,7 @@ Per-pair arrays carry the neighbour's volume already: ``g[k] = V_j B_iᵀ ∇_i 
 the stress kernel four pairs at a time: ``index4``/``g4``, each row padded to a multiple of
 four with zero-weight pairs of the particle with itself — 12 % faster than pair by pair) with
 ``g_sum[i]`` = Σ_k g[k] over i's pairs, so that F_i = I + Σ_k u_j ⊗ g_k − u_i ⊗ g_sum_i needs
-no difference per pair (the stress kernel 21 % faster, benchmarks/solid_step.py). The stress
+no difference per pair (the stress kernel 1.26× faster, benchmarks/solid_step.py). The stress
 kernel writes each particle's ``state`` = (P̃_i; v_i), the four rows the force kernels gather
 from every neighbour (one per-neighbour array: Warp's CPU code pays for every array access).
 
@@ -27,7 +27,7 @@ wp = warp()
 
 #: Rows 0–2: P̃ = P Bᵀ (kPa); row 3: the velocity (mm/ms). Also four pairs' g_k as rows.
 mat43 = wp.types.matrix(shape=(4, 3), dtype=wp.float32)
-#: Four displacement differences u_j − u_i as columns.
+#: Four neighbours' displacements u_j as columns.
 mat34 = wp.types.matrix(shape=(3, 4), dtype=wp.float32)
 
 
