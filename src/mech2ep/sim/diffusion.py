@@ -65,9 +65,11 @@ def _angular_tensors(
     weight = np.array([1.0, 1.0, 1.0, 2.0, 2.0, 2.0])  # e·A e = (psi * weight) · a
     n = len(tensors)
     k = np.empty((n, 6, 6))  # Σ_j s psi ⊗ psi, one (P,) product at a time, not a (P, 6, 6)
-    for a in range(6):
-        for b in range(a, 6):
-            k[:, a, b] = k[:, b, a] = np.bincount(nb.row, s * psi[:, a] * psi[:, b], minlength=n)
+    for m1 in range(6):
+        for m2 in range(m1, 6):
+            k[:, m1, m2] = k[:, m2, m1] = np.bincount(
+                nb.row, s * psi[:, m1] * psi[:, m2], minlength=n
+            )
     k *= weight[None, None, :]
     d = np.stack([tensors[:, p, q] for p, q in _SYM], axis=1)
     a_vec = np.zeros((n, 6))
