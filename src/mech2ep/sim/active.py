@@ -32,27 +32,28 @@ class ActiveTension:
     time_unit: float = TIME_UNIT_MS
 
     def rate(self, u: NDArray[np.float64]) -> NDArray[np.float64]:
-        """ε(u) per ms (the dimensionless ε divided by the time unit)."""
-        u = np.clip(u, -1.0, 2.0)  # beyond, ε is flat; keeps exp(−exp(·)) finite
-        switch = np.exp(-np.exp(-self.xi_t * (u - self.u_0)))
-        return (self.eps_0 + (self.eps_inf - self.eps_0) * switch) / self.time_unit
+        """ε(u) per ms (the dimensionless ε divided by the time unit); one new array, the
+        arithmetic in place (it runs at every EP step on every particle)."""
+        r = np.clip(u, -1.0, 2.0)  # beyond, ε is flat; keeps exp(−exp(·)) finite
+        r -= self.u_0
+        r *= -self.xi_t
+        np.exp(r, out=r)
+        np.negative(r, out=r)
+        np.exp(r, out=r)  # the switch exp(−exp(−ξ_T (u − u₀)))
+        r *= (self.eps_inf - self.eps_0) / self.time_unit
+        r += self.eps_0 / self.time_unit
+        return r
 
     def step(
         self, tension: NDArray[np.float64], u: NDArray[np.float64], dt: float
     ) -> NDArray[np.float64]:
         """T_a after dt ms with u held fixed (exact), kPa.
 
-        The same arithmetic as ``target + (tension − target) exp(−rate(u) dt)``, in place on
-        two buffers (it runs at every EP step on every particle: 0.53 → 0.25 ms at 19k).
+        ``target + (tension − target) exp(−rate(u) dt)``, in place on two buffers (0.53 →
+        0.25 ms at 19k particles against that line written out).
         """
-        decay = np.clip(u, -1.0, 2.0)
-        decay -= self.u_0
-        decay *= -self.xi_t
-        np.exp(decay, out=decay)
-        np.negative(decay, out=decay)
-        np.exp(decay, out=decay)  # the switch exp(−exp(−ξ_T (u − u₀)))
-        decay *= (self.eps_0 - self.eps_inf) * dt / self.time_unit
-        decay -= self.eps_0 * dt / self.time_unit  # −rate(u) dt
+        decay = self.rate(u)
+        decay *= -dt
         np.exp(decay, out=decay)
         target = self.k_t * np.asarray(u, dtype=np.float64)
         out = np.subtract(tension, target)

@@ -138,6 +138,23 @@ def _velocity(s: mat43) -> wp.vec3:
     return wp.vec3(s[3, 0], s[3, 1], s[3, 2])
 
 
+@wp.func
+def _new_velocity(
+    i: int,
+    vi: wp.vec3,
+    force: wp.vec3,
+    volume: wp.array(dtype=wp.float32),
+    inv_mass: wp.array(dtype=wp.float32),
+    damping: wp.array(dtype=wp.float32),
+    free: wp.array(dtype=wp.float32),
+    dt: float,
+) -> wp.vec3:
+    """v + dt f/m with the local dashpot c_i implicit, (v + dt f/m)/(1 + dt c_i V_i/m_i);
+    0 where ``free`` is 0 (held particles)."""
+    relax = 1.0 + dt * damping[i] * volume[i] * inv_mass[i]
+    return (free[i] / relax) * (vi + (dt * inv_mass[i]) * force)
+
+
 @wp.kernel
 def solid_velocity(
     offsets: wp.array(dtype=wp.int32),
@@ -174,8 +191,7 @@ def solid_velocity(
         viscous += w[3] * (_velocity(sj) - vi)
         k += 1
     force = volume[i] * (elastic + eta * viscous - spring[i] * u[i] + external[i])
-    relax = 1.0 + dt * damping[i] * volume[i] * inv_mass[i]  # local dashpots, implicit
-    v_new[i] = (free[i] / relax) * (vi + (dt * inv_mass[i]) * force)
+    v_new[i] = _new_velocity(i, vi, force, volume, inv_mass, damping, free, dt)
 
 
 @wp.kernel
@@ -240,8 +256,7 @@ def solid_finish(
     ui = u[i]
     f = force[i] + volume[i] * (external[i] - spring[i] * ui)
     force[i] = wp.vec3(0.0)
-    relax = 1.0 + dt * damping[i] * volume[i] * inv_mass[i]
-    vn = (free[i] / relax) * (v[i] + (dt * inv_mass[i]) * f)
+    vn = _new_velocity(i, v[i], f, volume, inv_mass, damping, free, dt)
     v[i] = vn
     u[i] = ui + dt * vn
 
