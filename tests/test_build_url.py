@@ -167,7 +167,8 @@ def test_dataset_info_on_a_url(url_built):
     assert info["leftovers"] == 0 and info["disk_bytes"] == dataset_info(path)["disk_bytes"] > 0
     result = CliRunner().invoke(app, ["dataset", "info", url])
     assert result.exit_code == 0, result.output
-    assert "2 of 2 complete" in result.output
+    lines = result.output.splitlines()
+    assert f"dataset {url}" in lines and "2 of 2 complete (seed 0)" in lines
 
 
 def test_a_partial_remote_store_is_absent_and_rebuilt(url_built):

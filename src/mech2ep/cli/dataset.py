@@ -127,9 +127,11 @@ def info_command(
     from mech2ep.data.build import dataset_info, plot_parameter_histograms
 
     info = dataset_info(directory)
-    table = Table(
-        title=f"{directory}: {info['complete']} of {info['n']} complete (seed {info['seed']})"
-    )
+    # Plain lines, not a table title: rich wraps titles to the table's width, which split the
+    # count phrase whenever the path was long.
+    typer.echo(f"dataset {directory}")
+    typer.echo(f"{info['complete']} of {info['n']} complete (seed {info['seed']})")
+    table = Table()
     for col in ("model", "protocol", "scar", "complete", "failed"):
         table.add_column(col, justify="right" if col in ("complete", "failed") else "left")
     for c in info["counts"]:
