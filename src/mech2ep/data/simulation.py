@@ -8,7 +8,6 @@ complete.
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -20,6 +19,7 @@ from mech2ep.data.store import StoreWriter
 from mech2ep.errors import Mech2epError
 from mech2ep.sim.config import SimulationConfig
 from mech2ep.sim.ep import EPConfig, EPSimulation
+from mech2ep.sim.schedule import FrameSchedule
 
 if TYPE_CHECKING:
     from mech2ep.geometry.heart import Heart
@@ -92,7 +92,7 @@ def simulate_to_store(
         solid = heart_solid(heart, solid_config, sim.het.scar, device=mech_backend)
         mech = MechanicsObserver(solid)
         observers.append(mech)
-    n_frames = math.floor(ep_config.duration / ep_config.dt_save + 1e-9) + 1
+    schedule = FrameSchedule(ep_config.duration, ep_config.dt_save, sim.dt)
     reference = {
         "positions": heart.positions,
         "fiber": heart.fiber,
@@ -114,7 +114,12 @@ def simulate_to_store(
     }
     limit = config.max_wall
     with StoreWriter(
-        out, reference, n_frames, attrs, with_positions=mech is not None, overwrite=overwrite
+        out,
+        reference,
+        schedule.n_frames,
+        attrs,
+        with_positions=mech is not None,
+        overwrite=overwrite,
     ) as writer:
 
         def record(t: float, v: np.ndarray) -> None:
@@ -124,7 +129,8 @@ def simulate_to_store(
                     " ms; stopped, no store written"
                 )
             positions = mech.positions() if mech is not None else None
-            writer.frame(round(t / ep_config.dt_save), t, v, positions)
+            index = round(t / ep_config.dt_save)
+            writer.frame(index, schedule.frame_time(index), v, positions)
             if progress is not None:
                 progress(t, ep_config.duration)
 

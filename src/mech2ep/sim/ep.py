@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 from mech2ep.errors import Mech2epError
 from mech2ep.sim.diffusion import DiffusionOperator, diffusion_tensors
 from mech2ep.sim.protocols import Protocol, make_protocol
+from mech2ep.sim.schedule import FrameSchedule
 
 Observer = Callable[[float, NDArray[np.float64]], None]
 
@@ -210,8 +211,8 @@ class EPSimulation:
     ) -> int | None:
         """Steps taken, or None if excitation ceased early (S1S2 only)."""
         cfg = self.config
-        steps_per_save = round(cfg.dt_save / self.dt)
-        n_steps = math.ceil(cfg.duration / self.dt - 1e-9)
+        schedule = FrameSchedule(cfg.duration, cfg.dt_save, self.dt)
+        n_steps = schedule.n_steps
         stim = np.zeros(self.n)
         gate = self.het.gate_scale
         half = 0.5 * self.dt
@@ -219,7 +220,7 @@ class EPSimulation:
             t = step * self.dt
             v = self.model.voltage(state)
             v[~self.excitable] = 0.0
-            frame = step % steps_per_save == 0
+            frame = schedule.frame_at(step) is not None
             for observe in observers:
                 if frame or every_step(observe):
                     observe(t, v)

@@ -38,7 +38,6 @@ CUDA the launches are asynchronous; the downloads above are the only synchronisa
 
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -54,6 +53,7 @@ from mech2ep.sim.ep import (
     run_with_restarts,
 )
 from mech2ep.sim.protocols import Protocol
+from mech2ep.sim.schedule import FrameSchedule
 
 if TYPE_CHECKING:
     from mech2ep.sim.heterogeneity import Heterogeneity
@@ -202,8 +202,8 @@ class WarpEPSimulation:
 
         wp = warp()
         cfg, ref = self.config, self.reference
-        steps_per_save = round(cfg.dt_save / self.dt)
-        n_steps = math.ceil(cfg.duration / self.dt - 1e-9)
+        schedule = FrameSchedule(cfg.duration, cfg.dt_save, self.dt)
+        n_steps = schedule.n_steps
         s1s2 = cfg.protocol.upper().startswith("S1S2")
         self._state.assign(state.astype(np.float32))
         self._flags.zero_()
@@ -216,7 +216,7 @@ class WarpEPSimulation:
         stepwise = any(every_step(observe) for observe in observers)
         for step in range(n_steps + 1):
             t = step * self.dt
-            frame = step % steps_per_save == 0
+            frame = schedule.frame_at(step) is not None
             if checks and (frame or step == n_steps):
                 flags = self._flags.numpy()[:checks]
                 if np.any(flags == 0):
