@@ -21,28 +21,33 @@ from pathlib import Path
 import numpy as np
 
 from mech2ep.geometry import make_heart
-from mech2ep.sim.electromechanics import MechanicsObserver, heart_solid
+from mech2ep.sim.coupled import Frame
+from mech2ep.sim.coupled import run as run_coupled
+from mech2ep.sim.electromechanics import heart_solid
 from mech2ep.sim.ep import EPConfig, EPSimulation
 from mech2ep.sim.solid import SolidConfig
+
+DEFAULTS = SolidConfig()
 
 
 def run(heart, ep_config: EPConfig, solid_config: SolidConfig, device: str) -> dict:
     ep = EPSimulation(heart.positions, heart.volume, heart.fiber, heart.dp, ep_config)
     solid = heart_solid(heart, solid_config, ep.het.scar, device=device)
-    mech = MechanicsObserver(solid)
     frames: list[np.ndarray] = []
 
-    def record(t: float, v: np.ndarray) -> None:
-        frames.append(mech.positions() - solid.reference)
+    def record(frame: Frame) -> None:
+        assert frame.positions is not None
+        frames.append(frame.positions - solid.reference)
 
     started = time.perf_counter()
-    ep.run([mech, record])
+    result = run_coupled(ep, solid, [record])
+    assert result.mechanics is not None
     return {
         "u": np.stack(frames),
         "wall_s": time.perf_counter() - started,
-        "mech_wall_s": mech.wall_s,
+        "mech_wall_s": result.mechanics["mechanics_wall_s"],
         "dt_ms": solid.dt,
-        "substeps": mech.substeps,
+        "substeps": result.mechanics["mechanics_substeps"],
     }
 
 
@@ -56,16 +61,16 @@ def main() -> None:
         default=["mass_scaling=2", "mass_scaling=4", "mass_scaling=8", "poisson=0.495"],
     )
     parser.add_argument("--device", default="cpu")
-    parser.add_argument("--drag", type=float, default=SolidConfig.drag)
-    parser.add_argument("--viscosity", type=float, default=SolidConfig.viscosity)
-    parser.add_argument("--base-stiffness", type=float, default=SolidConfig.base_stiffness)
-    parser.add_argument("--material", default=SolidConfig.material)
-    parser.add_argument("--young", type=float, default=SolidConfig.young, help="E, kPa")
-    parser.add_argument("--k-t", type=float, default=SolidConfig.k_t)
+    parser.add_argument("--drag", type=float, default=DEFAULTS.drag)
+    parser.add_argument("--viscosity", type=float, default=DEFAULTS.viscosity)
+    parser.add_argument("--base-stiffness", type=float, default=DEFAULTS.base_stiffness)
+    parser.add_argument("--material", default=DEFAULTS.material)
+    parser.add_argument("--young", type=float, default=DEFAULTS.young, help="E, kPa")
+    parser.add_argument("--k-t", type=float, default=DEFAULTS.k_t)
     parser.add_argument("--json", type=Path, default=Path("benchmarks/results/mass_scaling.json"))
     args = parser.parse_args()
     heart = make_heart(1, 116, args.dp)
-    ep_config = EPConfig(duration=args.duration, dt_save=10.0, interval=1000.0, seed=3)
+    ep_config = EPConfig(duration=args.duration, dt_save=10.0, interval=1000.0, seed=3, d_iso=0.2)
     rows = []
     reference = None
     base = {

@@ -3,25 +3,21 @@ protocols, scar, reproducibility and bad input."""
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
+from ep_fixtures import analytic_speed, conduction_velocity, planar_wave_speed, richardson, slab
 from mech2ep.errors import Mech2epError
 from mech2ep.sim.ep import ActivationTimes, EPConfig, EPSimulation
 from mech2ep.sim.protocols import make_protocol
-from mech2ep.sim.verification import (
-    analytic_speed,
-    conduction_velocity,
-    extrapolate,
-    planar_wave_speed,
-    slab,
-)
 
 
 def cable_speed_aliev_panfilov(diffusivity: float, dx: float = 0.05, length: float = 20.0) -> float:
     """Independent reference: a 1-D finite-difference cable of the Aliev–Panfilov model.
 
-    Written from the model equations (MODELS.md), not from mech2ep: explicit Euler in ms,
+    Written from the model equations (docs/models.md), not from mech2ep: explicit Euler in ms,
     du/dt = D u_xx + (−k u (u − a)(u − 1) − u v)/12.9, dv/dt = (ε + μ₁ v/(u + μ₂))(−v − k u
     (u − b − 1))/12.9, no-flux ends, u = 1 on the first 1 mm at t = 0.
     """
@@ -76,14 +72,14 @@ def test_conduction_velocity_converges_to_analytic(model: str) -> None:
     of the analytic front speed (measured: AP −0.6 %, MS −0.7 %)."""
     dps = np.array([1.0, 0.5, 0.25])
     speeds = np.array([planar_wave_speed(model, dp, 0.1, 3.0, (1.0, 0.0, 0.0)) for dp in dps])
-    v0, order = extrapolate(dps, speeds)
+    v0, order = richardson(dps, speeds)
     assert np.all(np.diff(np.abs(speeds - analytic_speed(model, 0.3))) < 0)
     assert abs(v0 / analytic_speed(model, 0.3) - 1) < 0.015, (speeds, v0, order)
 
 
 def test_extrapolation_recovers_a_known_limit() -> None:
     dps = np.array([1.0, 0.5, 0.25])
-    v0, order = extrapolate(dps, 2.0 - 0.3 * dps**2)
+    v0, order = richardson(dps, 2.0 - 0.3 * dps**2)
     assert abs(v0 - 2.0) < 1e-12 and abs(order - 2.0) < 1e-9
 
 
@@ -157,13 +153,19 @@ def test_activation_observer_interpolates_crossing_times() -> None:
 @pytest.mark.parametrize(
     ("overrides", "message"),
     [
-        ({"model": "XY"}, "unknown ionic model"),
-        ({"d_iso": -0.1}, "D_iso"),
-        ({"p_scar": 1.5}, "scar"),
-        ({"protocol": "S3"}, "protocol"),
-        ({"duration": 0.0}, "duration"),
+        ({"model": "XY"}, "model = 'XY'"),
+        ({"d_iso": -0.1}, "d_iso = -0.1"),
+        ({"d_iso": float("nan")}, "d_iso = nan"),
+        ({"p_scar": 1.5}, "p_scar = 1.5"),
+        ({"protocol": "S3"}, "protocol = 'S3'"),
+        ({"duration": 0.0}, "duration = 0.0"),
+        ({"stimulus_radius": 1}, None),
     ],
 )
 def test_bad_ep_input_is_refused(overrides, message) -> None:
-    with pytest.raises(Mech2epError, match=message):
-        _small_slab_sim(**overrides).run()
+    """Bad values are refused by the configuration, naming the key; good ones pass."""
+    if message is None:
+        EPConfig(**overrides)
+        return
+    with pytest.raises(Mech2epError, match=re.escape(message)):
+        EPConfig(**overrides)

@@ -14,8 +14,9 @@ from cli_run import mech2ep
 from mech2ep.data.store import open_store
 from mech2ep.errors import Mech2epError
 from mech2ep.sim.config import SimulationConfig
-from mech2ep.sim.electromechanics import MechanicsObserver, heart_solid
-from mech2ep.sim.ep import ActivationTimes, EPConfig, EPSimulation
+from mech2ep.sim.coupled import run as run_coupled
+from mech2ep.sim.electromechanics import heart_solid
+from mech2ep.sim.ep import ActivationTimes, EPConfig, EPSimulation, frame_observer
 from mech2ep.sim.solid import SolidConfig
 
 
@@ -31,16 +32,11 @@ def test_the_wave_causes_the_contraction(heart3) -> None:
         heart3.volume,
         heart3.fiber,
         heart3.dp,
-        EPConfig(duration=160.0, dt_save=20.0, interval=1000.0, seed=1),
+        EPConfig(duration=160.0, dt_save=20.0, interval=1000.0, seed=1, d_iso=0.2),
     )
     solid = heart_solid(heart3, SolidConfig(), ep.het.scar, device="cpu")
     times = ActivationTimes(heart3.n_particles)
-    frames: dict[float, np.ndarray] = {}
-
-    def record(t: float, v: np.ndarray) -> None:
-        frames[t] = v
-
-    ep.run([MechanicsObserver(solid), times, record])
+    run_coupled(ep, solid, [frame_observer(times)])
     stretch = np.linalg.norm(
         np.einsum("nab,nb->na", solid.deformation_gradient(solid.displacement()), heart3.fiber),
         axis=1,
@@ -64,6 +60,33 @@ def test_config_rejects_unknown_keys(tmp_path) -> None:
     assert (ep.model, ep.protocol, ep.duration, ep.d_iso) == ("MS", "S1S2", 3900.0, 0.1)
     solid = config.solid_config()
     assert solid is not None and (solid.k_t, solid.k_a) == (90.0, 1.2)
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("electrophysiology: {d_iso: -0.1}\n", "sim.yaml: electrophysiology.d_iso = -0.1"),
+        ("mechanics: {cfl: 1.5}\n", "sim.yaml: mechanics.cfl = 1.5"),
+        ("duration: .inf\n", "sim.yaml: duration = inf"),
+        ("- a list\n", "sim.yaml: must be a mapping of keys to values, not a list"),
+        ("geometry: {dp: [2]}\n", "sim.yaml: geometry.dp: Input should be a valid number"),
+    ],
+)
+def test_yaml_errors_name_the_yaml_key_not_a_flag(tmp_path, text: str, message: str) -> None:
+    """A YAML user is told the key's YAML path (not a command-line flag they never typed)."""
+    path = tmp_path / "sim.yaml"
+    path.write_text(text)
+    with pytest.raises(Mech2epError) as caught:
+        SimulationConfig.from_sources(path)
+    assert message in str(caught.value) and "--" not in str(caught.value)
+
+
+def test_the_solver_configs_are_the_validated_sections() -> None:
+    """One set of defaults: the solver configs built directly equal those of the YAML path."""
+    config = SimulationConfig.from_sources(None, {"electrophysiology.protocol": "S1S2"})
+    assert config.ep_config() == EPConfig(protocol="S1S2")
+    assert config.solid_config() == SolidConfig()
+    assert EPConfig().d_iso == 0.3 and EPConfig(protocol="S1S2").duration == 3900.0
 
 
 def test_simulate_writes_positions_and_voltage(tmp_path) -> None:
@@ -148,7 +171,7 @@ def test_mechanics_failure_names_time_and_particle(heart3) -> None:
         heart3.volume,
         heart3.fiber,
         heart3.dp,
-        EPConfig(duration=400.0, dt_save=20.0, interval=1000.0, seed=1),
+        EPConfig(duration=400.0, dt_save=20.0, interval=1000.0, seed=1, d_iso=0.2),
     )
     solid = heart_solid(
         heart3,
@@ -159,4 +182,4 @@ def test_mechanics_failure_names_time_and_particle(heart3) -> None:
     with pytest.raises(
         Mech2epError, match=r"t = \d+\.\d ms: mechanics (failed|diverged).*particle \d+"
     ):
-        ep.run([MechanicsObserver(solid)])
+        run_coupled(ep, solid)

@@ -102,10 +102,10 @@ def test_simulate_no_mechanics_writes_a_store(tmp_path) -> None:
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--no-mechanics", "--model", "XY"], "electrophysiology.model"),
-        (["--material", "rubber"], "mechanics.material"),
-        (["--k-t", "-5"], "mechanics.k_t"),
-        (["--no-mechanics", "--scar-fraction", "2"], "scar"),
+        (["--no-mechanics", "--model", "XY"], "--model = 'XY'"),
+        (["--material", "rubber"], "--material = 'rubber'"),
+        (["--k-t", "-5"], "--k-t = -5"),
+        (["--no-mechanics", "--scar-fraction", "2"], "--scar-fraction = 2"),
         (["--no-mechanics", "--out", "sim.h5"], ".zarr"),
         (["--no-mechanics", "--device", "tpu"], "--device"),
     ],

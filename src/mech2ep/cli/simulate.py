@@ -69,31 +69,34 @@ def simulate(
     from mech2ep.errors import Mech2epError
     from mech2ep.sim.config import SimulationConfig
 
-    flags = {
-        "geometry.heart": heart,
-        "geometry.template": template,
-        "seed": seed,
-        "geometry.dp": dp,
-        "electrophysiology.model": model,
-        "electrophysiology.protocol": protocol,
-        "duration": duration,
-        "dt_save": dt_save,
-        "electrophysiology.p_scar": scar_fraction,
-        "electrophysiology.xi_h": heterogeneity,
-        "electrophysiology.d_iso": d_iso,
-        "electrophysiology.d_ratio": d_ratio,
-        "mechanics.material": material,
-        "mechanics.k_a": k_a,
-        "mechanics.k_t": k_t,
-        "mechanics.young": young,
-        "mechanics.mass_scaling": mass_scaling,
-        "device": device,
-        "max_wall": max_wall,
+    given = {  # configuration key: (flag, value or None where not typed)
+        "geometry.heart": ("--heart", heart),
+        "geometry.template": ("--template", template),
+        "seed": ("--seed", seed),
+        "geometry.dp": ("--dp", dp),
+        "electrophysiology.model": ("--model", model),
+        "electrophysiology.protocol": ("--protocol", protocol),
+        "duration": ("--duration", duration),
+        "dt_save": ("--dt-save", dt_save),
+        "electrophysiology.p_scar": ("--scar-fraction", scar_fraction),
+        "electrophysiology.xi_h": ("--heterogeneity", heterogeneity),
+        "electrophysiology.d_iso": ("--d-iso", d_iso),
+        "electrophysiology.d_ratio": ("--d-ratio", d_ratio),
+        "mechanics.material": ("--material", material),
+        "mechanics.k_a": ("--k-a", k_a),
+        "mechanics.k_t": ("--k-t", k_t),
+        "mechanics.young": ("--young", young),
+        "mechanics.mass_scaling": ("--mass-scaling", mass_scaling),
+        "device": ("--device", device),
+        "max_wall": ("--max-wall", max_wall),
     }
-    overrides: dict[str, Any] = {k: v for k, v in flags.items() if v is not None}
+    typed = {key: pair for key, pair in given.items() if pair[1] is not None}
+    overrides: dict[str, Any] = {key: value for key, (_, value) in typed.items()}
+    flags = {key: flag for key, (flag, _) in typed.items()}
     if no_mechanics:
         overrides["mechanics.enabled"] = False
-    settings = SimulationConfig.from_sources(config, overrides)
+        flags["mechanics.enabled"] = "--no-mechanics"
+    settings = SimulationConfig.from_sources(config, overrides, flags)
     if settings.device not in ("numpy", "auto"):
         from mech2ep.sim._warp import resolve_device
 
@@ -106,6 +109,7 @@ def simulate(
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
     from mech2ep.data.simulation import build_heart, simulate_to_store
+    from mech2ep.sim.coupled import WallLimitReached
 
     the_heart = build_heart(settings)
     ep = settings.ep_config()
@@ -119,13 +123,20 @@ def simulate(
     with Progress(*columns, transient=True) as bar:
         label = f"{ep.model} {ep.protocol}{' + mechanics' if mechanics else ''}"
         task = bar.add_task(label, total=ep.duration)
-        written = simulate_to_store(
-            the_heart,
-            settings,
-            out,
-            overwrite=overwrite,
-            progress=lambda t, total: bar.update(task, completed=t),
-        )
+        try:
+            written = simulate_to_store(
+                the_heart,
+                settings,
+                out,
+                overwrite=overwrite,
+                progress=lambda t, total: bar.update(task, completed=t),
+            )
+        except WallLimitReached as exc:
+            name = flags.get("max_wall", "max_wall")
+            raise Mech2epError(
+                f"{name} {exc.limit:g} s reached at t = {exc.t:.0f} of {exc.duration:g} ms; "
+                "stopped, no store written"
+            ) from None
     what = "voltage and positions" if mechanics else "voltage"
     typer.echo(
         f"wrote {written}: {the_heart.n_particles} particles, {ep.model} {ep.protocol}, "

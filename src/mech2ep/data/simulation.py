@@ -13,36 +13,13 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
 from mech2ep.data.store import StoreWriter
-from mech2ep.errors import Mech2epError
 from mech2ep.sim.config import SimulationConfig
-from mech2ep.sim.ep import EPConfig, EPSimulation
-from mech2ep.sim.schedule import FrameSchedule
 
 if TYPE_CHECKING:
     from mech2ep.geometry.heart import Heart
 
 Progress = Callable[[float, float], None]
-
-
-def backends(device: str) -> tuple[str, str]:
-    """(EP backend, mechanics backend) for a ``--device`` value.
-
-    "auto": CUDA for both when present; else the SciPy EP path (2.2 ms per step on 20k
-    particles vs 3.9 ms for Warp's CPU backend, benchmarks/ep_step.py) and the Warp CPU solid.
-    "numpy": the float64 reference paths for both; "cpu", "cuda", "cuda:N": Warp for both.
-    """
-    from mech2ep.sim._warp import resolve_device
-
-    if device == "numpy":
-        return "numpy", "numpy"
-    if device == "auto":
-        resolved = resolve_device("auto")
-        return ("numpy", "cpu") if not resolved.startswith("cuda") else (resolved, resolved)
-    resolved = resolve_device(device)
-    return resolved, resolved
 
 
 def build_heart(config: SimulationConfig) -> Heart:
@@ -78,26 +55,17 @@ def simulate_to_store(
     ``frames/positions``. ``progress(t, duration)`` is called at every frame.
     """
     from mech2ep import __version__
+    from mech2ep.sim.coupled import CoupledSimulation, Frame
 
     started = time.perf_counter()
-    ep_config = config.ep_config()
-    solid_config = config.solid_config()
-    ep_backend, mech_backend = backends(config.device)
-    sim = _ep_simulation(heart, ep_config, ep_backend)
-    observers: list[Any] = []
-    mech = None
-    if solid_config is not None:
-        from mech2ep.sim.electromechanics import MechanicsObserver, heart_solid
-
-        solid = heart_solid(heart, solid_config, sim.het.scar, device=mech_backend)
-        mech = MechanicsObserver(solid)
-        observers.append(mech)
-    schedule = FrameSchedule(ep_config.duration, ep_config.dt_save, sim.dt)
+    sim = CoupledSimulation(heart, config)
+    ep = sim.ep
+    with_positions = sim.solid is not None
     reference = {
         "positions": heart.positions,
         "fiber": heart.fiber,
         "sheet": heart.sheet,
-        "scar": sim.het.scar,
+        "scar": ep.het.scar,
         "region": heart.region,
     }
     attrs = {
@@ -107,49 +75,35 @@ def simulate_to_store(
         "heart": heart.info,
         "particles": heart.n_particles,
         "dp_mm": heart.dp,
-        "heterogeneity": sim.het.provenance(),
-        "dt_ms": sim.dt,
-        "backend": {"ep": ep_backend, "mechanics": mech_backend if mech else None},
+        "heterogeneity": ep.het.provenance(),
+        "dt_ms": ep.dt,
+        "backend": {
+            "ep": sim.ep_backend,
+            "mechanics": sim.mechanics_backend if with_positions else None,
+        },
         **(extra_attrs or {}),
     }
-    limit = config.max_wall
+    duration = sim.ep_config.duration
     with StoreWriter(
         out,
         reference,
-        schedule.n_frames,
+        sim.schedule.n_frames,
         attrs,
-        with_positions=mech is not None,
+        with_positions=with_positions,
         overwrite=overwrite,
     ) as writer:
 
-        def record(t: float, v: np.ndarray) -> None:
-            if limit is not None and time.perf_counter() - started > limit:
-                raise Mech2epError(
-                    f"--max-wall {limit:g} s reached at t = {t:.0f} of {ep_config.duration:g}"
-                    " ms; stopped, no store written"
-                )
-            positions = mech.positions() if mech is not None else None
-            index = round(t / ep_config.dt_save)
-            writer.frame(index, schedule.frame_time(index), v, positions)
+        def record(frame: Frame) -> None:
+            writer.frame(frame.index, frame.time, frame.voltage, frame.positions)
             if progress is not None:
-                progress(t, ep_config.duration)
+                progress(frame.time, duration)
 
-        observers.append(record)
-        result = sim.run(observers)
+        result = sim.run([record])
         wall = time.perf_counter() - started
         return writer.finish(
             restarts=result.restarts,
             steps=result.steps,
             stimuli=result.protocol,
             simulation_wall_s=round(wall, 3),
-            **(mech.summary() if mech is not None else {}),
+            **(result.mechanics or {}),
         )
-
-
-def _ep_simulation(heart: Heart, config: EPConfig, backend: str) -> Any:
-    args = (heart.positions, heart.volume, heart.fiber, heart.dp, config)
-    if backend == "numpy":
-        return EPSimulation(*args)
-    from mech2ep.sim.ep_warp import WarpEPSimulation
-
-    return WarpEPSimulation(*args, device=backend)

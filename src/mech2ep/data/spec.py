@@ -20,19 +20,16 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import Field, field_validator, model_validator
 
-from mech2ep.errors import Mech2epError, first_problem
-from mech2ep.sim.config import DEFAULT_DURATION, SimulationConfig, read_yaml
+from mech2ep.config import Strict, read_yaml, validate
+from mech2ep.errors import Mech2epError
+from mech2ep.sim.config import DEFAULT_DURATION, SimulationConfig
 
 Model = Literal["AP", "FK", "MS", "BOCF"]
 Protocol = Literal["S1", "S1S2"]
 Material = Literal["holzapfel", "goktepe", "wang", "eriksson"]
 Pair = tuple[float, float]
-
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
 
 def _ordered(value: tuple[float, float]) -> tuple[float, float]:
@@ -41,7 +38,7 @@ def _ordered(value: tuple[float, float]) -> tuple[float, float]:
     return value
 
 
-class GeometrySpace(_Strict):
+class GeometrySpace(Strict):
     """Table 3, geometry generation."""
 
     templates: tuple[int, ...] = Field(
@@ -68,7 +65,7 @@ class GeometrySpace(_Strict):
         return _ordered(value)
 
 
-class EPSpace(_Strict):
+class EPSpace(Strict):
     """Table 3, electrophysiology. ``d_iso`` is a range per protocol."""
 
     models: tuple[Model, ...] = Field(default=("AP", "FK", "MS", "BOCF"), min_length=1)
@@ -113,7 +110,7 @@ class EPSpace(_Strict):
         return self
 
 
-class MechanicsSpace(_Strict):
+class MechanicsSpace(Strict):
     """Table 3, mechanics (the passive parameter sets of Table 2)."""
 
     enabled: bool = True
@@ -141,7 +138,7 @@ def _default_durations() -> dict[Protocol, float]:
     return {"S1": DEFAULT_DURATION["S1"], "S1S2": DEFAULT_DURATION["S1S2"]}
 
 
-class DatasetSpec(_Strict):
+class DatasetSpec(Strict):
     """A dataset: its size, the Table 3 ranges and the fixed settings of every simulation.
 
     ``fixed`` holds dotted :class:`~mech2ep.sim.config.SimulationConfig` keys applied after
@@ -269,11 +266,7 @@ def spec_to_yaml(spec: DatasetSpec) -> str:
 
 def parse_spec(data: dict[str, Any], source: str = "dataset spec") -> DatasetSpec:
     """A spec from a mapping, with a one-line error naming the first bad key."""
-    try:
-        return DatasetSpec.model_validate(data)
-    except ValidationError as exc:
-        loc, message = first_problem(exc)
-        raise Mech2epError(f"{source}: {loc}: {message}") from None
+    return validate(DatasetSpec, data, source)
 
 
 def load_spec(path: str | Path) -> DatasetSpec:

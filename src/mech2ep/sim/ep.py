@@ -1,114 +1,113 @@
-"""The monodomain electrophysiology time loop on particles (no mechanics).
+"""Monodomain electrophysiology on particles: its configuration and the NumPy solver.
 
-One explicit loop — stimulate, react, diffuse, react, record — with Strang splitting:
+The solver provides the steps of the coupled loop (:mod:`mech2ep.sim.coupled`), which
+integrates them; one step is Strang splitting:
 
     react ½dt → diffuse dt (Heun: u* = u + dt L u, u** = u* + dt L u*, u ← ½(u + u**)) → react ½dt
 
 The reaction sub-steps never exceed the model's ``max_dt`` and the diffusion step never
 exceeds the operator's stability bound. ``dt`` divides the save interval exactly, so frames
-fall on multiples of ``dt_save``. Observers (callables) are the only way data leaves the
-loop; :meth:`EPSimulation.run` writes no files.
+fall on multiples of ``dt_save``. :meth:`EPSimulation.run` runs the loop without a solid and
+writes no files.
 """
 
 from __future__ import annotations
 
 import copy
 import math
-from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import Any
+from collections.abc import Callable, Sequence
+from typing import Annotated, Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
+from pydantic import Field, field_validator, model_validator
 
-from mech2ep.errors import Mech2epError
+from mech2ep.config import Strict
+from mech2ep.sim.coupled import CEASED, Frame, RunResult
 from mech2ep.sim.diffusion import DiffusionOperator, diffusion_tensors
 from mech2ep.sim.protocols import Protocol, make_protocol
-from mech2ep.sim.schedule import FrameSchedule
 
 Observer = Callable[[float, NDArray[np.float64]], None]
 
 
-def every_step(observer: Any) -> bool:
-    """Whether an observer asks to see every time step (``observer.every_step = True``, e.g.
-    the mechanics, which advance with the voltage) rather than only the saved frames."""
-    return bool(getattr(observer, "every_step", False))
+#: Paper defaults by protocol (Table 3): durations, ms, and D_iso, mm²/ms (focal: the middle
+#: of the drawn 0.2–0.4).
+DEFAULT_DURATION = {"S1": 2600.0, "S1S2": 3900.0}
+DEFAULT_D_ISO = {"S1": 0.3, "S1S2": 0.1}
+
+Finite = Annotated[float, Field(allow_inf_nan=False)]
 
 
-#: Below this normalised voltage everywhere (and no pulse pending), excitation has ceased.
-CEASED = 0.05
+class EPParams(Strict):
+    """The electrophysiology of one simulation (YAML section ``electrophysiology``).
 
-
-@dataclass(frozen=True)
-class EPConfig:
-    """Electrophysiology parameters of one simulation (units in brackets).
-
-    Attributes
-    ----------
-    model : ionic model name: AP, FK, MS or BOCF
-    protocol : "S1" (focal) or "S1S2" (reentry)
-    d_iso : cross-fibre diffusivity [mm²/ms] (paper: 0.2–0.4 focal, 0.1 reentrant)
-    d_ratio : fibre/cross-fibre diffusivity ratio (paper's D_ratio, 2–4)
-    xi_h : heterogeneity strength (0–0.3)
-    p_scar : scar volume fraction (0–0.2)
-    duration : simulated time [ms]
-    dt_save : interval between saved frames [ms]
-    seed : seed of every random choice (heterogeneity, scar, stimulus sites, timing)
-    stimulus_radius : S1 site radius [mm]
-    s2_radius : S2 site radius [mm] (≥ 20 mm keeps the blocked S2 wave's ends apart)
-    max_restarts : S1S2 restarts allowed when all excitation ceases early
-    stimulus_scale : tissue pulses carry this many times the charge of the model's
-        single-cell threshold pulse (amplitude and duration each × √scale), so that a small
-        site still excites while diffusion drains it
-    dt_max : cap on the time step [ms] (default: none; convergence studies fix it so that
-        the time-step error does not change with dp)
-    interval : S1 pacing interval [ms] (default: drawn from [500, 1300])
-    n_s2 : number of S2 sites (default: 1 or 2, drawn)
-    s2_repeats : pulses per S2 site, each in its own vulnerable window (several scroll waves)
+    Units: mm, ms, mm²/ms. ``d_iso`` left out (None) takes the protocol's default
+    (:data:`DEFAULT_D_ISO`); the validated value is always a number.
     """
 
-    model: str = "AP"
-    protocol: str = "S1"
-    d_iso: float = 0.2
-    d_ratio: float = 3.0
-    xi_h: float = 0.0
-    p_scar: float = 0.0
-    duration: float = 2600.0
-    dt_save: float = 20.0
-    seed: int = 0
-    stimulus_radius: float = 3.0
-    s2_radius: float = 20.0
-    max_restarts: int = 20
-    stimulus_scale: float = 3.0
-    dt_max: float | None = None
-    interval: float | None = None
-    n_s2: int | None = None
-    s2_repeats: int = 1
+    model: Literal["AP", "FK", "MS", "BOCF"] = Field(default="AP", description="ionic model")
+    protocol: Literal["S1", "S1S2"] = Field(default="S1", description="S1 focal, S1S2 reentry")
+    d_iso: Finite = Field(default=None, gt=0, description="mm²/ms (0.2-0.4 S1, 0.1 S1S2)")  # type: ignore[assignment]
+    d_ratio: Finite = Field(default=3.0, ge=1, description="fibre/cross-fibre ratio (2-4)")
+    xi_h: Finite = Field(default=0.0, ge=0, description="heterogeneity strength (0-0.3)")
+    p_scar: Finite = Field(default=0.0, ge=0, le=1, description="scar fraction (0-0.2)")
+    stimulus_radius: Finite = Field(default=3.0, gt=0, description="S1 site radius, mm")
+    s2_radius: Finite = Field(
+        default=20.0, gt=0, description="S2 site radius, mm (≥ 20 keeps the S2 wave's ends apart)"
+    )
+    interval: Finite | None = Field(
+        default=None, gt=0, description="S1 pacing interval, ms (default drawn from 500-1300)"
+    )
+    n_s2: int | None = Field(default=None, ge=1, description="S2 sites (default 1 or 2, drawn)")
+    s2_repeats: int = Field(default=1, ge=1, description="pulses per S2 site, one per window")
+    max_restarts: int = Field(
+        default=20, ge=0, description="S1S2 restarts allowed when all excitation ceases early"
+    )
+    stimulus_scale: Finite = Field(
+        default=3.0,
+        gt=0,
+        description="pulse charge over the model's single-cell threshold pulse (amplitude and "
+        "duration each × √scale), so that a small site still excites while diffusion drains it",
+    )
 
-    def __post_init__(self) -> None:
-        from mech2ep.sim.ionic import get_model
+    @field_validator("model", "protocol", mode="before")
+    @classmethod
+    def _upper(cls, value: Any) -> Any:
+        return value.upper().replace("-", "") if isinstance(value, str) else value
 
-        get_model(self.model)  # an unknown name fails here, before any heavy work
-        if self.protocol.upper().replace("-", "") not in ("S1", "S1S2"):
-            raise Mech2epError(f"--protocol {self.protocol}: use S1 (focal) or S1S2 (reentry)")
-        if not (np.isfinite(self.d_iso) and self.d_iso > 0):
-            raise Mech2epError(f"--d-iso {self.d_iso}: D_iso must be a positive number of mm²/ms")
-        if not (self.duration > 0 and self.dt_save > 0):
-            raise Mech2epError("--duration and --dt-save must be positive (ms)")
-        if not 0 <= self.p_scar <= 1:
-            raise Mech2epError(f"--scar-fraction {self.p_scar}: must lie in [0, 1]")
-        if self.xi_h < 0:
-            raise Mech2epError(f"--heterogeneity {self.xi_h}: must be ≥ 0")
+    @model_validator(mode="before")
+    @classmethod
+    def _protocol_defaults(cls, data: Any) -> Any:
+        if isinstance(data, dict) and data.get("d_iso") is None:
+            protocol = data.get("protocol", "S1")
+            key = protocol.upper().replace("-", "") if isinstance(protocol, str) else protocol
+            data = {**data, "d_iso": DEFAULT_D_ISO.get(key, DEFAULT_D_ISO["S1"])}
+        return data
 
 
-@dataclass
-class EPResult:
-    """What a run returns besides what its observers saw."""
+class EPConfig(EPParams):
+    """What the EP solver takes: :class:`EPParams` and the run's timing and seed.
 
-    restarts: int
-    steps: int
-    dt: float
-    protocol: dict[str, Any] = field(default_factory=dict)
+    ``duration`` left out takes the protocol's default (:data:`DEFAULT_DURATION`).
+    """
+
+    duration: Finite = Field(default=None, gt=0, description="simulated time, ms")  # type: ignore[assignment]
+    dt_save: Finite = Field(default=20.0, gt=0, description="ms between saved frames (13-32)")
+    seed: int = Field(default=0, description="seed of every random choice of the run")
+    dt_max: Finite | None = Field(
+        default=None,
+        gt=0,
+        description="cap on the time step, ms (convergence studies fix it across dp)",
+    )
+
+    @model_validator(mode="before")
+    @classmethod
+    def _default_duration(cls, data: Any) -> Any:
+        if isinstance(data, dict) and data.get("duration") is None:
+            protocol = data.get("protocol", "S1")
+            key = protocol.upper().replace("-", "") if isinstance(protocol, str) else protocol
+            data = {**data, "duration": DEFAULT_DURATION.get(key, DEFAULT_DURATION["S1"])}
+        return data
 
 
 class ActivationTimes:
@@ -196,45 +195,48 @@ class EPSimulation:
         )
         return state, protocol
 
-    def run(self, observers: list[Observer] | tuple[Observer, ...] = ()) -> EPResult:
-        """Integrate to ``duration``; call each observer with (t, voltage) every ``dt_save``
-        (every step for observers with ``every_step = True``), in the order given.
+    def run(self, observers: Sequence[Observer] = ()) -> RunResult:
+        """Integrate to ``duration`` through the coupled loop without a solid; each observer
+        is called with (t ms, voltage) at every saved frame (t back at 0 after a restart)."""
+        from mech2ep.sim.coupled import run
 
-        For S1S2, if all excitation ceases before the end with no pulse pending, the run
-        restarts from rest with fresh sites drawn from the rng (observers see time restart
-        at 0; callers that record should reset on t = 0).
-        """
-        return run_with_restarts(self.config, self.dt, self._fresh, self._integrate, observers)
+        return run(self, None, [frame_observer(observe) for observe in observers])
 
-    def _integrate(
-        self, state: NDArray[np.float64], protocol: Protocol, observers: Any
-    ) -> int | None:
-        """Steps taken, or None if excitation ceased early (S1S2 only)."""
-        cfg = self.config
-        schedule = FrameSchedule(cfg.duration, cfg.dt_save, self.dt)
-        n_steps = schedule.n_steps
-        stim = np.zeros(self.n)
+    # ---- the steps the coupled loop (mech2ep.sim.coupled) takes -----------------------------
+    def start(self) -> None:
+        """A fresh attempt: resting state and a protocol drawn from the rng."""
+        self._state, self._protocol = self._fresh()
+        self._stim = np.zeros(self.n)
+
+    def observe_voltage(self, needed: bool = True) -> NDArray[np.float64]:
+        """The normalised voltage now, 0 on scar (computed whether needed or not)."""
+        v = self.model.voltage(self._state)
+        v[~self.excitable] = 0.0
+        return v
+
+    def ceased_since_check(self, check: bool) -> bool:
+        """Always False: this path checks at every step, in :meth:`ceased`."""
+        return False
+
+    def ceased(self, voltage: NDArray[np.float64], frame: bool) -> bool:
+        """S1S2: all excitation below :data:`CEASED` with no pulse pending."""
+        protocol = self._protocol
+        return protocol.kind == "S1S2" and not protocol.pending() and voltage.max() < CEASED
+
+    def step(self, t: float, voltage: NDArray[np.float64]) -> None:
+        """Stimulate, react ½dt, diffuse dt (Heun), react ½dt, scar back to rest."""
+        state, stim, half = self._state, self._stim, 0.5 * self.dt
+        stim[:] = 0.0
+        stim[self._protocol.active(t, voltage)] = self.amplitude
         gate = self.het.gate_scale
-        half = 0.5 * self.dt
-        for step in range(n_steps + 1):
-            t = step * self.dt
-            v = self.model.voltage(state)
-            v[~self.excitable] = 0.0
-            frame = schedule.frame_at(step) is not None
-            for observe in observers:
-                if frame or every_step(observe):
-                    observe(t, v)
-            if step == n_steps:
-                return n_steps
-            if protocol.kind == "S1S2" and not protocol.pending() and v.max() < CEASED:
-                return None
-            stim[:] = 0.0
-            stim[protocol.active(t, v)] = self.amplitude
-            self.model.react(state, half, stim, gate)
-            self._diffuse(state)
-            self.model.react(state, half, stim, gate)
-            state[:, ~self.excitable] = self.model.rest_state()[:, None]
-        return n_steps
+        self.model.react(state, half, stim, gate)
+        self._diffuse(state)
+        self.model.react(state, half, stim, gate)
+        state[:, ~self.excitable] = self.model.rest_state()[:, None]
+
+    def firing_times(self) -> dict[str, Any]:
+        """The stimuli of the current attempt."""
+        return self._protocol.firing_times()
 
     def _diffuse(self, state: NDArray[np.float64]) -> None:
         """Heun step of du/dt = L u over dt (in place on row 0)."""
@@ -244,31 +246,13 @@ class EPSimulation:
         state[0] = 0.5 * (u + second)
 
 
-def run_with_restarts(
-    config: EPConfig,
-    dt: float,
-    fresh: Callable[[], tuple[Any, Protocol]],
-    integrate: Callable[[Any, Protocol, Any], int | None],
-    observers: Any,
-) -> EPResult:
-    """Attempts from rest until one reaches the end; S1S2 restarts when excitation ceased.
+def frame_observer(observe: Observer) -> Callable[[Frame], None]:
+    """A recorder that calls a (t, voltage) observer."""
 
-    Shared by the NumPy and Warp loops: ``fresh()`` gives a resting state and a protocol
-    (fresh draws from the rng), ``integrate`` returns the steps taken or None if excitation
-    ceased early.
-    """
-    restarts = 0
-    while True:
-        state, protocol = fresh()
-        result = integrate(state, protocol, observers)
-        if result is not None:
-            return EPResult(restarts, result, dt, protocol.firing_times())
-        restarts += 1
-        if restarts > config.max_restarts:
-            raise Mech2epError(
-                f"S1S2: excitation ceased before {config.duration} ms in {restarts} attempts; "
-                "try a larger heart, a lower D_iso or another seed"
-            )
+    def record(frame: Frame) -> None:
+        observe(frame.time, frame.voltage)
+
+    return record
 
 
 def _step_size(dt_save: float, limit: float) -> float:

@@ -38,22 +38,15 @@ CUDA the launches are asynchronous; the downloads above are the only synchronisa
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from mech2ep.sim.ep import (
-    CEASED,
-    EPConfig,
-    EPResult,
-    EPSimulation,
-    Observer,
-    every_step,
-    run_with_restarts,
-)
+from mech2ep.sim.coupled import CEASED, RunResult
+from mech2ep.sim.ep import EPConfig, EPSimulation, Observer, frame_observer
 from mech2ep.sim.protocols import Protocol
-from mech2ep.sim.schedule import FrameSchedule
 
 if TYPE_CHECKING:
     from mech2ep.sim.heterogeneity import Heterogeneity
@@ -120,6 +113,8 @@ class WarpEPSimulation:
         self._flags = wp.zeros(max(steps_per_save, 1), dtype=wp.int32, device=where)
         self._diffusion = WarpDiffusion(ref.operator, where)
         self._launches: list[Any] | None = None  # the step's recorded launches, see _step
+        self._s1s2 = config.protocol == "S1S2"
+        self._inv_range = 1.0 / (ref.model.u_peak - self._u_rest)
         # Traffic of the last attempt (for tests and benchmarks): stimulus uploads, voltage
         # downloads and device-side ceased checks (each followed by a few bytes at a frame).
         self.uploads = self.downloads = self.device_checks = 0
@@ -174,17 +169,13 @@ class WarpEPSimulation:
     def fixed_protocol(self, protocol: Protocol | None) -> None:
         self.reference.fixed_protocol = protocol
 
-    def run(self, observers: list[Observer] | tuple[Observer, ...] = ()) -> EPResult:
-        """Integrate to ``duration``; call each observer with (t, voltage) every ``dt_save``.
+    def run(self, observers: Sequence[Observer] = ()) -> RunResult:
+        """Integrate to ``duration`` through the coupled loop without a solid; each observer
+        is called with (t ms, float64 voltage) at every saved frame (t back at 0 after a
+        restart)."""
+        from mech2ep.sim.coupled import run
 
-        ``voltage`` is a float64 NumPy array (converted from the device's float32 state).
-        For S1S2, if all excitation ceases before the end with no pulse pending, the run
-        restarts from rest with fresh sites drawn from the rng (observers see time restart
-        at 0; callers that record should reset on t = 0).
-        """
-        return run_with_restarts(
-            self.config, self.dt, self.reference._fresh, self._integrate, observers
-        )
+        return run(self, None, [frame_observer(observe) for observe in observers])
 
     def voltage(self) -> NDArray[np.float64]:
         """The normalised voltage now (float64, 0 on scar): one device → host copy of u."""
@@ -194,65 +185,70 @@ class WarpEPSimulation:
         self.downloads += 1
         return np.asarray(v, dtype=np.float64)
 
-    def _integrate(
-        self, state: NDArray[np.float64], protocol: Protocol, observers: Any
-    ) -> int | None:
-        """Steps taken, or None if excitation ceased early (S1S2 only)."""
-        from mech2ep.sim._warp import warp
-
-        wp = warp()
-        cfg, ref = self.config, self.reference
-        schedule = FrameSchedule(cfg.duration, cfg.dt_save, self.dt)
-        n_steps = schedule.n_steps
-        s1s2 = cfg.protocol.upper().startswith("S1S2")
+    # ---- the steps the coupled loop (mech2ep.sim.coupled) takes -----------------------------
+    def start(self) -> None:
+        """A fresh attempt: the reference's resting state and protocol, on the device."""
+        state, self._protocol = self.reference._fresh()
         self._state.assign(state.astype(np.float32))
         self._flags.zero_()
         self.uploads = self.downloads = self.device_checks = 0
-        stim_host = np.zeros(self.n, dtype=np.float32)
-        on: NDArray[np.int64] | None = None  # particles stimulated now (None: not yet set)
-        checks = 0  # device ceased-checks since the last frame
-        inv_range = 1.0 / (self.model.u_peak - self._u_rest)
-        v = np.zeros(self.n)
-        stepwise = any(every_step(observe) for observe in observers)
-        for step in range(n_steps + 1):
-            t = step * self.dt
-            frame = schedule.frame_at(step) is not None
-            if checks and (frame or step == n_steps):
-                flags = self._flags.numpy()[:checks]
-                if np.any(flags == 0):
-                    return None  # excitation ceased at a step since the last frame
-                self._flags.zero_()
-                checks = 0
-            if frame or stepwise or _reads_voltage(protocol):
-                v = self.voltage()
-            for observe in observers:
-                if frame or every_step(observe):
-                    observe(t, v)
-            if step == n_steps:
-                return n_steps
-            if s1s2 and not protocol.pending():  # so no S2 site is waiting either
-                if frame:
-                    if v.max() < CEASED:
-                        return None
-                else:
-                    wp.launch(
-                        _kernels().flag_excited,
-                        dim=self.n,
-                        inputs=[self._u, self._u_rest, inv_range, CEASED, self._flags, checks],
-                        device=self.device,
-                    )
-                    checks += 1
-                    self.device_checks += 1
-            # v is stale unless downloaded this step; if stale, no site reads it.
-            active = protocol.active(t, v)
-            if on is None or not np.array_equal(active, on):
-                stim_host[:] = 0.0
-                stim_host[active] = ref.amplitude
-                self._stim.assign(stim_host)
-                self.uploads += 1
-                on = active
-            self._step()
-        return n_steps
+        self._stim_host = np.zeros(self.n, dtype=np.float32)
+        self._on: NDArray[np.int64] | None = None  # particles stimulated now (None: unset)
+        self._checks = 0  # device ceased-checks since the last frame
+        self._v = np.zeros(self.n)
+
+    def observe_voltage(self, needed: bool) -> NDArray[np.float64]:
+        """Downloaded if ``needed`` or the protocol reads it this step; else the last one."""
+        if needed or _reads_voltage(self._protocol):
+            self._v = self.voltage()
+        return self._v
+
+    def ceased_since_check(self, check: bool) -> bool:
+        """Reads the device flags of the steps since the last frame (if ``check``)."""
+        if not (self._checks and check):
+            return False
+        flags = self._flags.numpy()[: self._checks]
+        if np.any(flags == 0):
+            return True  # excitation ceased at a step since the last frame
+        self._flags.zero_()
+        self._checks = 0
+        return False
+
+    def ceased(self, voltage: NDArray[np.float64], frame: bool) -> bool:
+        """S1S2 with no pulse pending: checked on the host at frames; between frames a
+        device flag is set, read by :meth:`ceased_since_check`."""
+        if not (self._s1s2 and not self._protocol.pending()):  # so no S2 site waits either
+            return False
+        if frame:
+            return bool(voltage.max() < CEASED)
+        from mech2ep.sim._warp import warp
+
+        warp().launch(
+            _kernels().flag_excited,
+            dim=self.n,
+            inputs=[self._u, self._u_rest, self._inv_range, CEASED, self._flags, self._checks],
+            device=self.device,
+        )
+        self._checks += 1
+        self.device_checks += 1
+        return False
+
+    def step(self, t: float, voltage: NDArray[np.float64]) -> None:
+        """Stimulus (uploaded when the stimulated set changes), then one device step.
+
+        ``voltage`` may be stale between frames; then no site reads it."""
+        active = self._protocol.active(t, voltage)
+        if self._on is None or not np.array_equal(active, self._on):
+            self._stim_host[:] = 0.0
+            self._stim_host[active] = self.reference.amplitude
+            self._stim.assign(self._stim_host)
+            self.uploads += 1
+            self._on = active
+        self._step()
+
+    def firing_times(self) -> dict[str, Any]:
+        """The stimuli of the current attempt."""
+        return self._protocol.firing_times()
 
     def _step(self) -> None:
         """One step on the device: react ½dt, Heun diffusion over dt, react ½dt, scar reset."""
@@ -264,24 +260,24 @@ class WarpEPSimulation:
     def _record_step(self) -> list[Any]:
         """The launches of one step, recorded once (``wp.Launch``) and replayed every step.
 
-        Through ``react_warp``, ``WarpDiffusion.apply`` and ``wp.launch`` a step cost about
-        0.6 ms of Python (argument packing and checks, ≈ 100 µs per launch; measured on a
-        192-particle slab), a replayed launch costs about 2 µs. Every argument is fixed for
-        the whole run (the arrays are updated in place), so the step's launches are recorded
+        Launching through ``react_warp``, ``WarpDiffusion.apply`` and ``wp.launch`` packs and
+        checks every argument on every launch, which costs more than a small body's kernels
+        (docs/benchmarks.md, "EP step"); a recorded launch skips that. Every argument is fixed
+        for the whole run (the arrays are updated in place), so the step's launches are recorded
         once: the launches of ``IonicModel.react_warp`` (after its checks) and of
         ``WarpDiffusion.apply``, with the same kernels and arguments.
         """
         from mech2ep.sim._warp import warp
-        from mech2ep.sim.ionic._base import _warp_params
+        from mech2ep.sim.ionic._base import warp_params
         from mech2ep.sim.kernels.diffusion import diffuse
 
         wp = warp()
         k, where, dt, n = _kernels(), self.device, self.dt, self.n
         half = 0.5 * dt
         model = self.model
-        model._check_step(self._state, half)
-        react_kernel, struct = model._warp_kernel()
-        params = _warp_params(struct, model.params)
+        model.check_step(self._state, half)
+        react_kernel, struct = model.warp_kernel()
+        params = warp_params(struct, model.params)
         op = self._diffusion
 
         def record(kernel: Any, dim: Any, inputs: list[Any]) -> Any:

@@ -21,13 +21,14 @@ and also vanish at rest. Units: mm, ms, kPa; density in kPa·ms²/mm².
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
-from typing import Any
+from typing import Annotated, Any, Literal
 
 import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
+from pydantic import Field, field_validator
 
+from mech2ep.config import Strict
 from mech2ep.errors import Mech2epError
 from mech2ep.sim.active import ActiveTension
 from mech2ep.sim.material import DENSITY, POISSON, HolzapfelOgden, bulk_modulus, get_material
@@ -38,88 +39,52 @@ from mech2ep.sim.neighbours import build_neighbours, clamped_correction
 STRETCH_LIMIT = 4.0
 
 
-@dataclass(frozen=True)
-class SolidConfig:
-    """Mechanical parameters of one simulation (units in brackets).
+Finite = Annotated[float, Field(allow_inf_nan=False)]
 
-    Attributes
-    ----------
-    material : Table 2 set: holzapfel, goktepe, wang or eriksson
-    k_a : scale of a, a_f, a_s, a_fs (paper: 0.8–1.2)
-    young : E [kPa], giving the bulk modulus μ_k = E/(3(1 − 2ν)) (paper: 5–15)
-    poisson : ν (paper: 0.4995)
-    max_bulk_modulus : the largest bulk modulus the solver uses, kPa; a bulk modulus from E
-        and ν above it is lowered to it (None: never). The stable step scales as 1/√K: a
-        documented speed option, like mass scaling. Default 833 kPa, the K of E = 10 kPa at
-        ν = 0.498 (a quarter of the paper's 3333 kPa at that E): with mass × 4 it moved the
-        particles by 3.2 % (dp 2) and 4.2 % (dp 3) RMS of the displacement against the
-        unscaled run, ≤ 4.5 % over the measured corners of Table 3 (docs/mechanics.md). A
-        cap, not a lower ν, bounds the change of compliance 1/K − 1/K_phys over E ∈ [5, 15]
-        by 0.001/kPa (a lower ν would change it most for the softest bulk, E = 5).
-    k_t : the paper's active-tension parameter k_T (Table 3: 80–120)
-    tension_scale : kPa of T_a per unit of k_T u. Default 0.1: the paper's simulator builds
-        T_a as 100·k_a·V with k_a = k_T·10⁻⁶ MPa, i.e. a peak of k_T/10 kPa (SPH.md §4; see
-        docs/decisions.md). 1.0 reads k_T literally in kPa, which with Table 2's soft matrix
-        and no blood pressure shortens the fibres by ~40 % and inverts particles.
-    density : ρ [kPa·ms²/mm²] (1.06 = 1060 kg/m³)
-    viscosity : η of the viscous damping η∇²v [kPa·ms]
-    base_stiffness : k_b of the elastic medium holding the base [kPa/mm]
-    base_damping : dashpot of that medium [kPa·ms/mm] (default: critical for one particle on
-        its spring at the physical density, 2√(k_b ρ))
-    drag : drag of the surroundings on every particle [kPa·ms/mm] (blood and pericardial
-        fluid; damps the slow whole-heart modes the viscosity barely reaches)
-    mass_scaling : factor on every particle's mass (1 = physical). The default 4 doubles the
-        step and moved the particles by 3.2 % RMS of the displacement against the physical
-        mass on a dp = 3 mm focal beat (8: 7.5 %; benchmarks/mass_scaling.py)
-    cfl : fraction of the elastic stability limit 2/ω_max taken as the step
-    correction_floor : lower bound on the eigenvalues of the kernel-gradient moment matrix
-        (see :func:`~mech2ep.sim.neighbours.clamped_correction`)
-    h_over_dp : smoothing length of the solid's kernel over the particle spacing
+
+class SolidConfig(Strict):
+    """The mechanics of one simulation (YAML section ``mechanics``). Units: mm, ms, kPa.
+
+    The defaults of ``max_bulk_modulus``, ``tension_scale`` and ``mass_scaling`` are measured
+    speed and scale choices, documented with their effect in docs/mechanics.md and
+    docs/decisions.md.
     """
 
-    material: str = "goktepe"
-    k_a: float = 1.0
-    young: float = 10.0
-    poisson: float = POISSON
-    max_bulk_modulus: float | None = 833.0
-    k_t: float = 100.0
-    tension_scale: float = 0.1
-    density: float = DENSITY
-    viscosity: float = 10.0
-    base_stiffness: float = 50.0
-    base_damping: float | None = None
-    drag: float = 0.3
-    mass_scaling: float = 4.0
-    cfl: float = 0.9
-    correction_floor: float = 0.3
-    h_over_dp: float = 1.3
+    material: Literal["holzapfel", "goktepe", "wang", "eriksson"] = Field(
+        default="goktepe", description="Table 2 passive parameter set"
+    )
+    k_a: Finite = Field(default=1.0, gt=0, description="scale of a, a_f, a_s, a_fs (0.8-1.2)")
+    young: Finite = Field(default=10.0, gt=0, description="E, kPa (5-15): μ_k = E/(3(1 − 2ν))")
+    poisson: Finite = Field(default=POISSON, gt=-1, lt=0.5, description="ν (paper: 0.4995)")
+    max_bulk_modulus: Finite | None = Field(
+        default=833.0,
+        gt=0,
+        description="kPa; a larger bulk modulus from E and ν is lowered to it (null: never)",
+    )
+    k_t: Finite = Field(default=100.0, ge=0, description="active tension parameter k_T (80-120)")
+    tension_scale: Finite = Field(
+        default=0.1, ge=0, description="kPa of T_a per unit of k_T u (the paper's simulator's)"
+    )
+    density: Finite = Field(default=DENSITY, gt=0, description="ρ, kPa·ms²/mm² (1.06)")
+    viscosity: Finite = Field(default=10.0, ge=0, description="η of the damping η∇²v, kPa·ms")
+    base_stiffness: Finite = Field(
+        default=50.0, ge=0, description="k_b of the medium holding the base, kPa/mm"
+    )
+    base_damping: Finite | None = Field(
+        default=None, ge=0, description="kPa·ms/mm (default: critical, 2√(k_b ρ))"
+    )
+    drag: Finite = Field(default=0.3, ge=0, description="drag of the surroundings, kPa·ms/mm")
+    mass_scaling: Finite = Field(default=4.0, gt=0, description="factor on every mass (1 physical)")
+    cfl: Finite = Field(default=0.9, gt=0, lt=1, description="fraction of the stable step 2/ω_max")
+    correction_floor: Finite = Field(
+        default=0.3, gt=0, le=1, description="lower bound on the correction's eigenvalues"
+    )
+    h_over_dp: Finite = Field(default=1.3, gt=0, description="smoothing length over dp")
 
-    def __post_init__(self) -> None:
-        get_material(self.material)
-        for name in (
-            "k_a",
-            "young",
-            "density",
-            "mass_scaling",
-            "cfl",
-            "correction_floor",
-            "h_over_dp",
-        ):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise Mech2epError(f"mechanics: {name} = {value} must be a positive number")
-        if not self.cfl < 1:
-            raise Mech2epError(f"mechanics: cfl = {self.cfl} must be < 1 (the stability limit)")
-        for name in ("k_t", "tension_scale", "viscosity", "base_stiffness", "drag"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0):
-                raise Mech2epError(f"mechanics: {name} = {value} must be ≥ 0")
-        cap = self.max_bulk_modulus
-        if cap is not None and not (math.isfinite(cap) and cap > 0):
-            raise Mech2epError(f"mechanics: max_bulk_modulus = {cap} must be a positive number")
-        if self.base_damping is not None and not self.base_damping >= 0:
-            raise Mech2epError(f"mechanics: base_damping = {self.base_damping} must be ≥ 0")
-        bulk_modulus(self.young, self.poisson)
+    @field_validator("material", mode="before")
+    @classmethod
+    def _lower(cls, value: Any) -> Any:
+        return value.lower() if isinstance(value, str) else value
 
     @property
     def base_dashpot(self) -> float:
@@ -142,14 +107,100 @@ class SolidConfig:
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready parameters."""
-        return asdict(self)
+        return self.model_dump(mode="json")
 
 
 class MechanicsFailure(Mech2epError):
     """The solid became invalid (NaN, inverted or runaway particle)."""
 
 
-class SPHSolid:
+class SolidStepping:
+    """The time stepping both solids share: T_a from the voltage, then sub-steps of the
+    stable step, with the remainder carried (see :meth:`advance`).
+
+    Subclasses provide ``dt``, ``active``, ``contractile``, :meth:`substep`,
+    :meth:`set_tension` and :meth:`_check_after_advance`.
+    """
+
+    dt: float
+    active: ActiveTension
+    contractile: NDArray[np.bool_]
+    tension: NDArray[np.float64]
+    substeps: int
+    lag: float
+
+    bulk: float
+    reference: NDArray[np.float64]
+
+    def deformation_gradient(self, u: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+        """F_i (N, 3, 3) for displacements u (default: the current state)."""
+        raise NotImplementedError
+
+    def reset(self) -> None:
+        """Back to the reference configuration at rest, no tension."""
+        raise NotImplementedError
+
+    @property
+    def positions(self) -> NDArray[np.float64]:
+        """Current positions, mm."""
+        raise NotImplementedError
+
+    def substep(self, dt: float) -> None:
+        """One step of dt ms."""
+        raise NotImplementedError
+
+    def set_tension(self, tension: NDArray[np.float64]) -> None:
+        """Set T_a (N,), kPa."""
+        raise NotImplementedError
+
+    def _check_after_advance(self) -> None:
+        raise NotImplementedError
+
+    def advance(
+        self,
+        duration: float,
+        voltage: NDArray[np.float64] | None = None,
+        *,
+        carry: bool = False,
+    ) -> int:
+        """Update T_a from the normalised voltage (held over ``duration``), then sub-cycle the
+        mechanics over ``duration`` ms; returns the number of sub-steps.
+
+        By default the steps are equal, ≤ the stable step, and end exactly at the end of
+        ``duration``. With ``carry`` every step is the stable step itself and the remainder
+        (< one step) is carried into the next call, so a sequence of short calls (the EP steps)
+        costs ⌈total/dt⌉ steps instead of one rounded-up count per call; :attr:`lag` is then
+        the time the state trails the caller's clock and :meth:`catch_up` integrates it.
+        """
+        if voltage is not None:
+            u = np.where(self.contractile, voltage, 0.0)
+            self.set_tension(self.active.step(self.tension, u, duration))
+        if carry:
+            self.lag += duration
+            n = math.floor(self.lag / self.dt + 1e-9)
+            for _ in range(n):
+                self.substep(self.dt)
+            self.lag = max(self.lag - n * self.dt, 0.0)
+        else:
+            total, self.lag = self.lag + duration, 0.0
+            n = max(1, math.ceil(total / self.dt - 1e-9))
+            for _ in range(n):
+                self.substep(total / n)
+        self._check_after_advance()
+        return n
+
+    def catch_up(self) -> int:
+        """Integrate the time carried by :meth:`advance` (one short step); returns 0 or 1."""
+        if self.lag <= 1e-9 * self.dt:
+            self.lag = 0.0
+            return 0
+        self.substep(self.lag)
+        self.lag = 0.0
+        self._check_after_advance()
+        return 1
+
+
+class SPHSolid(SolidStepping):
     """The SPH solid of a heart or a test body; NumPy/SciPy float64 stepping.
 
     Parameters
@@ -286,7 +337,7 @@ class SPHSolid:
             sp.csr_matrix((vj * self.gradient[:, b], (nb.row, nb.index)), shape=(n, n))
             for b in range(3)
         ]
-        self._grad_w_sum = np.stack(
+        self.gradient_sum = np.stack(
             [np.asarray(m.sum(axis=1)).ravel() for m in self._grad_w], axis=1
         )
         self._laplacian = pair_matrix(self.visc_weight)
@@ -307,7 +358,7 @@ class SPHSolid:
     def internal_force(self, p: NDArray[np.float64]) -> NDArray[np.float64]:
         """f_i = Σ_j V_i V_j (P̃_i + P̃_j) ∇_i W_ij with P̃ = P Bᵀ, (N, 3) kPa·mm²."""
         pt = np.einsum("nab,ncb->nac", p, self.correction)
-        out = np.einsum("nab,nb->na", pt, self._grad_w_sum)
+        out = np.einsum("nab,nb->na", pt, self.gradient_sum)
         for b in range(3):
             out += self._grad_w[b] @ pt[:, :, b]
         return out * self.volume[:, None]
@@ -334,49 +385,6 @@ class SPHSolid:
         self.v[self.fixed] = 0.0
         self.u += dt * self.v
         self.substeps += 1
-
-    def advance(
-        self,
-        duration: float,
-        voltage: NDArray[np.float64] | None = None,
-        *,
-        carry: bool = False,
-    ) -> int:
-        """Update T_a from the normalised voltage (held over ``duration``), then sub-cycle the
-        mechanics over ``duration`` ms; returns the number of sub-steps.
-
-        By default the steps are equal, ≤ the stable step, and end exactly at the end of
-        ``duration``. With ``carry`` every step is the stable step itself and the remainder
-        (< one step) is carried into the next call, so a sequence of short calls (the EP steps)
-        costs ⌈total/dt⌉ steps instead of one rounded-up count per call; :attr:`lag` is then
-        the time the state trails the caller's clock and :meth:`catch_up` integrates it.
-        """
-        if voltage is not None:
-            u = np.where(self.contractile, voltage, 0.0)
-            self.set_tension(self.active.step(self.tension, u, duration))
-        if carry:
-            self.lag += duration
-            n = math.floor(self.lag / self.dt + 1e-9)
-            for _ in range(n):
-                self.substep(self.dt)
-            self.lag = max(self.lag - n * self.dt, 0.0)
-        else:
-            total, self.lag = self.lag + duration, 0.0
-            n = max(1, math.ceil(total / self.dt - 1e-9))
-            for _ in range(n):
-                self.substep(total / n)
-        self._check_after_advance()
-        return n
-
-    def catch_up(self) -> int:
-        """Integrate the time carried by :meth:`advance` (one short step); returns 0 or 1."""
-        if self.lag <= 1e-9 * self.dt:
-            self.lag = 0.0
-            return 0
-        self.substep(self.lag)
-        self.lag = 0.0
-        self._check_after_advance()
-        return 1
 
     def set_tension(self, tension: NDArray[np.float64]) -> None:
         """Set T_a (N,), kPa."""

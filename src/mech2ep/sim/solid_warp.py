@@ -15,21 +15,22 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mech2ep.sim.material import HolzapfelOgden
+from mech2ep.sim.material import HolzapfelOgden, pk1_stress
 from mech2ep.sim.neighbours import sum_by_row
-from mech2ep.sim.solid import STRETCH_LIMIT, SolidConfig, SPHSolid, check_state
+from mech2ep.sim.solid import STRETCH_LIMIT, SolidConfig, SolidStepping, SPHSolid, check_state
 
 
-class WarpSolid(SPHSolid):
-    """:class:`~mech2ep.sim.solid.SPHSolid` stepped by Warp kernels on ``device``.
+class WarpSolid(SolidStepping):
+    """The SPH solid of :class:`~mech2ep.sim.solid.SPHSolid` stepped by Warp kernels.
 
-    The state lives on the device: read it with :meth:`displacement`, :meth:`velocity` and
-    :attr:`positions`, write it with :meth:`set_state`, :meth:`set_tension` and
-    :meth:`set_external` (the inherited host arrays ``u``, ``v`` are not kept in step).
+    The set-up is an :class:`~mech2ep.sim.solid.SPHSolid` (:attr:`host`: neighbours,
+    corrections, masses, stable step), whose arrays are uploaded once; the state lives on the
+    device only: read it with :meth:`displacement`, :meth:`velocity` and :attr:`positions`,
+    write it with :meth:`set_state`, :meth:`set_tension` and :meth:`set_external`.
 
     ``by_pair``: sum the forces once per pair with atomic scatter (default on the CPU, where
-    it is 1.4× faster) instead of once per particle over all its pairs (default on a GPU:
-    no atomics, deterministic).
+    it is faster) instead of once per particle over all its pairs (default on a GPU: no
+    atomics, deterministic).
     """
 
     def __init__(
@@ -52,8 +53,7 @@ class WarpSolid(SPHSolid):
 
         self.device = resolve_device(device)
         self.by_pair = not self.device.startswith("cuda") if by_pair is None else by_pair
-        self._ready = False
-        super().__init__(
+        host = SPHSolid(
             positions,
             volume,
             fiber,
@@ -65,31 +65,48 @@ class WarpSolid(SPHSolid):
             fixed=fixed,
             material=material,
         )
-        wp, where, nb = warp(), self.device, self.neighbours
-        vj = self.volume[nb.index][:, None]
+        self.host = host
+        # The set-up, shared with the host (read-only here).
+        self.config, self.material, self.bulk, self.active = (
+            host.config,
+            host.material,
+            host.bulk,
+            host.active,
+        )
+        self.reference, self.volume, self.fiber, self.sheet = (
+            host.reference,
+            host.volume,
+            host.fiber,
+            host.sheet,
+        )
+        self.n, self.dp, self.neighbours, self.mass = host.n, host.dp, host.neighbours, host.mass
+        self.base, self.contractile, self.fixed = host.base, host.contractile, host.fixed
+        self.dt, self.omega_max = host.dt, host.omega_max
+        self.external = np.zeros((self.n, 3))
+        wp, where, nb = warp(), self.device, host.neighbours
+        vj = host.volume[nb.index][:, None]
 
         def upload(data: NDArray[Any], dtype: Any) -> Any:
-            host = np.int32 if dtype is wp.int32 else np.float32
-            return wp.array(np.ascontiguousarray(data, dtype=host), dtype=dtype, device=where)
+            host_type = np.int32 if dtype is wp.int32 else np.float32
+            return wp.array(np.ascontiguousarray(data, dtype=host_type), dtype=dtype, device=where)
 
-        g = vj * self.corrected
+        g = vj * host.corrected
         offsets4, index4, g4 = pairs_in_fours(nb.offsets, nb.index, g)
         self._offsets4 = upload(offsets4, wp.int32)
         self._index4 = upload(index4, wp.vec4i)
         self._g4 = upload(g4, _k().mat43)
         self._g_sum = upload(sum_by_row(g, nb.offsets), wp.vec3)
-        self._upload_force_pairs(upload, np.hstack([vj * self.gradient, self.visc_weight[:, None]]))
-        self._fiber = upload(self.fiber, wp.vec3)
-        self._sheet = upload(self.sheet, wp.vec3)
-        self._bt = upload(self.correction.transpose(0, 2, 1), wp.mat33)
-        self._volume = upload(self.volume, wp.float32)
-        self._inv_mass = upload(1.0 / self.mass, wp.float32)
-        self._spring = upload(self.spring, wp.float32)
-        self._damping = upload(self.damping, wp.float32)
-        self._free = upload(~self.fixed, wp.float32)
+        self._upload_force_pairs(upload, np.hstack([vj * host.gradient, host.visc_weight[:, None]]))
+        self._fiber = upload(host.fiber, wp.vec3)
+        self._sheet = upload(host.sheet, wp.vec3)
+        self._bt = upload(host.correction.transpose(0, 2, 1), wp.mat33)
+        self._volume = upload(host.volume, wp.float32)
+        self._inv_mass = upload(1.0 / host.mass, wp.float32)
+        self._spring = upload(host.spring, wp.float32)
+        self._damping = upload(host.damping, wp.float32)
+        self._free = upload(~host.fixed, wp.float32)
         self._external = upload(self.external, wp.vec3)
-        m = self.material
-        self._params = upload(np.append(m.as_array(), self.bulk), wp.float32)
+        self._params = upload(np.append(self.material.as_array(), self.bulk), wp.float32)
         n = self.n
         self._u = wp.zeros(n, dtype=wp.vec3, device=where)
         self._v = wp.zeros(n, dtype=wp.vec3, device=where)
@@ -99,7 +116,6 @@ class WarpSolid(SPHSolid):
         self._bounds = wp.zeros(2, dtype=wp.float32, device=where)
         self._tension = wp.zeros(n, dtype=wp.float32, device=where)
         self._launches: dict[float, list[Any]] = {}
-        self._ready = True
         self.reset()
         self._reset_bounds()
 
@@ -121,18 +137,19 @@ class WarpSolid(SPHSolid):
             self._offsets = upload(nb.offsets, wp.int32)
             self._index = upload(nb.index, wp.int32)
             self._pair = upload(pair, wp.vec4)
-            self._gw_sum = upload(self._grad_w_sum, wp.vec3)
+            self._gw_sum = upload(self.host.gradient_sum, wp.vec3)
             self._v_new = wp.zeros(n, dtype=wp.vec3, device=self.device)
 
     def reset(self) -> None:
         """Back to the reference configuration at rest, no tension."""
-        super().reset()
-        if getattr(self, "_ready", False):
-            self._u.zero_()
-            self._v.zero_()
-            self._tension.zero_()
-            if self.by_pair:
-                self._force.zero_()
+        self.tension = np.zeros(self.n)
+        self.substeps = 0
+        self.lag = 0.0  # ms the state trails the caller's clock (see advance(carry=True))
+        self._u.zero_()
+        self._v.zero_()
+        self._tension.zero_()
+        if self.by_pair:
+            self._force.zero_()
 
     def set_state(self, u: NDArray[np.float64], v: NDArray[np.float64]) -> None:
         """Put displacements and velocities (N, 3) on the device (tests, restarts)."""
@@ -156,7 +173,11 @@ class WarpSolid(SPHSolid):
 
     def deformation_gradient(self, u: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
         """F_i (N, 3, 3) for displacements u (default: the device's current state)."""
-        return super().deformation_gradient(self.displacement() if u is None else u)
+        return self.host.deformation_gradient(self.displacement() if u is None else u)
+
+    def stress(self, f: NDArray[np.float64]) -> NDArray[np.float64]:
+        """First Piola–Kirchhoff stress P_i (N, 3, 3) with the current T_a, kPa (host)."""
+        return pk1_stress(f, self.fiber, self.sheet, self.material, self.bulk, self.tension)
 
     def displacement(self) -> NDArray[np.float64]:
         """Current u, (N, 3) mm."""

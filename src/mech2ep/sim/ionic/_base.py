@@ -128,7 +128,7 @@ class IonicModel(ABC, Generic[P]):
 
     @staticmethod
     @abstractmethod
-    def _warp_kernel() -> tuple[Any, Any]:
+    def warp_kernel() -> tuple[Any, Any]:
         """The model's Warp kernel and the Warp struct type of its parameters (built once)."""
 
     def initial_state(self, n: int) -> FloatArray:
@@ -162,7 +162,7 @@ class IonicModel(ABC, Generic[P]):
         gate_scale : (n,) factor on the rate of every slow/gating variable (the paper's
             ∂ₜv → (1 + ξ_h ξ_i) ∂ₜv); 1 leaves the model unchanged.
         """
-        self._check_step(state, dt)
+        self.check_step(state, dt)
         n = state.shape[1]
         stim = np.asarray(stimulus, dtype=np.float64)
         scale = np.asarray(gate_scale, dtype=np.float64)
@@ -193,7 +193,7 @@ class IonicModel(ABC, Generic[P]):
         from mech2ep.sim._warp import warp
 
         wp = warp()
-        self._check_step(state, dt)
+        self.check_step(state, dt)
         n = state.shape[1]
         where = str(state.device) if device is None else device
         for label, arr in (("state", state), ("stimulus", stimulus), ("gate_scale", gate_scale)):
@@ -206,15 +206,16 @@ class IonicModel(ABC, Generic[P]):
                 tuple(arr.shape) == (n,),
                 f"{self.name}: {label} must have shape ({n},) (got {tuple(arr.shape)})",
             )
-        kernel, struct = self._warp_kernel()
+        kernel, struct = self.warp_kernel()
         wp.launch(
             kernel,
             dim=n,
-            inputs=[state, float(dt), stimulus, gate_scale, _warp_params(struct, self.params)],
+            inputs=[state, float(dt), stimulus, gate_scale, warp_params(struct, self.params)],
             device=where,
         )
 
-    def _check_step(self, state: Any, dt: float) -> None:
+    def check_step(self, state: Any, dt: float) -> None:
+        """Refuse a state of the wrong shape or a time step that is not a positive number."""
         shape = tuple(state.shape)
         require(
             len(shape) == 2 and shape[0] == self.n_states,
@@ -226,7 +227,7 @@ class IonicModel(ABC, Generic[P]):
 
 
 @lru_cache(maxsize=64)
-def _warp_params(struct: Any, params: ModelParams) -> Any:
+def warp_params(struct: Any, params: ModelParams) -> Any:
     """A Warp struct instance holding ``params`` (field names shared with the dataclass)."""
     names = [f.name for f in fields(params)]
     missing = set(names) ^ set(struct.vars)
