@@ -18,12 +18,12 @@ import numpy as np
 import pytest
 
 from conftest import warp_devices
+from ep_fixtures import slab
 from mech2ep.errors import Mech2epError
 from mech2ep.sim.ep import ActivationTimes, EPConfig, EPSimulation
 from mech2ep.sim.ep_warp import WarpEPSimulation
 from mech2ep.sim.ionic import MODELS
 from mech2ep.sim.protocols import Protocol, Site
-from mech2ep.sim.verification import slab
 
 DV_TOL = 2e-3  # normalised voltage
 ACTIVATION_TOL_MS = 0.05

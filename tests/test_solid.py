@@ -14,8 +14,8 @@ from conftest import warp_devices
 from mech2ep.errors import Mech2epError
 from mech2ep.sim.material import strain_energy
 from mech2ep.sim.solid import MechanicsFailure, SolidConfig, SPHSolid
-from mech2ep.sim.verification_mech import affine, box_solid, lattice_box, patch_test
 from shapes import random_frames
+from solid_fixtures import affine, box_solid, lattice_box
 
 BLOCK = lattice_box((8, 6, 5), 1.0)
 
@@ -48,11 +48,25 @@ def energies(solid: SPHSolid, steps: int) -> np.ndarray:
 
 # ---- operators -----------------------------------------------------------------------------
 def test_patch_test() -> None:
-    """Affine motion: F = A everywhere (floor 0.2), no force where the supports are full."""
-    result = patch_test(n=12)
-    assert result["interior_particles"] == 8
-    assert result["F_rel_error"] < 1e-13
-    assert result["net_force_rel"] < 1e-12
+    """Affine motion of a 12³ block: F = A everywhere (floor 0.2), no force where the
+    supports of a particle and of all its neighbours are full (two supports from every face),
+    relative to the largest force (the boundary particles carry the traction)."""
+    from mech2ep.sim.neighbours import H_OVER_DP
+
+    n = 12
+    rng = np.random.default_rng(0)
+    a = np.eye(3) + 0.2 * rng.standard_normal((3, 3))
+    while np.linalg.det(a) <= 0.2:
+        a = np.eye(3) + 0.2 * rng.standard_normal((3, 3))
+    x = lattice_box((n, n, n), 1.0)
+    solid = box_solid(x, 1.0, SolidConfig(correction_floor=0.2))
+    f = solid.deformation_gradient(affine(x, a))
+    force = np.linalg.norm(solid.internal_force(solid.stress(f)), axis=1)
+    margin = 2 * 2.0 * H_OVER_DP
+    inner = np.all((x >= margin) & (x <= n - margin), axis=1)
+    assert inner.sum() == 8
+    assert (np.linalg.norm(f - a, axis=(1, 2)) / np.linalg.norm(a)).max() < 1e-13
+    assert force[inner].max() / force.max() < 1e-12
 
 
 def test_patch_test_with_the_default_floor_is_exact_where_unclamped() -> None:

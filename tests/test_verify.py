@@ -1,12 +1,33 @@
-"""``mech2ep verify ep``: the table and the JSON document users trust the solver by."""
+"""``mech2ep verify ep``: the table and the JSON document users trust the solver by; the typed
+results and the rule that the solvers do not import verification."""
 
 from __future__ import annotations
 
+import ast
 import json
+import math
 import subprocess
 import sys
+from pathlib import Path
 
-from mech2ep.sim.verification import single_cell
+import numpy as np
+import pytest
+
+from mech2ep.cli.verify import print_report
+from mech2ep.verify import Check, EPReport, Section
+from mech2ep.verify.ep import analytic_speed, extrapolate, single_cell
+from mech2ep.verify.results import (
+    ExtrapolatedCV,
+    ModelEP,
+    PlanarCV,
+    Reentry,
+    ReferenceCV,
+    SingleCell,
+    TissueStatistics,
+    worst,
+)
+
+PACKAGE = Path(__file__).resolve().parents[1] / "src" / "mech2ep"
 
 
 def test_verify_ep_quick_writes_the_documented_json(tmp_path) -> None:
@@ -50,5 +71,130 @@ def test_single_cell_beat_from_rest() -> None:
     """Rest 0, peak ≈ 1 in normalised voltage, and an APD90 in the physiological range."""
     for name in ("AP", "FK", "MS", "BOCF"):
         beat = single_cell(name)
-        assert abs(beat["peak"] - 1.0) < 0.05, (name, beat)
-        assert 150.0 < beat["apd90_ms"] < 450.0, (name, beat)
+        assert abs(beat.peak - 1.0) < 0.05, (name, beat)
+        assert 150.0 < beat.apd90_ms < 450.0, (name, beat)
+
+
+def test_extrapolation_recovers_a_known_limit() -> None:
+    """Three spacings: the order is fitted; two: second order is assumed."""
+    dps = np.array([1.0, 0.5, 0.25])
+    v0, order = extrapolate(dps, 2.0 - 0.3 * dps**2)
+    assert abs(v0 - 2.0) < 1e-12 and abs(order - 2.0) < 1e-9
+    v0, order = extrapolate(dps[:2], 2.0 - 0.3 * dps[:2] ** 2)
+    assert abs(v0 - 2.0) < 1e-12 and order == 2.0
+
+
+def test_analytic_speed_is_known_for_ap_and_ms_only() -> None:
+    """AP's √(kD/2)(1 − 2a) in model units scales as √D; FK and BOCF have no closed form."""
+    assert analytic_speed("ap", 0.4) == pytest.approx(2 * analytic_speed("AP", 0.1), rel=1e-12)
+    assert analytic_speed("MS", 0.3) is not None
+    assert analytic_speed("FK", 0.3) is None and analytic_speed("BOCF", 0.3) is None
+
+
+def _report(cycle: float | None = 700.0) -> EPReport:
+    """A hand-made report with round numbers (no simulation)."""
+    rows = (PlanarCV("AP", 1.0, 0.1, 3.0, 0.17, 0.09), PlanarCV("AP", 0.5, 0.1, 3.0, 0.18, 0.1))
+    model = ModelEP(
+        "AP",
+        SingleCell(rest_u=0.0, peak=0.999, apd90_ms=260.0, dt_ms=0.2),
+        rows,
+        ExtrapolatedCV(0.183, 0.103, 2.0),
+        ReferenceCV(0.182, 0.105, 0.183, 0.106),
+    )
+    fk = ModelEP("FK", model.single_cell, rows, model.cv_extrapolated, ReferenceCV(0.5, 0.25))
+    tissue = TissueStatistics(5000, 0.1, 0.1001, 1.7e-4, 0.3, 0.997, 0.77, 1.2, 1.0)
+    reentry = Reentry("AP", 60.0, 10.0, 2000.0, (709.6,), 0, True, True, cycle, 4.5)
+    return EPReport(True, (1.0, 0.5), 0.1, 3.0, (model, fk), tissue, (reentry,))
+
+
+def test_ep_report_document_has_the_documented_keys_in_order() -> None:
+    """The JSON of the typed report: keys, order and values as ``verify ep`` writes them."""
+    doc = json.loads(_report().to_json())
+    assert list(doc) == ["models", "settings", "tissue", "reentry"]
+    assert doc["settings"] == {"quick": True, "dp_mm": [1.0, 0.5]}
+    ap = doc["models"]["AP"]
+    assert list(ap) == [
+        "rest_u",
+        "peak",
+        "apd90_ms",
+        "dt_ms",
+        "cv",
+        "cv_extrapolated",
+        "reference_cv",
+        "agreement_percent",
+    ]
+    assert list(ap["cv"][0]) == [
+        "model",
+        "dp_mm",
+        "along_mm_per_ms",
+        "across_mm_per_ms",
+        "D_iso",
+        "D_ratio",
+    ]
+    assert ap["agreement_percent"]["along_vs_cable"] == 100 * (0.183 / 0.182 - 1)
+    assert ap["agreement_percent"]["across_vs_cable"] == 100 * (0.103 / 0.105 - 1)
+    assert "analytic_along_mm_per_ms" in ap["reference_cv"]
+    assert set(doc["models"]["FK"]["reference_cv"]) == {
+        "cable_along_mm_per_ms",
+        "cable_across_mm_per_ms",
+    }
+    assert doc["reentry"]["AP"]["s2_ms"] == [709.6]
+    assert json.loads(_report(cycle=None).to_json())["reentry"]["AP"]["cycle_length_ms"] is None
+
+
+def test_ep_report_judges_nothing_and_prints(capsys) -> None:
+    """verify ep reports comparisons without a verdict (exit status 0 whatever they are)."""
+    report = _report()
+    assert report.passed is None
+    assert all(c.passed is None for s in report.sections() for c in s.checks)
+    print_report(report)
+    out = capsys.readouterr().out
+    assert "Electrophysiology verification" in out and "scar fraction" in out
+    assert "checks passed" not in out and "FAIL" not in out
+
+
+def test_checks_decide_the_way_their_tolerance_reads() -> None:
+    assert Check.deviation("x", 1.01, 1.0, 0.01, 0.02).passed is True
+    assert Check.deviation("x", 0.97, 1.0, -0.03, 0.02).passed is False
+    assert Check.deviation("x", math.nan, 1.0, math.nan, 0.02).passed is False
+    assert Check.below("x", 1e-13, 1e-12).passed is True
+    assert Check.below("x", 1e-12, 1e-12).passed is False  # strictly below
+    assert Check.within("x", 5.0, (5.0, 150.0)).passed is True  # bounds included
+    assert Check.within("x", math.nan, (5.0, 150.0)).passed is False
+    assert Check.holds("x", False, "settled").passed is False
+    assert Check.reported("x", 1.0, 1.0).passed is None
+
+
+def test_worst_stands_for_all() -> None:
+    """The worst check by |error| is shown, and it passes only if every one passes."""
+    checks = [
+        Check.deviation("a", 1.0, 1.0, 1e-4, 1e-3),
+        Check.deviation("b", 1.0, 1.0, -5e-4, 1e-3),
+        Check.deviation("c", math.nan, 1.0, math.nan, 1e-3),
+    ]
+    summary = worst(checks[:2], "P11")
+    assert summary.name == "P11; worst: b" and summary.error == -5e-4 and summary.passed
+    assert worst(checks, "P11").passed is False
+    section = Section("uniaxial_fiber", "uniaxial", (summary, Check.holds("s", True, "settled")))
+    assert section.passed is True
+    assert Section("notes", "notes").passed is None
+
+
+def _imported_modules(path: Path) -> set[str]:
+    tree = ast.parse(path.read_text())
+    names: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names |= {alias.name for alias in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            names.add(node.module)
+            names |= {f"{node.module}.{alias.name}" for alias in node.names}
+    return names
+
+
+@pytest.mark.parametrize("package", ["sim", "data", "nn"])
+def test_solvers_do_not_import_verification(package: str) -> None:
+    """Verification imports the solvers, never the other way round."""
+    for path in sorted((PACKAGE / package).rglob("*.py")):
+        bad = {m for m in _imported_modules(path) if m.startswith("mech2ep.verify")}
+        assert not bad, (path, bad)

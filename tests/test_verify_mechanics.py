@@ -6,11 +6,14 @@ import json
 
 import numpy as np
 import pytest
+import typer
 from typer.testing import CliRunner
 
 from mech2ep.cli.main import app
 from mech2ep.sim.material import MATERIALS, bulk_modulus, pk1_stress
-from mech2ep.sim.verification_mech import (
+from mech2ep.verify import MechanicsReport
+from mech2ep.verify.mechanics import (
+    TOLERANCES,
     beam_material,
     free_stretches,
     one_d_stretch,
@@ -76,7 +79,9 @@ def test_cli_quick_writes_the_documented_json(quick) -> None:
 @pytest.mark.slow
 def test_full_verify_mechanics() -> None:
     """The full suite (cantilever at dp 1 mm too, heart at dp 2 mm for 600 ms): minutes."""
-    doc = verify_mechanics(quick=False)
+    report = verify_mechanics(quick=False)
+    assert isinstance(report, MechanicsReport) and report.passed
+    doc = report.as_dict()
     check_document(doc, quick=False)
     assert doc["cantilever_extrapolated"]["observed_order"] > 1.0
 
@@ -124,3 +129,63 @@ def test_beam_material_has_the_stated_elastic_constants() -> None:
     p = pk1_stress(f, np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]]), law, bulk)
     assert p[0, 1, 1] / eps == pytest.approx(lame, rel=1e-5)
     assert p[0, 0, 0] / eps == pytest.approx(lame + 2 * law.a, rel=1e-5)
+
+
+def test_tolerances_are_the_documented_ones() -> None:
+    """The tolerances the JSON states (ranges as pairs)."""
+    assert TOLERANCES.as_dict() == {
+        "patch_F_rel_error": 1e-12,
+        "patch_net_force_rel": 1e-10,
+        "uniaxial_rel": 1e-3,
+        "shear_rel": 1e-9,
+        "cantilever_extrapolated_rel": 0.05,
+        "active_bar_rel": 0.01,
+        "heart_delay_ms": (5.0, 150.0),
+        "heart_peak_displacement_mm": (0.5, 30.0),
+        "heart_peak_fiber_strain": (0.02, 0.4),
+    }
+
+
+def test_document_verdicts_follow_the_checks(quick) -> None:
+    """Rebuilt from its JSON, a report judges as the CLI did; a case off its tolerance fails
+    alone, and the document then says so."""
+    from dataclasses import replace
+
+    from mech2ep.cli.verify import _finish as finish
+    from mech2ep.verify import results
+
+    _, _, doc = quick
+    report = _report_from(doc, results)
+    assert report.as_dict()["checks"] == doc["checks"] and report.passed
+    slow = replace(report.heart, activation_contraction_delay_ms=200.0)
+    failing = replace(report, heart=slow)
+    assert failing.checks == {**doc["checks"], "heart": False}
+    assert failing.as_dict()["passed"] is False
+    with pytest.raises(typer.Exit) as stopped:  # the CLI's exit status 1
+        finish(failing, None)
+    assert stopped.value.exit_code == 1
+    rough = replace(report.cantilever[-1], rel_error=report.cantilever[0].rel_error * 2)
+    assert replace(report, cantilever=(report.cantilever[0], rough)).checks["cantilever"] is False
+
+
+def _report_from(doc: dict, results) -> MechanicsReport:
+    """The typed report of a JSON document (the inverse of ``as_dict`` for the tests)."""
+    settings = doc["settings"]
+    ext = dict(doc["cantilever_extrapolated"])
+    tol = {k: tuple(v) if isinstance(v, list) else v for k, v in doc["tolerances"].items()}
+    patch = dict(doc["patch_test"], A=tuple(tuple(r) for r in doc["patch_test"]["A"]))
+    return MechanicsReport(
+        quick=settings["quick"],
+        cantilever_dp_mm=tuple(settings["cantilever_dp_mm"]),
+        heart_dp_mm=settings["heart_dp_mm"],
+        heart_duration_ms=settings["heart_duration_ms"],
+        tolerances=results.MechanicsTolerances(**tol),
+        patch_test=results.PatchTest(**patch),
+        uniaxial_fiber=tuple(results.UniaxialCase(**r) for r in doc["uniaxial_fiber"]),
+        shear=tuple(results.ShearCase(**r) for r in doc["shear"]),
+        cantilever=tuple(results.CantileverRun(**r) for r in doc["cantilever"]),
+        cantilever_extrapolated=results.CantileverExtrapolation(**ext),
+        active_bar=results.ActiveBar(**doc["active_bar"]),
+        heart=results.HeartBeat(**doc["heart"]),
+        wall_s=doc["wall_s"],
+    )

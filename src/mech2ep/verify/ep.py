@@ -4,7 +4,11 @@
 - conduction velocity of a planar wave along and across fibres in a particle slab at several
   spacings, extrapolated to dp → 0 and compared with a fine 1-D finite-difference cable of
   the same model and, for AP and MS, with the analytic front speed;
-- scar fraction and heterogeneity statistics against their targets on a heart.
+- scar fraction and heterogeneity statistics against their targets on a heart;
+- sustained S1–S2 reentry in a slab.
+
+Units: mm, ms, mm²/ms; voltage normalised to [0, 1]. Results are the typed records of
+:mod:`mech2ep.verify.results`; the settings and figures are in docs/electrophysiology.md.
 """
 
 from __future__ import annotations
@@ -12,7 +16,6 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
@@ -20,32 +23,31 @@ from numpy.typing import NDArray
 
 from mech2ep.sim.ep import ActivationTimes, EPConfig, EPSimulation
 from mech2ep.sim.protocols import Protocol, Site
+from mech2ep.verify.results import (
+    EPReport,
+    ExtrapolatedCV,
+    ModelEP,
+    PlanarCV,
+    Reentry,
+    ReferenceCV,
+    SingleCell,
+    TissueStatistics,
+)
 
 #: Slab for planar waves, mm: long along the direction of travel, a few spacings across.
 SLAB_LENGTH, SLAB_WIDTH = 20.0, 3.0
 #: Time step of every planar-wave run, ms: one step for all spacings, small enough (MS's
 #: upstroke takes ~1 ms) that the spatial error dominates and extrapolation in dp is clean.
 PLANAR_DT = 0.05
-#: Conduction velocity is fitted where the front is established: away from both ends.
+#: Conduction velocity is fitted where the front is established: away from both ends, mm.
 FIT_WINDOW = (6.0, 14.0)
+#: Slabs in which S1–S2 sustains reentry (docs/electrophysiology.md): size (mm), S2 radius (mm).
+REENTRY_SLABS = {"AP": (60.0, 10.0), "MS": (80.0, 20.0)}
 
 
-@dataclass(frozen=True)
-class PlanarCV:
-    """A measured conduction velocity (mm/ms) at one spacing."""
-
-    model: str
-    dp_mm: float
-    d_iso: float
-    d_ratio: float
-    along_mm_per_ms: float
-    across_mm_per_ms: float
-
-    def as_dict(self) -> dict[str, float | str]:
-        """JSON-ready fields, named as in ``verify ep``'s documented keys (D_iso, D_ratio)."""
-        row = asdict(self)
-        row["D_iso"], row["D_ratio"] = row.pop("d_iso"), row.pop("d_ratio")
-        return row
+def _ep_config(**settings: Any) -> EPConfig:
+    """An EPConfig from keywords: model names arrive as text, and EPConfig validates them."""
+    return EPConfig(**settings)
 
 
 def slab(dp: float, length: float = SLAB_LENGTH, width: float = SLAB_WIDTH) -> NDArray[np.float64]:
@@ -61,13 +63,14 @@ def planar_wave_speed(
     """Speed (mm/ms) of a plane wave started at x = 0 and travelling along +x.
 
     The slab's fibres point along ``fibre``; the speed is the slope of position against
-    activation time (voltage rising through ½) over the middle of the slab.
+    activation time (voltage rising through ½) over the middle of the slab. NaN where the wave
+    does not cross the fit window.
     """
     x = slab(dp)
     n = len(x)
     expected = analytic_speed(model, d_iso * (d_ratio if fibre[0] else 1.0)) or 0.6
     duration = 1.3 * FIT_WINDOW[1] / max(expected, 0.05) + 20.0
-    config = EPConfig(
+    config = _ep_config(
         model=model,
         protocol="S1",
         d_iso=d_iso,
@@ -94,7 +97,8 @@ def analytic_speed(model: str, diffusivity: float) -> float | None:
 
     AP: c = √(k D_m / 2)(1 − 2a) in model units, D_m = 12.9 D, time unit 12.9 ms.
     MS: c = √(D / (2 τ_in)) (u₂ − 2u₁), u₁,₂ = (1 ∓ √(1 − 4 τ_in/τ_out))/2.
-    (MODELS.md; both assume the recovery variable frozen ahead of the front.)
+    Both are the travelling front of the bistable reaction with the recovery variable frozen
+    ahead of the front (docs/models.md). None for the other models.
     """
     name = model.upper()
     if name == "AP":
@@ -109,7 +113,7 @@ def analytic_speed(model: str, diffusivity: float) -> float | None:
 
 
 def conduction_velocity(model: str, dp: float, d_iso: float, d_ratio: float) -> PlanarCV:
-    """Along- and cross-fibre planar conduction velocity at one spacing."""
+    """Along- and cross-fibre planar conduction velocity (mm/ms) at spacing dp (mm)."""
     along = planar_wave_speed(model, dp, d_iso, d_ratio, (1.0, 0.0, 0.0))
     across = planar_wave_speed(model, dp, d_iso, d_ratio, (0.0, 1.0, 0.0))
     return PlanarCV(model, dp, d_iso, d_ratio, along, across)
@@ -142,8 +146,9 @@ def extrapolate(dps: NDArray[np.float64], values: NDArray[np.float64]) -> tuple[
     return float(v0), float(p)
 
 
-def single_cell(model: str, duration: float = 1000.0) -> dict[str, float]:
-    """One beat from rest: the model's default stimulus at t = 0, step = its ``max_dt``.
+def single_cell(model: str, duration: float = 1000.0) -> SingleCell:
+    """One beat from rest over ``duration`` ms: the model's default stimulus at t = 0, step =
+    its ``max_dt``.
 
     Returns the resting u, the peak of the normalised voltage, and APD90 (ms): the time the
     normalised voltage spends above 10 % of its peak.
@@ -164,7 +169,7 @@ def single_cell(model: str, duration: float = 1000.0) -> dict[str, float]:
     peak = float(trace.max())
     above = np.flatnonzero(trace > 0.1 * peak)
     apd = float(times[above[-1]] - times[above[0]]) if len(above) else 0.0
-    return {"rest_u": float(m.rest_state()[0]), "peak": peak, "apd90_ms": apd, "dt_ms": dt}
+    return SingleCell(rest_u=float(m.rest_state()[0]), peak=peak, apd90_ms=apd, dt_ms=dt)
 
 
 def cable_speed(model: str, diffusivity: float, dx: float = 0.05, length: float = 20.0) -> float:
@@ -172,7 +177,8 @@ def cable_speed(model: str, diffusivity: float, dx: float = 0.05, length: float 
 
     Three-point Laplacian, no-flux ends, Strang splitting like the particle solver but with
     an explicit step 0.2 dx²/D; the first 1.5 mm start excited. An independent check of the
-    particle discretisation (the reaction is shared).
+    particle discretisation (the reaction is shared). ``diffusivity`` in mm²/ms, ``dx`` and
+    ``length`` in mm.
     """
     from mech2ep.sim.ionic import get_model
 
@@ -203,7 +209,7 @@ def cable_speed(model: str, diffusivity: float, dx: float = 0.05, length: float 
     return float(np.polyfit(times.times[window], x[window], 1)[0])
 
 
-def tissue_statistics(seed: int = 0, xi_h: float = 0.3, p_scar: float = 0.1) -> dict[str, float]:
+def tissue_statistics(seed: int = 0, xi_h: float = 0.3, p_scar: float = 0.1) -> TissueStatistics:
     """Scar fraction and heterogeneity moments on template 1 at dp = 3 mm vs their targets."""
     from mech2ep.geometry import make_heart
     from mech2ep.sim.heterogeneity import make_heterogeneity
@@ -211,33 +217,30 @@ def tissue_statistics(seed: int = 0, xi_h: float = 0.3, p_scar: float = 0.1) -> 
     heart = make_heart(1, seed=seed, dp=3.0)
     het = make_heterogeneity(heart.positions, xi_h, p_scar, seed, volume=heart.volume)
     scar = float(heart.volume[het.scar].sum() / heart.volume.sum())
-    return {
-        "particles": heart.n_particles,
-        "p_scar_target": p_scar,
-        "p_scar": scar,
-        "one_particle": float(heart.volume.max() / heart.volume.sum()),
-        "xi_h": xi_h,
-        "diffusion_scale_mean": float(het.diffusion_scale.mean()),
-        "diffusion_scale_min": float(het.diffusion_scale.min()),
-        "diffusion_scale_max": float(het.diffusion_scale.max()),
-        "gate_scale_mean": float(het.gate_scale.mean()),
-    }
+    return TissueStatistics(
+        particles=heart.n_particles,
+        p_scar_target=p_scar,
+        p_scar=scar,
+        one_particle=float(heart.volume.max() / heart.volume.sum()),
+        xi_h=xi_h,
+        diffusion_scale_mean=float(het.diffusion_scale.mean()),
+        diffusion_scale_min=float(het.diffusion_scale.min()),
+        diffusion_scale_max=float(het.diffusion_scale.max()),
+        gate_scale_mean=float(het.gate_scale.mean()),
+    )
 
 
-#: Slabs in which S1–S2 sustains reentry (docs/electrophysiology.md): size (mm), S2 radius.
-REENTRY_SLABS = {"AP": (60.0, 10.0), "MS": (80.0, 20.0)}
-
-
-def sustained_reentry(model: str, duration: float = 2000.0, seed: int = 0) -> dict[str, Any]:
-    """S1–S2 in a thin slab (size × size × 3 mm, dp 1 mm, fibres along x, D_iso 0.1, ratio
-    2.5): is excitation alive in the last 200 ms, and re-entrant — some particle activated
-    at least twice after the last stimulus (one stimulated wave activates each particle once,
-    so a second activation with no further pulse means the wave came back)?"""
+def sustained_reentry(model: str, duration: float = 2000.0, seed: int = 0) -> Reentry:
+    """S1–S2 in a thin slab (size × size × 3 mm, dp 1 mm, fibres along x, D_iso 0.1 mm²/ms,
+    ratio 2.5) for ``duration`` ms: is excitation alive in the last 200 ms, and re-entrant —
+    some particle activated at least twice after the last stimulus (one stimulated wave
+    activates each particle once, so a second activation with no further pulse means the wave
+    came back)?"""
     size, s2_radius = REENTRY_SLABS[model.upper()]
     axes = [(np.arange(round(n)) + 0.5) for n in (size, size, 3.0)]
     x = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
     n = len(x)
-    config = EPConfig(
+    config = _ep_config(
         model=model,
         protocol="S1S2",
         d_iso=0.1,
@@ -271,18 +274,18 @@ def sustained_reentry(model: str, duration: float = 2000.0, seed: int = 0) -> di
     gaps = [np.diff([t for t in row if t > after]) for row in onsets]
     kept = [g for g in gaps if len(g)]
     cycles: NDArray[np.float64] = np.concatenate(kept) if kept else np.zeros(0)
-    return {
-        "model": model.upper(),
-        "slab_mm": size,
-        "s2_radius_mm": s2_radius,
-        "duration_ms": duration,
-        "s2_ms": s2_times,
-        "restarts": result.restarts,
-        "alive_at_end": bool(state["last"] >= duration - 200.0),
-        "reentrant": bool(counts.max(initial=0) >= 2),
-        "cycle_length_ms": float(np.median(cycles)) if len(cycles) else None,
-        "wall_s": round(time.perf_counter() - started, 2),
-    }
+    return Reentry(
+        model=model.upper(),
+        slab_mm=size,
+        s2_radius_mm=s2_radius,
+        duration_ms=duration,
+        s2_ms=tuple(s2_times),
+        restarts=result.restarts,
+        alive_at_end=bool(state["last"] >= duration - 200.0),
+        reentrant=bool(counts.max(initial=0) >= 2),
+        cycle_length_ms=float(np.median(cycles)) if len(cycles) else None,
+        wall_s=round(time.perf_counter() - started, 2),
+    )
 
 
 def verify_ep(
@@ -291,61 +294,61 @@ def verify_ep(
     d_iso: float = 0.1,
     d_ratio: float = 3.0,
     progress: Callable[[str], None] | None = None,
-) -> dict[str, Any]:
-    """Run the electrophysiology checks; returns the JSON document of ``verify ep``.
+) -> EPReport:
+    """Run the electrophysiology checks (D_iso in mm²/ms, ``d_ratio`` the fibre/cross-fibre
+    ratio); :meth:`EPReport.as_dict` is the JSON document of ``verify ep``.
 
-    ``quick`` uses spacings 1 and 0.5 mm (the extrapolation then assumes second order);
-    the full run adds 0.25 mm.
+    ``quick`` uses spacings 1 and 0.5 mm (the extrapolation then assumes second order) and
+    one reentry case (AP); the full run adds 0.25 mm and MS's reentry. ``progress`` is called
+    with a line before each step.
     """
     dps = (1.0, 0.5) if quick else (1.0, 0.5, 0.25)
-    out: dict[str, Any] = {"models": {}, "settings": {"quick": quick, "dp_mm": list(dps)}}
+    entries = []
     for name in models:
         if progress:
             progress(f"{name}: single cell")
-        entry: dict[str, Any] = single_cell(name)
+        cell = single_cell(name)
         rows = []
         for dp in dps:
             if progress:
                 progress(f"{name}: planar waves at dp = {dp} mm")
-            rows.append(conduction_velocity(name, dp, d_iso, d_ratio).as_dict())
-        entry["cv"] = rows
-        along = np.array([r["along_mm_per_ms"] for r in rows])
-        across = np.array([r["across_mm_per_ms"] for r in rows])
+            rows.append(conduction_velocity(name, dp, d_iso, d_ratio))
+        along = np.array([r.along_mm_per_ms for r in rows])
+        across = np.array([r.across_mm_per_ms for r in rows])
         along_0, order_along = extrapolate(np.array(dps), along)
-        entry["cv_extrapolated"] = {
-            "along_mm_per_ms": along_0,
-            "across_mm_per_ms": extrapolate(np.array(dps), across)[0],
-            "order_along": order_along,
-        }
+        extrapolated = ExtrapolatedCV(
+            along_mm_per_ms=along_0,
+            across_mm_per_ms=extrapolate(np.array(dps), across)[0],
+            order_along=order_along,
+        )
         if progress:
             progress(f"{name}: 1-D cable reference")
-        reference: dict[str, Any] = {
-            "cable_along_mm_per_ms": cable_speed(name, d_iso * d_ratio),
-            "cable_across_mm_per_ms": cable_speed(name, d_iso),
-        }
+        cable_along = cable_speed(name, d_iso * d_ratio)
+        cable_across = cable_speed(name, d_iso)
         exact_along = analytic_speed(name, d_iso * d_ratio)
-        if exact_along is not None:
-            reference["analytic_along_mm_per_ms"] = exact_along
-            reference["analytic_across_mm_per_ms"] = analytic_speed(name, d_iso)
-        entry["reference_cv"] = reference
-        entry["agreement_percent"] = {
-            "along_vs_cable": 100
-            * (
-                entry["cv_extrapolated"]["along_mm_per_ms"] / reference["cable_along_mm_per_ms"] - 1
+        reference = ReferenceCV(
+            cable_along_mm_per_ms=cable_along,
+            cable_across_mm_per_ms=cable_across,
+            analytic_along_mm_per_ms=exact_along,
+            analytic_across_mm_per_ms=(
+                analytic_speed(name, d_iso) if exact_along is not None else None
             ),
-            "across_vs_cable": 100
-            * (
-                entry["cv_extrapolated"]["across_mm_per_ms"] / reference["cable_across_mm_per_ms"]
-                - 1
-            ),
-        }
-        out["models"][name] = entry
+        )
+        entries.append(ModelEP(name, cell, tuple(rows), extrapolated, reference))
     if progress:
         progress("scar and heterogeneity statistics")
-    out["tissue"] = tissue_statistics()
-    out["reentry"] = {}
+    tissue = tissue_statistics()
+    reentry = []
     for name in [m for m in ("AP", "MS") if m in models][: 1 if quick else 2]:
         if progress:
             progress(f"{name}: S1-S2 reentry in a slab, 2 s")
-        out["reentry"][name] = sustained_reentry(name)
-    return out
+        reentry.append(sustained_reentry(name))
+    return EPReport(
+        quick=quick,
+        dp_mm=dps,
+        d_iso=d_iso,
+        d_ratio=d_ratio,
+        models=tuple(entries),
+        tissue=tissue,
+        reentry=tuple(reentry),
+    )

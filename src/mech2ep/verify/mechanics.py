@@ -9,7 +9,7 @@ physiological ranges):
    A at every particle and the internal force must vanish wherever the kernel supports of a
    particle and of all its neighbours are full;
 2. **uniaxial fibre stretch** — F = diag(λ, λ_t, λ_t), λ_t making the lateral Cauchy stress
-   vanish, against the closed form of the incompressible law (MODELS.md), every Table 2 set;
+   vanish, against the closed form of the incompressible law (docs/models.md), every Table 2 set;
 3. **simple shear** — F = I + γ e₁⊗e₂ against σ₁₂ = aγe^{bγ²} + 2a_sγ³e^{b_sγ⁴} + a_fsγe^{b_fsγ²}
    (J = 1, so P₁₂ = σ₁₂ with no pressure in it);
 4. **cantilever under gravity** — an isotropic test material, dynamic relaxation to
@@ -21,46 +21,45 @@ physiological ranges):
    thickening and the delay from local activation to local fibre shortening.
 
 Cases 1–3 evaluate the solid's operators on prescribed states (no time stepping); 4 and 5 step
-the solid to rest; 6 runs the coupled electromechanics.
+the solid to rest; 6 runs the coupled electromechanics. Results are the typed records of
+:mod:`mech2ep.verify.results`; the figures are in docs/mechanics.md.
 """
 
 from __future__ import annotations
 
-import itertools
 import math
 import time
-from collections.abc import Callable
-from typing import Any
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import brentq, root
 
+from mech2ep.errors import Mech2epError
 from mech2ep.sim.material import MATERIALS, HolzapfelOgden
 from mech2ep.sim.neighbours import H_OVER_DP
 from mech2ep.sim.solid import SolidConfig, SPHSolid
+from mech2ep.verify.results import (
+    ActiveBar,
+    CantileverExtrapolation,
+    CantileverRun,
+    HeartBeat,
+    MechanicsReport,
+    MechanicsTolerances,
+    PatchTest,
+    ShearCase,
+    UniaxialCase,
+)
+
+if TYPE_CHECKING:
+    from mech2ep.sim.ep import ActivationTimes, EPSimulation
 
 #: Kernel support over particle spacing (Wendland C2: 2h, h = 1.3 dp).
 SUPPORT = 2.0 * H_OVER_DP
 
-#: Pass/fail tolerances, stated in the JSON document.
-TOLERANCES: dict[str, Any] = {
-    # float64 round-off: F is exact for affine motion where the moment eigenvalues ≥ floor
-    "patch_F_rel_error": 1e-12,
-    "patch_net_force_rel": 1e-10,
-    # compressible law (K = 3333 kPa) vs the incompressible closed form: O(σ/K) ≈ 1e-5 measured
-    "uniaxial_rel": 1e-3,
-    # J = 1 exactly, so the SPH value equals the closed form to round-off
-    "shear_rel": 1e-9,
-    # beam: |error| must fall with dp, and the p = 2 extrapolation land within 5 % of Timoshenko
-    "cantilever_extrapolated_rel": 0.05,
-    # free bar: the middle of the bar against the homogeneous stress-free state
-    "active_bar_rel": 0.01,
-    # heart: physiological plausibility (ranges, not references)
-    "heart_delay_ms": (5.0, 150.0),
-    "heart_peak_displacement_mm": (0.5, 30.0),
-    "heart_peak_fiber_strain": (0.02, 0.4),
-}
+#: Pass/fail tolerances, stated in the JSON document (their reasons: MechanicsTolerances).
+TOLERANCES = MechanicsTolerances()
 
 #: Table 2 sets with k_a = 1 and 0.8, three fibre stretches; three shears.
 UNIAXIAL_K_A = (1.0, 0.8)
@@ -79,6 +78,7 @@ CLAMP_LAYERS = 3
 BAR_LENGTH, BAR_WIDTH, BAR_DP, BAR_TENSION = 16.0, 4.0, 1.0, 1.0
 
 Progress = Callable[[str], None] | None
+T = TypeVar("T")
 
 
 # ---- bodies ---------------------------------------------------------------------------------
@@ -120,6 +120,12 @@ def box_solid(
     )
 
 
+def _solid_config(**settings: Any) -> SolidConfig:
+    """A SolidConfig from keywords: material names arrive as text, and SolidConfig validates
+    them."""
+    return SolidConfig(**settings)
+
+
 def affine(x: NDArray[np.float64], a: NDArray[np.float64]) -> NDArray[np.float64]:
     """Displacements u = (A − I) X of the affine motion x = A X, (N, 3) mm."""
     return x @ (a - np.eye(3)).T
@@ -131,8 +137,9 @@ def cauchy(f: NDArray[np.float64], p: NDArray[np.float64]) -> NDArray[np.float64
 
 
 # ---- 1. patch test --------------------------------------------------------------------------
-def patch_test(n: int = 14, dp: float = 1.0, seed: int = 0) -> dict[str, Any]:
-    """Affine motion of an n³ block: max ‖F_i − A‖/‖A‖ and the interior force ratio.
+def patch_test(n: int = 14, dp: float = 1.0, seed: int = 0) -> PatchTest:
+    """Affine motion of an n³ block (spacing dp, mm): max ‖F_i − A‖/‖A‖ and the interior
+    force ratio; A drawn from ``seed``.
 
     The correction floor is 0.2 here (the default 0.3 clamps the edges and corners of a box,
     whose smallest moment eigenvalues are 0.28 and 0.22), so F is exact at *every* particle.
@@ -151,14 +158,14 @@ def patch_test(n: int = 14, dp: float = 1.0, seed: int = 0) -> dict[str, Any]:
     force = np.linalg.norm(solid.internal_force(solid.stress(f)), axis=1)
     margin = 2 * SUPPORT * dp
     inner = np.all((x >= margin) & (x <= n * dp - margin), axis=1)
-    return {
-        "particles": solid.n,
-        "A": a.tolist(),
-        "correction_floor": 0.2,
-        "F_rel_error": float(error.max()),
-        "interior_particles": int(inner.sum()),
-        "net_force_rel": float(force[inner].max() / force.max()),
-    }
+    return PatchTest(
+        particles=solid.n,
+        A=tuple(tuple(row) for row in a.tolist()),
+        correction_floor=0.2,
+        F_rel_error=float(error.max()),
+        interior_particles=int(inner.sum()),
+        net_force_rel=float(force[inner].max() / force.max()),
+    )
 
 
 # ---- 2. uniaxial fibre stretch --------------------------------------------------------------
@@ -176,7 +183,7 @@ def uniaxial_fiber(
     k_as: tuple[float, ...] = UNIAXIAL_K_A,
     stretches: tuple[float, ...] = UNIAXIAL_STRETCHES,
     n: int = 8,
-) -> list[dict[str, Any]]:
+) -> list[UniaxialCase]:
     """Uniaxial stress along the fibres of an n³ block (dp 1 mm, floor 0.2, K = 3333 kPa).
 
     F = diag(λ, λ_t, λ_t); λ_t is found (brentq) so that the mean lateral Cauchy stress σ₂₂ of
@@ -190,7 +197,7 @@ def uniaxial_fiber(
     rows = []
     for name in materials:
         for k_a in k_as:
-            solid = box_solid(x, 1.0, SolidConfig(material=name, k_a=k_a, correction_floor=0.2))
+            solid = box_solid(x, 1.0, _solid_config(material=name, k_a=k_a, correction_floor=0.2))
             for lam in stretches:
                 lt = brentq(
                     lambda lt, s=solid, lam=lam: _mean_lateral_stress(s, x, lam, lt),
@@ -201,19 +208,20 @@ def uniaxial_fiber(
                 )
                 p = solid.stress(solid.deformation_gradient(affine(x, np.diag([lam, lt, lt]))))
                 traction = -solid.internal_force(p)[right, 0].sum() / n**2
+                mean = float(p[:, 0, 0].mean())
+                exact = uniaxial_p11(solid.material, lam)
                 rows.append(
-                    {
-                        "material": name,
-                        "k_a": k_a,
-                        "stretch": lam,
-                        "lateral_stretch": lt,
-                        "P11_kPa": float(p[:, 0, 0].mean()),
-                        "P11_traction_kPa": float(traction),
-                        "P11_analytic_kPa": uniaxial_p11(solid.material, lam),
-                    }
+                    UniaxialCase(
+                        material=name,
+                        k_a=k_a,
+                        stretch=lam,
+                        lateral_stretch=lt,
+                        P11_kPa=mean,
+                        P11_traction_kPa=float(traction),
+                        P11_analytic_kPa=exact,
+                        rel_error=mean / exact - 1,
+                    )
                 )
-    for row in rows:
-        row["rel_error"] = row["P11_kPa"] / row["P11_analytic_kPa"] - 1
     return rows
 
 
@@ -244,7 +252,7 @@ def simple_shear(
     materials: tuple[str, ...] = tuple(MATERIALS),
     gammas: tuple[float, ...] = SHEAR_GAMMAS,
     n: int = 8,
-) -> list[dict[str, Any]]:
+) -> list[ShearCase]:
     """Simple shear of an n³ block (dp 1 mm, floor 0.2): mean SPH P₁₂ vs :func:`shear_sigma12`.
 
     ``P12_traction_kPa``: −(x-force on the half y > L/2)/area — the discrete shear traction.
@@ -253,7 +261,7 @@ def simple_shear(
     top = x[:, 1] > n / 2
     rows = []
     for name in materials:
-        solid = box_solid(x, 1.0, SolidConfig(material=name, correction_floor=0.2))
+        solid = box_solid(x, 1.0, _solid_config(material=name, correction_floor=0.2))
         for gamma in gammas:
             a = np.eye(3)
             a[0, 1] = gamma
@@ -262,14 +270,14 @@ def simple_shear(
             exact = shear_sigma12(solid.material, gamma)
             p12 = float(p[:, 0, 1].mean())
             rows.append(
-                {
-                    "material": name,
-                    "gamma": gamma,
-                    "P12_kPa": p12,
-                    "P12_traction_kPa": float(-solid.internal_force(p)[top, 0].sum() / n**2),
-                    "analytic_kPa": exact,
-                    "rel_error": p12 / exact - 1,
-                }
+                ShearCase(
+                    material=name,
+                    gamma=gamma,
+                    P12_kPa=p12,
+                    P12_traction_kPa=float(-solid.internal_force(p)[top, 0].sum() / n**2),
+                    analytic_kPa=exact,
+                    rel_error=p12 / exact - 1,
+                )
             )
     return rows
 
@@ -363,7 +371,7 @@ def timoshenko_deflection(
     return bending, bending + q * (length * x - x**2 / 2) / (kappa * shear * area)
 
 
-def cantilever(dp: float, tolerance: float = 1e-4) -> dict[str, Any]:
+def cantilever(dp: float, tolerance: float = 1e-4) -> CantileverRun:
     """Tip deflection of a clamped beam under gravity at spacing dp (NumPy solid).
 
     Beam [0, L] × [−h/2, h/2]², L = 40 mm, h = 8 mm, clamped by CLAMP_LAYERS layers of held
@@ -397,42 +405,45 @@ def cantilever(dp: float, tolerance: float = 1e-4) -> dict[str, Any]:
     x_tip = (nx - 0.5) * dp
     bending, timoshenko = timoshenko_deflection(x_tip, q, length, height, young, nu)
     deflection = -float(solid.u[tip, 2].mean())
-    return {
-        "dp_mm": dp,
-        "particles": solid.n,
-        "deflection_mm": deflection,
-        "analytic_mm": timoshenko,
-        "euler_bernoulli_mm": bending,
-        "rel_error": deflection / timoshenko - 1,
-        "substeps": steps,
-        "converged": converged,
-        "wall_s": round(time.perf_counter() - started, 2),
-    }
+    return CantileverRun(
+        dp_mm=dp,
+        particles=solid.n,
+        deflection_mm=deflection,
+        analytic_mm=timoshenko,
+        euler_bernoulli_mm=bending,
+        rel_error=deflection / timoshenko - 1,
+        substeps=steps,
+        converged=converged,
+        wall_s=round(time.perf_counter() - started, 2),
+    )
 
 
-def extrapolate_deflection(rows: list[dict[str, Any]], order: float = 2.0) -> dict[str, Any]:
+def extrapolate_deflection(
+    rows: Sequence[CantileverRun], order: float = 2.0
+) -> CantileverExtrapolation:
     """Richardson extrapolation of the tip deflection to dp → 0 from the two finest spacings
     (order 2 assumed; the observed order is reported when there are three), compared with
     Timoshenko at the tip x = L."""
     _, _, young, nu = beam_material()
-    rows = sorted(rows, key=lambda r: r["dp_mm"])
-    (h1, d1), (h2, d2) = [(r["dp_mm"], r["deflection_mm"]) for r in rows[:2]]
+    rows = sorted(rows, key=lambda r: r.dp_mm)
+    (h1, d1), (h2, d2) = [(r.dp_mm, r.deflection_mm) for r in rows[:2]]
     r = (h2 / h1) ** order
     limit = (r * d1 - d2) / (r - 1)
     inertia = BEAM_HEIGHT**4 / 12
     q = BEAM_DEFLECTION * BEAM_LENGTH * 8 * young * inertia / BEAM_LENGTH**4
     exact = timoshenko_deflection(BEAM_LENGTH, q, BEAM_LENGTH, BEAM_HEIGHT, young, nu)[1]
-    out: dict[str, Any] = {
-        "deflection_mm": limit,
-        "analytic_mm": exact,
-        "rel_error": limit / exact - 1,
-        "assumed_order": order,
-    }
+    observed = None
     if len(rows) >= 3:
-        e = [abs(row["rel_error"]) for row in rows[:3]]
-        h = [row["dp_mm"] for row in rows[:3]]
-        out["observed_order"] = float(np.polyfit(np.log(h), np.log(e), 1)[0])
-    return out
+        e = [abs(row.rel_error) for row in rows[:3]]
+        h = [row.dp_mm for row in rows[:3]]
+        observed = float(np.polyfit(np.log(h), np.log(e), 1)[0])
+    return CantileverExtrapolation(
+        deflection_mm=limit,
+        analytic_mm=exact,
+        rel_error=limit / exact - 1,
+        assumed_order=order,
+        observed_order=observed,
+    )
 
 
 # ---- 5. active bar --------------------------------------------------------------------------
@@ -477,7 +488,7 @@ def active_bar(
     dp: float = BAR_DP,
     material: str = "goktepe",
     tolerance: float = 1e-4,
-) -> dict[str, Any]:
+) -> ActiveBar:
     """A free bar (no springs, nothing held) along its fibres under a uniform T_a, settled.
 
     Bar 16 × 4 × 4 mm, default SolidConfig (K = 3333 kPa, η = 10 kPa·ms) without drag; the
@@ -490,7 +501,7 @@ def active_bar(
     """
     counts = (round(BAR_LENGTH / dp), round(BAR_WIDTH / dp), round(BAR_WIDTH / dp))
     x = lattice_box(counts, dp)
-    solid = box_solid(x, dp, SolidConfig(material=material, drag=0.0))
+    solid = box_solid(x, dp, _solid_config(material=material, drag=0.0))
     solid.tension[:] = tension
     exact = free_stretches(solid.material, solid.bulk, tension)
     rho = solid.config.density * solid.config.mass_scaling
@@ -501,34 +512,34 @@ def active_bar(
     middle = np.abs(x[:, 0] - BAR_LENGTH / 2) < BAR_LENGTH / 6
     stretch = np.linalg.norm(f[middle] @ np.array([1.0, 0.0, 0.0]), axis=1).mean()
     sheet = np.linalg.norm(f[middle] @ np.array([0.0, 1.0, 0.0]), axis=1).mean()
-    return {
-        "material": material,
-        "dp_mm": dp,
-        "particles": solid.n,
-        "tension_kPa": tension,
-        "stretch": float(stretch),
-        "stretch_analytic": float(exact[0]),
-        "rel_error": float((stretch - exact[0]) / (1 - exact[0])),
-        "sheet_stretch": float(sheet),
-        "sheet_stretch_analytic": float(exact[1]),
-        "stretch_1d_incompressible": one_d_stretch(solid.material, tension),
-        "substeps": steps,
-        "converged": converged,
-        "wall_s": round(time.perf_counter() - started, 2),
-    }
+    return ActiveBar(
+        material=material,
+        dp_mm=dp,
+        particles=solid.n,
+        tension_kPa=tension,
+        stretch=float(stretch),
+        stretch_analytic=float(exact[0]),
+        rel_error=float((stretch - exact[0]) / (1 - exact[0])),
+        sheet_stretch=float(sheet),
+        sheet_stretch_analytic=float(exact[1]),
+        stretch_1d_incompressible=one_d_stretch(solid.material, tension),
+        substeps=steps,
+        converged=converged,
+        wall_s=round(time.perf_counter() - started, 2),
+    )
 
 
 # ---- 6. heart -------------------------------------------------------------------------------
 def heart_beat(
     dp: float = 3.0, duration: float = 400.0, device: str = "cpu", seed: int = 116
-) -> dict[str, Any]:
+) -> HeartBeat:
     """A focal AP beat on template 1 (``make_heart(1, seed, dp)``) with the default mechanics.
 
     EP: AP, S1 at a fixed 1000 ms interval, D_iso = 0.4 mm²/ms (the paper's upper value for
     focal runs, so the wave crosses most of the heart within the quick run) with a 6 mm site
     (a 3 mm site at D_iso 0.4 and dp 3 is drained by diffusion and does not fire a wave),
     frames every 10 ms. Mechanics: :func:`~mech2ep.sim.electromechanics.heart_solid` on
-    ``device`` (default SolidConfig).
+    ``device`` (default SolidConfig), driven by the coupled loop of :mod:`mech2ep.sim.coupled`.
 
     - ``peak_fiber_strain``: max over particles and frames of |λ_f − 1|, λ_f = |F f₀|;
     - ``wall_thickening``: LV free wall — each epicardial particle of the free wall is paired
@@ -543,7 +554,8 @@ def heart_beat(
     """
     from mech2ep.geometry import make_heart
     from mech2ep.geometry.labels import Region, SurfaceFlag
-    from mech2ep.sim.electromechanics import MechanicsObserver, heart_solid
+    from mech2ep.sim.coupled import Frame, run
+    from mech2ep.sim.electromechanics import heart_solid
     from mech2ep.sim.ep import ActivationTimes, EPConfig, EPSimulation
 
     started = time.perf_counter()
@@ -560,20 +572,22 @@ def heart_beat(
     )
     ep = EPSimulation(heart.positions, heart.volume, heart.fiber, heart.dp, config)
     solid = heart_solid(heart, SolidConfig(), device=device)
-    mech = MechanicsObserver(solid)
     activation = ActivationTimes(heart.n_particles)  # fed every EP step, not every frame
     times: list[float] = []
     displacements: list[NDArray[np.float64]] = []
 
-    def record(t: float, v: NDArray[np.float64]) -> None:
-        if t == 0.0:
+    def record(frame: Frame) -> None:
+        if frame.index == 0:  # a new attempt
             times.clear()
             displacements.clear()
-        u = mech.positions() - solid.reference
-        times.append(t)
-        displacements.append(u)
+        if frame.positions is None:
+            raise Mech2epError("heart_beat: the coupled loop gave a frame without positions")
+        times.append(frame.time)
+        displacements.append(frame.positions - solid.reference)
 
-    ep.run([mech, _EveryStep(activation), record])
+    result = run(_ActivationEveryStep(ep, activation), solid, [record])
+    activation(result.steps * result.dt, ep.observe_voltage(True))  # after the last step
+    substeps = result.mechanics["mechanics_substeps"] if result.mechanics else 0
     t = np.array(times)
     u = np.stack(displacements)
     stretch = np.stack(
@@ -611,59 +625,86 @@ def heart_beat(
     delay = t50 - t_act
     counted = np.isfinite(delay) & (t_act <= duration - 200.0) & (peak >= 0.02)
     displacement = np.linalg.norm(u, axis=2)
-    return {
-        "template": 1,
-        "seed": seed,
-        "dp_mm": dp,
-        "duration_ms": duration,
-        "device": device,
-        "particles": heart.n_particles,
-        "activated_fraction": float(np.isfinite(t_act).mean()),
-        "peak_displacement_mm": float(displacement.max()),
-        "peak_displacement_time_ms": float(t[displacement.max(axis=1).argmax()]),
-        "peak_fiber_strain": float(np.abs(stretch - 1.0).max()),
-        "fiber_strain_p99": float(np.percentile(np.abs(stretch - 1.0).max(axis=0), 99)),
-        "wall_thickening": float(change.max()),
-        "wall_pairs": int(keep.sum()),
-        "reference_wall_thickness_mm": float(thickness[0]),
-        "activation_contraction_delay_ms": (
+    return HeartBeat(
+        template=1,
+        seed=seed,
+        dp_mm=dp,
+        duration_ms=duration,
+        device=device,
+        particles=heart.n_particles,
+        activated_fraction=float(np.isfinite(t_act).mean()),
+        peak_displacement_mm=float(displacement.max()),
+        peak_displacement_time_ms=float(t[displacement.max(axis=1).argmax()]),
+        peak_fiber_strain=float(np.abs(stretch - 1.0).max()),
+        fiber_strain_p99=float(np.percentile(np.abs(stretch - 1.0).max(axis=0), 99)),
+        wall_thickening=float(change.max()),
+        wall_pairs=int(keep.sum()),
+        reference_wall_thickness_mm=float(thickness[0]),
+        activation_contraction_delay_ms=(
             float(np.median(delay[counted])) if counted.any() else float("nan")
         ),
-        "delay_particles": int(counted.sum()),
-        "mechanics_dt_ms": solid.dt,
-        "mechanics_substeps": mech.substeps,
-        "wall_s": round(time.perf_counter() - started, 2),
-    }
+        delay_particles=int(counted.sum()),
+        mechanics_dt_ms=solid.dt,
+        mechanics_substeps=substeps,
+        wall_s=round(time.perf_counter() - started, 2),
+    )
 
 
-class _EveryStep:
-    """An observer that the EP loop calls at every step rather than at frames only."""
+class _ActivationEveryStep:
+    """The EP solver, showing the voltage at the start of every step to an
+    :class:`~mech2ep.sim.ep.ActivationTimes` (the loop hands its recorders saved frames only,
+    and the activation-to-contraction delay needs activation times at the EP step's
+    resolution). The caller shows it the state after the last step."""
 
-    every_step = True
+    def __init__(self, ep: EPSimulation, activation: ActivationTimes) -> None:
+        self.ep, self.activation = ep, activation
+        self.config = ep.config
 
-    def __init__(self, observer: Callable[[float, NDArray[np.float64]], None]) -> None:
-        self.observer = observer
+    @property
+    def dt(self) -> float:
+        """The EP step, ms."""
+        return self.ep.dt
 
-    def __call__(self, t: float, v: NDArray[np.float64]) -> None:
-        self.observer(t, v)
+    def start(self) -> None:
+        """A fresh attempt (the activation times start over at its t = 0)."""
+        self.ep.start()
+
+    def observe_voltage(self, needed: bool) -> NDArray[np.float64]:
+        """The voltage now."""
+        return self.ep.observe_voltage(needed)
+
+    def ceased_since_check(self, check: bool) -> bool:
+        """As the EP solver says."""
+        return self.ep.ceased_since_check(check)
+
+    def ceased(self, voltage: NDArray[np.float64], frame: bool) -> bool:
+        """As the EP solver says."""
+        return self.ep.ceased(voltage, frame)
+
+    def step(self, t: float, voltage: NDArray[np.float64]) -> None:
+        """Show (t, voltage) to the activation times, then step from t to t + dt."""
+        self.activation(t, voltage)
+        self.ep.step(t, voltage)
+
+    def firing_times(self) -> dict[str, Any]:
+        """The stimuli of the current attempt."""
+        return self.ep.firing_times()
 
 
 # ---- the suite ------------------------------------------------------------------------------
-def verify_mechanics(quick: bool = False, progress: Progress = None) -> dict[str, Any]:
-    """Run the mechanics checks; returns the JSON document of ``verify mechanics``.
+def verify_mechanics(quick: bool = False, progress: Progress = None) -> MechanicsReport:
+    """Run the mechanics checks; :meth:`MechanicsReport.as_dict` is the JSON document of
+    ``verify mechanics``.
 
     ``quick``: cantilever at dp = 2 and 4/3 mm, heart at dp = 3 mm for 400 ms (under a minute);
-    full: the cantilever also at dp = 1 mm, the heart at dp = 2 mm for 600 ms.
+    full: the cantilever also at dp = 1 mm, the heart at dp = 2 mm for 600 ms. ``progress`` is
+    called with the name of each case before it runs.
     """
-
-    def say(message: str) -> None:
-        if progress:
-            progress(message)
-
     wall: dict[str, float] = {}
 
-    def timed(name: str, run: Callable[[], Any]) -> Any:
-        say(name.replace("_", " "))
+    def timed(name: str, run: Callable[[], T]) -> T:
+        if progress:
+            progress(name.replace("_", " "))
         started = time.perf_counter()
         value = run()
         wall[name] = round(time.perf_counter() - started, 2)
@@ -671,53 +712,25 @@ def verify_mechanics(quick: bool = False, progress: Progress = None) -> dict[str
 
     beam_dps = (2.0, 4.0 / 3.0) if quick else (2.0, 4.0 / 3.0, 1.0)
     heart_dp, heart_duration = (3.0, 400.0) if quick else (2.0, 600.0)
-    out: dict[str, Any] = {
-        "settings": {
-            "quick": quick,
-            "cantilever_dp_mm": list(beam_dps),
-            "heart_dp_mm": heart_dp,
-            "heart_duration_ms": heart_duration,
-        },
-        "tolerances": TOLERANCES,
-    }
-    out["patch_test"] = timed("patch_test", patch_test)
-    out["uniaxial_fiber"] = timed("uniaxial_fiber", uniaxial_fiber)
-    out["shear"] = timed("shear", simple_shear)
-    out["cantilever"] = timed("cantilever", lambda: [cantilever(dp) for dp in beam_dps])
-    out["cantilever_extrapolated"] = extrapolate_deflection(out["cantilever"])
-    out["active_bar"] = timed("active_bar", active_bar)
-    out["heart"] = timed("heart", lambda: heart_beat(heart_dp, heart_duration))
-    out["wall_s"] = wall
-    out["checks"] = checks(out)
-    out["passed"] = all(out["checks"].values())
-    return out
-
-
-def checks(doc: dict[str, Any]) -> dict[str, bool]:
-    """Each case's pass/fail against :data:`TOLERANCES`."""
-    tol = doc["tolerances"]
-    patch = doc["patch_test"]
-    beam = sorted(doc["cantilever"], key=lambda r: -r["dp_mm"])
-    errors = [abs(r["rel_error"]) for r in beam]
-    bar, heart = doc["active_bar"], doc["heart"]
-
-    def within(value: float, bounds: tuple[float, float]) -> bool:
-        return bool(bounds[0] <= value <= bounds[1])
-
-    return {
-        "patch_test": patch["F_rel_error"] < tol["patch_F_rel_error"]
-        and patch["net_force_rel"] < tol["patch_net_force_rel"],
-        "uniaxial_fiber": all(
-            abs(r["rel_error"]) < tol["uniaxial_rel"]
-            and abs(r["P11_traction_kPa"] / r["P11_analytic_kPa"] - 1) < tol["uniaxial_rel"]
-            for r in doc["uniaxial_fiber"]
-        ),
-        "shear": all(abs(r["rel_error"]) < tol["shear_rel"] for r in doc["shear"]),
-        "cantilever": all(r["converged"] for r in beam)
-        and all(b < a for a, b in itertools.pairwise(errors))
-        and abs(doc["cantilever_extrapolated"]["rel_error"]) < tol["cantilever_extrapolated_rel"],
-        "active_bar": bool(bar["converged"]) and abs(bar["rel_error"]) < tol["active_bar_rel"],
-        "heart": within(heart["activation_contraction_delay_ms"], tol["heart_delay_ms"])
-        and within(heart["peak_displacement_mm"], tol["heart_peak_displacement_mm"])
-        and within(heart["peak_fiber_strain"], tol["heart_peak_fiber_strain"]),
-    }
+    patch = timed("patch_test", patch_test)
+    uniaxial = timed("uniaxial_fiber", uniaxial_fiber)
+    shear = timed("shear", simple_shear)
+    beam = timed("cantilever", lambda: [cantilever(dp) for dp in beam_dps])
+    beam_limit = extrapolate_deflection(beam)
+    bar = timed("active_bar", active_bar)
+    heart = timed("heart", lambda: heart_beat(heart_dp, heart_duration))
+    return MechanicsReport(
+        quick=quick,
+        cantilever_dp_mm=beam_dps,
+        heart_dp_mm=heart_dp,
+        heart_duration_ms=heart_duration,
+        tolerances=TOLERANCES,
+        patch_test=patch,
+        uniaxial_fiber=tuple(uniaxial),
+        shear=tuple(shear),
+        cantilever=tuple(beam),
+        cantilever_extrapolated=beam_limit,
+        active_bar=bar,
+        heart=heart,
+        wall_s=wall,
+    )
