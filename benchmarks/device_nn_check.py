@@ -78,11 +78,11 @@ def training(device: torch.device) -> dict[str, object]:
             write_wave_store(root / "sims" / f"{i:05d}.zarr", seed=i, side=8, frames=10)
         settings = {"data": [str(root)], "epochs": 2, "batch_size": 2, "device": str(device)}
         started = time.perf_counter()
-        whole = train(TrainConfig(out=str(root / "a"), **settings), progress=False)
+        whole = train(TrainConfig(out=str(root / "a"), **settings))
         wall = time.perf_counter() - started
         split = TrainConfig(out=str(root / "b"), **settings)
-        train(split, progress=False, stop_after=1)
-        resumed = train(split, resume=True, progress=False)
+        train(split, stop_after=1)
+        resumed = train(split, resume=True)
     same = [h["train_loss"] for h in whole] == [h["train_loss"] for h in resumed]
     return {"losses": [h["train_loss"] for h in whole], "resume_equal": same, "wall_s": wall}
 

@@ -35,3 +35,19 @@ def undeformed3():
     from mech2ep.geometry import make_heart
 
     return make_heart(1, seed=0, dp=3.0, sigma_deform=0.0)
+
+
+@pytest.fixture
+def no_cluster(monkeypatch: pytest.MonkeyPatch) -> list[tuple[object, ...]]:
+    """Dataset builds that would start a Dask client (and its LocalCluster) fail instead; the
+    list records each attempt, so a test asserts it stayed empty."""
+    from mech2ep.data import build
+
+    calls: list[tuple[object, ...]] = []
+
+    def refuse(*args: object) -> None:
+        calls.append(args)
+        raise AssertionError("a Dask client or cluster was started")
+
+    monkeypatch.setattr(build, "dask_client", refuse)
+    return calls

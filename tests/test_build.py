@@ -14,14 +14,8 @@ import pytest
 from typer.testing import CliRunner
 
 from mech2ep.cli.main import app
-from mech2ep.data.build import (
-    build_dataset,
-    dataset_info,
-    manifest_path,
-    read_manifest,
-    simulation_config,
-    store_path,
-)
+from mech2ep.data.build import build_dataset, dataset_info, read_manifest, simulation_config
+from mech2ep.data.location import row_name, store_name
 from mech2ep.data.spec import DatasetSpec, parse_spec, spec_to_yaml
 from mech2ep.data.store import open_store
 from mech2ep.errors import Mech2epError
@@ -64,7 +58,7 @@ def test_build_writes_every_store_and_row(built):
         i = row["index"]
         assert row["status"] == "complete" and row["error"] is None and row["wall_s"] > 0
         assert row["restarts"] is not None and row["frames"] >= 1
-        store = open_store(store_path(out, i))
+        store = open_store(out / store_name(i))
         expected = simulation_config(tiny_spec(3), 0, i, **TINY).model_dump(mode="json")
         assert store.attrs["config"] == expected
         assert (
@@ -78,14 +72,20 @@ def test_build_writes_every_store_and_row(built):
     ]
 
 
-def test_rerun_skips_complete_simulations(built):
+def test_rerun_skips_complete_simulations(built, no_cluster):
     out, _, _ = built
     before = _manifest_state(out)
-    started = time.perf_counter()
     summary = build_dataset(None, out, **TINY)  # the recorded spec and seed
-    assert time.perf_counter() - started < 5  # no cluster was started
+    assert no_cluster == []  # no Dask client or cluster was started
     assert (summary.skipped, summary.ran) == (3, 0)
     assert _manifest_state(out) == before
+
+
+def test_a_build_with_work_left_asks_for_a_client(tmp_path, no_cluster):
+    """The other side of the reruns above: the observed factory is the one a build uses."""
+    with pytest.raises(AssertionError, match="was started"):
+        build_dataset(tiny_spec(1), tmp_path / "ds", **TINY)
+    assert no_cluster == [(None, 2)]  # (scheduler, workers): a LocalCluster of 2
 
 
 def test_changed_spec_seed_or_override_refused(built):
@@ -135,10 +135,10 @@ def test_worker_exception_is_a_failed_row_then_retried(tmp_path, monkeypatch):
     ) as cluster:
         summary = build_dataset(tiny_spec(2), out, scheduler=cluster.scheduler_address, **TINY)
         assert (summary.completed, summary.failed) == (1, 1)
-        failed = json.loads(manifest_path(out, 1).read_text())
+        failed = json.loads((out / row_name(1)).read_text())
         assert failed["status"] == "failed"
         assert failed["error"] == "RuntimeError: worker exploded"
-        assert not store_path(out, 1).exists()
+        assert not (out / store_name(1)).exists()
         assert dataset_info(out)["failures"] == [{"index": 1, "error": failed["error"]}]
         kept = _manifest_state(out)["00000.json"]
 
@@ -146,7 +146,7 @@ def test_worker_exception_is_a_failed_row_then_retried(tmp_path, monkeypatch):
         again = build_dataset(None, out, scheduler=cluster.scheduler_address)
     assert (again.skipped, again.ran, again.completed) == (1, 1, 1)
     assert _manifest_state(out)["00000.json"] == kept
-    assert json.loads(manifest_path(out, 1).read_text())["status"] == "complete"
+    assert json.loads((out / row_name(1)).read_text())["status"] == "complete"
 
 
 def _crash_s1s2_tasks(first_row: str) -> None:
@@ -176,8 +176,7 @@ def test_a_worker_process_crash_fails_that_task_only(tmp_path):
     # No retries (the default is 3). Dask charges a worker's death to every task assigned to it,
     # running or waiting; both tasks run at once on two threads and the crash waits until the
     # client has written the other one's row, so only the crashing task is charged whatever
-    # the order (with one
-    # thread, the S1 task waiting behind a crashing S1–S2 task failed too: a flaky test).
+    # the order.
     settings = {"distributed.scheduler.allowed-failures": 0}
     with (
         dask.config.set(settings),
@@ -186,14 +185,14 @@ def test_a_worker_process_crash_fails_that_task_only(tmp_path):
         ) as cluster,
     ):
         with Client(cluster) as client:
-            client.run(_crash_s1s2_tasks, str(manifest_path(out, 0)))
+            client.run(_crash_s1s2_tasks, str(out / row_name(0)))
         summary = build_dataset(tiny_spec(2), out, scheduler=cluster.scheduler_address, **TINY)
     assert (summary.completed, summary.failed) == (1, 1)
-    row = json.loads(manifest_path(out, 1).read_text())
+    row = json.loads((out / row_name(1)).read_text())
     assert row["status"] == "failed" and "KilledWorker" in row["error"]
     assert "\n" not in row["error"]
-    assert not store_path(out, 1).exists()
-    assert json.loads(manifest_path(out, 0).read_text())["status"] == "complete"
+    assert not (out / store_name(1)).exists()
+    assert json.loads((out / row_name(0)).read_text())["status"] == "complete"
     assert [p.name for p in (out / "sims").iterdir()] == ["00000.zarr"]  # no half store
 
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import importlib.util
 import json
-import time
 from pathlib import Path
 
 import fsspec
@@ -14,7 +13,8 @@ from typer.testing import CliRunner
 from cli_run import mech2ep
 from mech2ep.cli.main import app
 from mech2ep.data.build import build_dataset, dataset_info, read_manifest
-from mech2ep.data.location import ROOT, UrlDir, upload_store
+from mech2ep.data.location import UrlDir
+from mech2ep.data.remote import ROOT, upload_store
 from mech2ep.data.spec import parse_spec
 from mech2ep.data.store import open_store
 from mech2ep.errors import Mech2epError
@@ -148,12 +148,11 @@ def test_build_to_a_url_writes_every_store_and_row(url_built):
         assert open_store(path / "sims" / f"{i:05d}.zarr").attrs["config"]["geometry"]["dp"] == 6
 
 
-def test_rerun_to_a_url_skips_complete_simulations(url_built):
+def test_rerun_to_a_url_skips_complete_simulations(url_built, no_cluster):
     path, url, _ = url_built
     before = {p.name: p.stat().st_mtime_ns for p in (path / "manifest").iterdir()}
-    started = time.perf_counter()
     summary = build_dataset(None, url, **TINY)
-    assert time.perf_counter() - started < 5  # no cluster was started
+    assert no_cluster == []  # no Dask client or cluster was started
     assert (summary.skipped, summary.ran) == (2, 0)
     assert {p.name: p.stat().st_mtime_ns for p in (path / "manifest").iterdir()} == before
     with pytest.raises(Mech2epError, match="--seed 0, not 3"):

@@ -77,9 +77,7 @@ def files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
 def predictions(files: dict[str, Path]) -> dict[str, Path]:
     """PRED.zarr for each input kind."""
     return {
-        kind: predict_to_store(
-            files["model"], files[kind], files["root"] / f"pred_{kind}.zarr", progress=False
-        )
+        kind: predict_to_store(files["model"], files[kind], files["root"] / f"pred_{kind}.zarr")
         for kind in ("store", "npz", "vtu", "pvd")
     }
 
@@ -87,8 +85,12 @@ def predictions(files: dict[str, Path]) -> dict[str, Path]:
 def test_every_input_kind_gives_the_direct_prediction(
     files: dict[str, Path], predictions: dict[str, Path]
 ) -> None:
-    direct = load(files["model"]).predict(motion())
+    seen: list[tuple[int, int]] = []
+    direct = load(files["model"]).predict(
+        motion(), batch_size=2, progress=lambda done, total: seen.append((done, total))
+    )
     assert np.isnan(direct[: WINDOW - 1]).all() and np.isfinite(direct[WINDOW - 1 :]).all()
+    assert seen == [(0, 3), (2, 3), (3, 3)]  # frames predicted of FRAMES − WINDOW + 1
     for kind, path in predictions.items():
         pred = open_store(path).frames_array("voltage_pred")
         assert pred.dtype == np.float32 and pred.shape == direct.shape, kind
@@ -252,7 +254,7 @@ def test_cli_summary_and_overwrite(
     assert result.returncode == 0, result.stderr
     assert summary in result.stdout and "MAE" in result.stdout
     assert open_store(out).attrs["ground_truth"] is True
-    again = predict_to_store(files["model"], files["npz"], out, overwrite=True, progress=False)
+    again = predict_to_store(files["model"], files["npz"], out, overwrite=True)
     assert open_store(again).attrs["ground_truth"] is False  # replaced: no ground truth now
     assert not [p.name for p in out.parent.iterdir() if p.name.startswith(f".{out.name}")]
 

@@ -46,7 +46,7 @@ def test_tiny_model_beats_the_training_mean_on_unseen_hearts(
         augment=False,  # six hearts: augmentation slows learning more than it helps here
         seed=0,
     )
-    history = train(config, progress=False)
+    history = train(config)
     best = min(h["val_mae"] for h in history)
     baseline = history[-1]["val_mae_mean"]  # predicting the training targets' mean
     assert best <= 0.6 * baseline, (best, baseline, [h["val_mae"] for h in history])

@@ -1,7 +1,11 @@
-"""Analysis and figures of hearts and simulations: off-screen renders and videos.
+"""Analysis and figures of hearts, simulations, datasets and predictions.
 
 Fibres by helix angle (:func:`render_fibres`); simulation frames by voltage with motion
-arrows (:func:`render_frame`, :func:`write_video`).
+arrows (:func:`render_frame`, :func:`write_video`), all in the off-screen VTK scene of
+:mod:`~mech2ep.analysis.scene`. Matplotlib figures: a dataset's parameter histograms
+(:mod:`~mech2ep.analysis.dataset_figure`), training samples
+(:mod:`~mech2ep.analysis.samples_figure`) and predicted against true voltage
+(:mod:`~mech2ep.analysis.prediction`).
 """
 
 from mech2ep.analysis.frames import render_frame, write_video

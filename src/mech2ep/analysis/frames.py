@@ -4,14 +4,15 @@ As in the paper's Fig. 2: particles at their positions in a frame, grey by norma
 voltage (light: resting, dark: depolarised), and red arrows of the motion since the previous
 saved frame (frame 0: since the reference configuration) on a subsample of the particles
 that move. :func:`render_frame` writes one frame as a PNG, :func:`write_video` all frames as
-an H.264 MP4. Both render off screen with pyvista, like :mod:`mech2ep.analysis.render`.
+an H.264 MP4. Both render off screen with pyvista in the scene of
+:mod:`mech2ep.analysis.scene`, like the fibre render (:mod:`mech2ep.analysis.render`).
 """
 
 from __future__ import annotations
 
 import io
 import itertools
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Final
@@ -20,18 +21,20 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mech2ep._atomic import atomic_path
-from mech2ep.analysis.render import (
+from mech2ep.analysis.scene import (
     FONT,
     TEXT_COLOUR,
     VIEWS,
-    _check_window_size,
-    _set_camera,
-    _theme,
-    _write_atomically,
+    add_overlay,
     check_png_path,
+    check_window_size,
+    make_plotter,
+    set_camera,
+    write_atomically,
 )
 from mech2ep.data.store import SimulationStore, open_store
 from mech2ep.errors import Mech2epError
+from mech2ep.progress import Progress
 
 #: Voltage colours from rest (0) to plateau (1): light to dark grey, as in the paper's Fig. 2a.
 VOLTAGE_COLOURS: Final = ("#e6e6e6", "#2b2b2b")
@@ -62,9 +65,6 @@ _BASE_SIZE = (1200, 900)
 #: Video frames are padded (with the background colour) to multiples of this, pixels, which
 #: H.264 encoders and players expect.
 MACRO_BLOCK = 16
-
-#: ``progress(done, total)``: called after each video frame.
-Progress = Callable[[int, int], None]
 
 
 @dataclass(frozen=True)
@@ -119,7 +119,7 @@ def render_frame(
         The path written.
     """
     path = check_png_path(png)
-    size = _check_window_size(window_size)
+    size = check_window_size(window_size)
     store = _open(store_path_or_store)
     n_frames = len(store.time)
     if not -n_frames <= frame < n_frames:
@@ -136,7 +136,7 @@ def render_frame(
         scene.plotter.screenshot(buffer, return_img=False)
     finally:
         scene.close()
-    _write_atomically(path, buffer.getvalue())
+    write_atomically(path, buffer.getvalue())
     return path
 
 
@@ -147,7 +147,7 @@ def write_video(
     fps: int = 10,
     window_size: tuple[int, int] = (960, 720),
     arrows: bool = True,
-    progress: bool | Progress = False,
+    progress: Progress | None = None,
 ) -> Path:
     """Render every frame of a simulation store to an H.264 MP4 video.
 
@@ -162,8 +162,8 @@ def write_video(
     window_size : (width, height) of the rendering, pixels; the video is padded to multiples
         of 16 pixels
     arrows : draw the motion since the previous saved frame as red arrows
-    progress : ``True`` for a progress bar on stderr, or ``progress(done, total)`` called
-        after each frame; quiet by default
+    progress : ``progress(done, total)``, called with the frames rendered so far after each
+        one; None: quiet
 
     Returns
     -------
@@ -175,7 +175,7 @@ def write_video(
         raise Mech2epError(f"{path}: the video is written as MP4; use a .mp4 file name")
     if isinstance(fps, bool) or not isinstance(fps, int | np.integer) or fps < 1:
         raise Mech2epError(f"fps = {fps!r}: must be a whole number ≥ 1")
-    size = _check_window_size(window_size)
+    size = check_window_size(window_size)
     store = _open(store_path_or_store)
     n_frames = len(store.time)
     reference = store.reference("positions").astype(np.float32)
@@ -190,7 +190,6 @@ def write_video(
         lo, hi = np.minimum(lo, drawn.min(axis=0)), np.maximum(hi, drawn.max(axis=0))
 
     scene = _Scene(store, reference, _corners(np.stack([lo, hi])), size, n_frames)
-    report, finish = _progress(progress, n_frames)
     try:
         with atomic_path(path) as temp:
             writer = _open_video_writer(temp, int(fps))
@@ -198,11 +197,11 @@ def write_video(
                 for done, shown in enumerate(_frames(store, reference), 1):
                     scene.draw(shown, scale)
                     writer.append_data(_pad(scene.image()))
-                    report(done)
+                    if progress is not None:
+                        progress(done, n_frames)
             finally:
                 writer.close()
     finally:
-        finish()
         scene.close()
     return path
 
@@ -300,13 +299,11 @@ class _Scene:
         self.attrs = store.attrs
         self.n_frames = n_frames
         self.font = min(width / _BASE_SIZE[0], height / _BASE_SIZE[1])
-        self.plotter = _plotter(window_size)
+        self.plotter = make_plotter(window_size)
         self.cloud = pv.PolyData(reference.copy())
         self.cloud.point_data["voltage"] = np.zeros(len(reference), dtype=np.float32)
         direction, up = VIEW
-        _set_camera(
-            self.plotter, fit, direction, up, width / height, top=TEXT_ROOM, bottom=BAR_ROOM
-        )
+        set_camera(self.plotter, fit, direction, up, width / height, top=TEXT_ROOM, bottom=BAR_ROOM)
         # Parallel scale is half the window height in mm: a spacing's size on screen, pixels.
         pixels_per_mm = height / (2.0 * self.plotter.camera.parallel_scale)
         self.plotter.add_mesh(
@@ -356,22 +353,13 @@ class _Scene:
         The arrows start inside the particles' spheres, which would hide most of them.
         """
         import pyvista as pv
-        from vtkmodules.vtkRenderingCore import vtkRenderer
 
         actor = pv.Actor(mapper=pv.DataSetMapper(mesh))
         actor.mapper.scalar_visibility = False
         actor.prop.color = ARROW_COLOUR
         actor.prop.lighting = False
-        window = self.plotter.ren_win
-        layer = window.GetNumberOfLayers()
-        overlay = vtkRenderer()
-        overlay.SetLayer(layer)
-        overlay.InteractiveOff()
-        overlay.SetActiveCamera(self.plotter.renderer.GetActiveCamera())
-        overlay.AddActor(actor)
-        window.SetNumberOfLayers(layer + 1)
-        window.AddRenderer(overlay)
-        self.overlay = overlay
+        self.overlay = add_overlay(self.plotter, share_camera=True)
+        self.overlay.AddActor(actor)
         return actor
 
     def _font(self, size: float) -> int:
@@ -407,14 +395,6 @@ class _Scene:
     def close(self) -> None:
         """Release the render window."""
         self.plotter.close()
-
-
-def _plotter(window_size: tuple[int, int]) -> Any:
-    """An off-screen plotter with the fibre render's theme (typed Any: pyvista's own
-    annotations of ``add_scalar_bar`` and ``ren_win`` do not fit how they are used here)."""
-    import pyvista as pv
-
-    return pv.Plotter(off_screen=True, window_size=list(window_size), theme=_theme())
 
 
 def _open(store: str | Path | SimulationStore) -> SimulationStore:
@@ -509,21 +489,3 @@ def _open_video_writer(path: Path, fps: int) -> Any:
         "ffmpeg_log_level": "error",
     }
     return imageio.get_writer(path, **options)
-
-
-def _progress(
-    progress: bool | Progress, total: int
-) -> tuple[Callable[[int], None], Callable[[], None]]:
-    """(report(done), finish()) for the requested progress display."""
-    if callable(progress):
-        callback = progress
-        return (lambda done: callback(done, total)), (lambda: None)
-    if not progress:
-        return (lambda done: None), (lambda: None)
-    from rich.console import Console
-    from rich.progress import Progress as Bar
-
-    bar = Bar(transient=True, console=Console(stderr=True))
-    task = bar.add_task("rendering frames", total=total)
-    bar.start()
-    return (lambda done: bar.update(task, completed=done)), bar.stop

@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mech2ep._atomic import atomic_path
-from mech2ep.analysis.render import check_png_path
+from mech2ep.analysis.scene import check_png_path
 from mech2ep.data.store import SimulationStore, open_store
 from mech2ep.errors import Mech2epError
 

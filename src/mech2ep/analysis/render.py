@@ -3,13 +3,13 @@
 :func:`render_fibres` draws every fibre as a short line segment centred at its particle,
 coloured by its helix angle on a diverging colormap over [−90°, 90°], in three orthographic
 views: the y–z plane (large, left), the x–y plane (top right) and the x–z plane (bottom
-right), with the heart's boundary surface as faint translucent context.
+right), with the heart's boundary surface as faint translucent context. The plotter, camera
+and overlays are :mod:`mech2ep.analysis.scene`'s.
 """
 
 from __future__ import annotations
 
 import io
-import os
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Final
@@ -17,14 +17,21 @@ from typing import TYPE_CHECKING, Any, Final
 import numpy as np
 from numpy.typing import NDArray
 
-from mech2ep._atomic import atomic_path
+from mech2ep.analysis.scene import (
+    FONT,
+    TEXT_COLOUR,
+    VIEWS,
+    add_overlay,
+    check_png_path,
+    check_window_size,
+    make_plotter,
+    set_camera,
+    write_atomically,
+)
 from mech2ep.errors import Mech2epError
 
 if TYPE_CHECKING:
     from mech2ep.geometry.heart import Heart
-
-# Mesa's EGL renders without an X server (VTK reads this when it creates a render window).
-os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
 
 #: Diverging colormap of the helix angle: blue negative, red positive, light grey 0°.
 CMAP: Final = "coolwarm"
@@ -38,17 +45,6 @@ BAR_TITLE = "helix angle (deg)"
 SCALARS = "helix_angle"
 #: Fraction of the window width taken by the large left view.
 SPLIT = 0.6
-#: (panel label, camera direction, camera up) of the three views; the camera looks along
-#: −direction, so the y–z view is from +x, the x–y view from the base (+z) down and the
-#: x–z view from −y.
-VIEWS: tuple[tuple[str, tuple[float, float, float], tuple[float, float, float]], ...] = (
-    ("y-z plane (view along x)", (1.0, 0.0, 0.0), (0.0, 0.0, 1.0)),
-    ("x-y plane (view along z)", (0.0, 0.0, 1.0), (0.0, 1.0, 0.0)),
-    ("x-z plane (view along y)", (0.0, -1.0, 0.0), (0.0, 0.0, 1.0)),
-)
-BACKGROUND = "white"
-TEXT_COLOUR = "black"
-FONT: Final = "arial"
 BOUNDARY_COLOUR = "#9a9a9a"
 BOUNDARY_OPACITY = 0.08
 BORDER_COLOUR = "#c8c8c8"
@@ -59,8 +55,6 @@ MAIN_BAR_ROOM = 0.17
 #: Fraction of the large view's height kept above the heart for text (twice that for the
 #: small views, which are half as tall).
 TEXT_ROOM = 0.035
-#: Empty space around the heart in each panel, as a factor on its half extent.
-FIT_MARGIN = 1.08
 
 
 def render_fibres(
@@ -94,7 +88,7 @@ def render_fibres(
         the heart has no particles.
     """
     path = check_png_path(path)
-    width, height = _check_window_size(window_size)
+    width, height = check_window_size(window_size)
     length = GLYPH_FACTOR * heart.dp if glyph_length is None else float(glyph_length)
     if not (np.isfinite(length) and length > 0):
         raise Mech2epError(f"glyph_length = {glyph_length}: must be a positive number of mm")
@@ -102,15 +96,7 @@ def render_fibres(
         raise Mech2epError(f"{path}: the heart has no particles to draw")
 
     png = _render_png(heart, (width, height), length, show_boundary)
-    _write_atomically(path, png)
-    return path
-
-
-def check_png_path(path: str | Path) -> Path:
-    """Refuse a picture name that does not end in .png (one-line :class:`Mech2epError`)."""
-    path = Path(path)
-    if path.suffix.lower() != ".png":
-        raise Mech2epError(f"{path}: the picture is written as PNG; use a .png file name")
+    write_atomically(path, png)
     return path
 
 
@@ -178,15 +164,13 @@ def _render_png(
         return max(6, round(size * scale))
 
     aspects = (SPLIT * width / height, 2.0 * (1.0 - SPLIT) * width / height)
-    plotter = pv.Plotter(
-        off_screen=True,
+    plotter = make_plotter(
+        (width, height),
         shape="1|2",
         splitting_position=SPLIT,
-        window_size=[width, height],
         border="interior",
         border_color=BORDER_COLOUR,
         border_width=max(1.0, 2.0 * scale),
-        theme=_theme(),
     )
     try:
         for index, (label, direction, up) in enumerate(VIEWS):
@@ -211,7 +195,7 @@ def _render_png(
                 pickable=False,
             )
             main = index == 0
-            _set_camera(
+            set_camera(
                 plotter,
                 points,
                 direction,
@@ -243,25 +227,12 @@ def _render_png(
     return buffer.getvalue()
 
 
-def _theme() -> Any:
-    """A plotter theme of this picture's own, so the global pyvista theme does not matter."""
-    import pyvista as pv
-
-    theme = pv.themes.DocumentTheme()
-    theme.background = BACKGROUND
-    theme.font.color = TEXT_COLOUR
-    theme.font.family = FONT
-    return theme
-
-
 def _add_colour_bar(plotter: Any, font_size_at: Callable[[float], int]) -> None:
     """Horizontal helix-angle colour bar at the bottom of the large view.
 
     It lives in a renderer of its own on top of the others: in a renderer that also draws
     translucent geometry (the boundary), VTK lays its tick labels over the bar.
     """
-    from vtkmodules.vtkRenderingCore import vtkRenderer
-
     bar = plotter.add_scalar_bar(
         title=BAR_TITLE,
         cmap=CMAP,
@@ -284,80 +255,4 @@ def _add_colour_bar(plotter: Any, font_size_at: Callable[[float], int]) -> None:
     bar.SetTextPositionToPrecedeScalarBar()  # tick labels and title below the bar
     bar.SetVerticalTitleSeparation(font_size_at(6))
     plotter.renderer.remove_actor(bar, reset_camera=False, render=False)
-    window = plotter.ren_win
-    layer = window.GetNumberOfLayers()
-    overlay = vtkRenderer()
-    overlay.SetLayer(layer)
-    overlay.SetViewport(0.0, 0.0, SPLIT, 1.0)
-    overlay.InteractiveOff()
-    overlay.AddViewProp(bar)
-    window.SetNumberOfLayers(layer + 1)
-    window.AddRenderer(overlay)
-
-
-def _set_camera(
-    plotter: Any,
-    positions: NDArray[np.float64],
-    direction: tuple[float, float, float],
-    up: tuple[float, float, float],
-    aspect: float,
-    top: float = 0.0,
-    bottom: float = 0.0,
-) -> None:
-    """Orthographic camera looking along −direction that fits the points in the panel.
-
-    Parameters
-    ----------
-    plotter : the pyvista plotter, with the panel to set as its active subplot
-    positions : (N, 3) points to fit (the fibre segments' end points), mm
-    direction : unit vector from the heart towards the camera
-    up : unit vector that points up in the picture, orthogonal to ``direction``
-    aspect : width / height of the panel
-    top, bottom : fractions of the panel height kept free above the heart (for text) and
-        below it (for the colour bar)
-    """
-    back = np.asarray(direction, dtype=np.float64)
-    vertical = np.asarray(up, dtype=np.float64)
-    right = np.cross(vertical, back)
-    u, v = positions @ right, positions @ vertical
-    half_u = 0.5 * float(u.max() - u.min())
-    half_v = 0.5 * float(v.max() - v.min())
-    # Parallel scale is half the panel height, mm; the heart fills the part between the
-    # margins, and is centred there.
-    room = 1.0 - top - bottom
-    scale = FIT_MARGIN * max(half_v / room, half_u / aspect)
-    centre = 0.5 * (positions.min(axis=0) + positions.max(axis=0))
-    # Along the view direction, centre the box; across it, centre the projected extent.
-    centre = (
-        (centre @ back) * back
-        + 0.5 * float(u.max() + u.min()) * right
-        + 0.5 * float(v.max() + v.min()) * vertical
-    )
-    focal = centre + (top - bottom) * scale * vertical
-    extent = float(np.linalg.norm(positions.max(axis=0) - positions.min(axis=0)))
-    camera = plotter.camera
-    camera.focal_point = tuple(focal)
-    camera.position = tuple(focal + 2.0 * extent * back)
-    camera.up = tuple(vertical)
-    camera.parallel_projection = True
-    camera.parallel_scale = scale
-    plotter.renderer.reset_camera_clipping_range()
-
-
-def _check_window_size(window_size: tuple[int, int]) -> tuple[int, int]:
-    """(width, height) as positive ints, pixels."""
-    try:
-        width, height = (int(v) for v in window_size)
-    except (TypeError, ValueError):
-        raise Mech2epError(
-            f"window_size = {window_size!r}: give (width, height) in pixels"
-        ) from None
-    if width < 16 or height < 16:
-        raise Mech2epError(f"window_size = {window_size!r}: use at least 16 × 16 pixels")
-    return width, height
-
-
-def _write_atomically(path: Path, data: bytes) -> None:
-    """Write bytes to a temporary file beside ``path``, then rename it over ``path``."""
-    with atomic_path(path) as temp:
-        temp.write_bytes(data)
+    add_overlay(plotter, viewport=(0.0, 0.0, SPLIT, 1.0)).AddViewProp(bar)

@@ -124,7 +124,7 @@ def info_command(
     from rich.console import Console
     from rich.table import Table
 
-    from mech2ep.data.build import dataset_info, plot_parameter_histograms
+    from mech2ep.data.build import dataset_info
 
     info = dataset_info(directory)
     # Plain lines, not a table title: rich wraps titles to the table's width, which split the
@@ -157,6 +157,8 @@ def info_command(
     for failure in info["failures"]:
         typer.echo(f"failed {failure['index']:05d}: {failure['error']}")
     if png is not None:
+        from mech2ep.analysis.dataset_figure import plot_parameter_histograms
+
         typer.echo(f"wrote {plot_parameter_histograms(directory, png)}")
 
 
@@ -169,8 +171,8 @@ def samples_command(
     plain: bool = typer.Option(False, "--plain", help="Without augmentation."),
 ) -> None:
     """Render a few (augmented) training samples: displacement arrows, target voltage."""
-    from mech2ep.analysis.render import check_png_path
     from mech2ep.analysis.samples_figure import render_samples
+    from mech2ep.analysis.scene import check_png_path
     from mech2ep.data.augment import Augmentation
     from mech2ep.data.samples import SampleDataset
     from mech2ep.errors import Mech2epError

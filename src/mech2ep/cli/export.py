@@ -26,9 +26,7 @@ def export(
     ),
 ) -> None:
     """Export a simulation store: ParaView files (--vtu), a picture (--png), a video (--mp4)."""
-    from rich.console import Console
-    from rich.progress import Progress
-
+    from mech2ep.cli.progress import count_bar
     from mech2ep.data import export_vtu, open_store
 
     if vtu is None and png is None and mp4 is None:
@@ -38,7 +36,7 @@ def export(
     opened = open_store(store)  # refuse a foreign or incomplete store before the progress bar
     if png is not None:
         from mech2ep.analysis.frames import render_frame
-        from mech2ep.analysis.render import check_png_path
+        from mech2ep.analysis.scene import check_png_path
 
         n_frames = len(opened.time)
         if not -n_frames <= frame < n_frames:
@@ -50,18 +48,18 @@ def export(
 
         if mp4.suffix.lower() != ".mp4":
             raise Mech2epError(f"--mp4 {mp4}: the video file must end in .mp4")
-        written = write_video(opened, mp4, fps=fps, progress=True)
+        with count_bar("rendering frames") as report:
+            written = write_video(opened, mp4, fps=fps, progress=report)
         typer.echo(f"wrote {written}: {len(opened.time)} frames at {fps} fps")
     if vtu is None:
         return
     frames = 0
-    with Progress(transient=True, console=Console(stderr=True)) as bar:
-        task = bar.add_task("writing VTU files", total=None)
+    with count_bar("writing VTU files") as bar:
 
         def report(done: int, total: int) -> None:
             nonlocal frames
             frames = done
-            bar.update(task, completed=done, total=total)
+            bar(done, total)
 
         pvd = export_vtu(opened, vtu, every=every, overwrite=overwrite, progress=report)
     typer.echo(f"wrote {frames} frames to {vtu}: open {pvd} in ParaView")

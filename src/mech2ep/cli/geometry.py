@@ -60,7 +60,7 @@ def geometry(
 
     check_heart_path(out)  # refuse a bad --out before the work, not after
     if png is not None:
-        from mech2ep.analysis.render import check_png_path
+        from mech2ep.analysis.scene import check_png_path
 
         check_png_path(png)
     source = surface if surface is not None else f"template {template}, seed {seed}"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+from contextlib import ExitStack
 from pathlib import Path
 
 import typer
@@ -27,22 +28,30 @@ def predict(
     ),
 ) -> None:
     """Predict the voltage of every frame from the heart's motion; write a store (PRED.zarr)."""
+    from mech2ep.cli.progress import count_bar
     from mech2ep.nn.predict import predict as run_prediction
 
     if png is not None:
-        from mech2ep.analysis.render import check_png_path
+        from mech2ep.analysis.scene import check_png_path
 
         check_png_path(png)  # a bad name fails before the prediction, not after
 
-    result = run_prediction(
-        model,
-        motion,
-        out,
-        device=device,
-        batch_size=batch_size,
-        overwrite=overwrite,
-        progress=sys.stdout.isatty(),  # a bar only on a terminal; logs get the summary alone
-    )
+    with ExitStack() as stack:
+        # a bar only on a terminal; logs get the summary alone
+        report = (
+            stack.enter_context(count_bar("predicting", stderr=False))
+            if sys.stdout.isatty()
+            else None
+        )
+        result = run_prediction(
+            model,
+            motion,
+            out,
+            device=device,
+            batch_size=batch_size,
+            overwrite=overwrite,
+            progress=report,
+        )
     summary = (
         f"wrote {result.path}: {result.n_frames} frames × {result.n_points} points, "
         f"{result.predicted} frames predicted in {result.wall_s:.1f} s"

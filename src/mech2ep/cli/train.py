@@ -48,6 +48,7 @@ def train(
     """
     from pydantic import ValidationError
 
+    from mech2ep.cli.progress import TrainingDisplay
     from mech2ep.nn.training import TrainConfig, load_config
     from mech2ep.nn.training import train as run_training
 
@@ -78,7 +79,13 @@ def train(
             where, message = first_problem(exc)
             flag = "--" + where.split(".")[0].replace("_", "-")
             raise Mech2epError(f"{flag}: {message}") from None
-    history = run_training(settings, resume=resume)
+    display = TrainingDisplay(settings.epochs)
+    try:
+        history = run_training(
+            settings, resume=resume, progress=display.progress, on_epoch=display.on_epoch
+        )
+    finally:
+        display.close()
     if not history:
         typer.echo(f"{out}: all {settings.epochs} epochs were already done")
         return

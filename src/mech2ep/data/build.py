@@ -1,12 +1,9 @@
 """Build a dataset of simulations in parallel on Dask: resumable, never half-done.
 
-Layout of a dataset directory ``DIR``::
-
-    DIR/spec.yaml               the DatasetSpec (written on the first run)
-    DIR/dataset.json            spec hash, dataset seed, --dp/--duration overrides, n, version
-    DIR/sims/<index:05d>.zarr   one simulation store per index (complete or absent)
-    DIR/manifest/<index:05d>.json  one row per simulation: parameters, status, wall time,
-                                restarts, error
+A dataset directory ``DIR`` (its layout: :mod:`mech2ep.data.location`) holds the spec
+(written on the first run), a record of spec hash, dataset seed, ``--dp``/``--duration``
+overrides, n and version, one simulation store per index (complete or absent) and one
+manifest row per simulation (parameters, status, wall time, restarts, error).
 
 A simulation store is written under a temporary name and renamed when complete
 (:class:`~mech2ep.data.store.StoreWriter`), so after any interrupt only complete stores have
@@ -17,7 +14,8 @@ recorded one.
 
 ``DIR`` may also be an fsspec URL (``s3://bucket/ds``, ``gcs://...``, ``file:///...``): each
 worker then writes its store to a local scratch directory and uploads it with the root
-``zarr.json`` last, and the small files are whole-object puts (:mod:`mech2ep.data.location`).
+``zarr.json`` last, and the small files are whole-object puts (:mod:`mech2ep.data.location`
+names the layout, :mod:`mech2ep.data.remote` holds the fsspec helpers).
 """
 
 from __future__ import annotations
@@ -34,8 +32,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from mech2ep._atomic import atomic_path
-from mech2ep.data.location import LocalDir, UrlDir, dataset_dir, is_url, row_name, store_name
+from mech2ep.data.location import (
+    RECORD,
+    SPEC,
+    DatasetLocation,
+    dataset_dir,
+    read_spec,
+    row_name,
+    store_name,
+)
+from mech2ep.data.remote import is_url
 from mech2ep.data.spec import DatasetSpec, draw, spec_hash, spec_to_yaml
 from mech2ep.errors import Mech2epError
 from mech2ep.sim.config import SimulationConfig
@@ -58,16 +64,6 @@ class BuildSummary:
     failed: int  #: of those, failed
     wall_s: float
     rows: list[dict[str, Any]] = field(default_factory=list)
-
-
-def store_path(out: Path, index: int) -> Path:
-    """The final store of simulation ``index``."""
-    return out / store_name(index)
-
-
-def manifest_path(out: Path, index: int) -> Path:
-    """The manifest row of simulation ``index``."""
-    return out / row_name(index)
 
 
 def flatten(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -161,7 +157,7 @@ def _row_from_store(index: int, path: str | Path) -> dict[str, Any] | None:
 
 def _simulate_and_upload(heart: Any, settings: SimulationConfig, url: str) -> None:
     """Simulate into a local scratch store, then upload it to ``url``, root zarr.json last."""
-    from mech2ep.data.location import open_url, scratch_directory, upload_store
+    from mech2ep.data.remote import open_url, scratch_directory, upload_store
     from mech2ep.data.simulation import simulate_to_store
 
     fs, root = open_url(url)
@@ -207,11 +203,11 @@ def run_simulation(index: int, config: dict[str, Any], store: str) -> dict[str, 
     return row
 
 
-def _dir(out: str | Path | LocalDir | UrlDir) -> LocalDir | UrlDir:
-    return out if isinstance(out, LocalDir | UrlDir) else dataset_dir(out)
+def _dir(out: str | Path | DatasetLocation) -> DatasetLocation:
+    return dataset_dir(out) if isinstance(out, str | Path) else out
 
 
-def read_manifest(out: str | Path | LocalDir | UrlDir) -> list[dict[str, Any]]:
+def read_manifest(out: str | Path | DatasetLocation) -> list[dict[str, Any]]:
     """Every manifest row of a dataset (a directory or a URL), by index."""
     rows = []
     for name, text in _dir(out).manifest_texts():
@@ -222,21 +218,21 @@ def read_manifest(out: str | Path | LocalDir | UrlDir) -> list[dict[str, Any]]:
     return rows
 
 
-def read_record(out: str | Path | LocalDir | UrlDir) -> dict[str, Any] | None:
+def read_record(out: str | Path | DatasetLocation) -> dict[str, Any] | None:
     """``DIR/dataset.json`` (a directory or a URL), or None for a new dataset."""
     target = _dir(out)
-    path = target.display("dataset.json")
-    if not target.exists("dataset.json"):
+    path = target.display(RECORD)
+    if not target.exists(RECORD):
         return None
     try:
-        data: dict[str, Any] = json.loads(target.read_text("dataset.json"))
+        data: dict[str, Any] = json.loads(target.read_text(RECORD))
     except (OSError, json.JSONDecodeError) as exc:
         raise Mech2epError(f"{path}: not a dataset record ({exc})") from None
     return data
 
 
 def _resolve(
-    out: LocalDir | UrlDir,
+    out: DatasetLocation,
     spec: DatasetSpec | None,
     n: int | None,
     seed: int | None,
@@ -247,14 +243,14 @@ def _resolve(
     from mech2ep import __version__
 
     record = read_record(out)
-    record_path = out.display("dataset.json")
-    spec_path = out.display("spec.yaml")
+    record_path = out.display(RECORD)
+    spec_path = out.display(SPEC)
     if record is None:
         spec = spec if spec is not None else DatasetSpec()
         seed = 0 if seed is None else seed
         overrides = {"dp": dp, "duration": duration}
     else:
-        recorded = out.load_spec("spec.yaml")
+        recorded = read_spec(out)
         if spec_hash(recorded) != record.get("spec_hash"):
             raise Mech2epError(f"{spec_path}: changed since {record_path} was written")
         if spec is not None and spec_hash(spec) != record["spec_hash"]:
@@ -281,10 +277,10 @@ def _resolve(
         raise Mech2epError(f"--n {n}: must be at least 1")
     if record is None or n > int(record.get("n", 0)):
         spec = spec.model_copy(update={"n": n})
-        out.write_text("spec.yaml", spec_to_yaml(spec))
+        out.write_text(SPEC, spec_to_yaml(spec))
         _put_json(
             out,
-            "dataset.json",
+            RECORD,
             {
                 "format": FORMAT,
                 "spec_hash": spec_hash(spec),
@@ -300,7 +296,7 @@ def _resolve(
     return spec, n, seed, overrides
 
 
-def _put_json(out: LocalDir | UrlDir, rel: str, data: dict[str, Any]) -> None:
+def _put_json(out: DatasetLocation, rel: str, data: dict[str, Any]) -> None:
     """Replace one small JSON file of the dataset at once (rename, or one whole-object put)."""
     out.write_text(rel, json.dumps(data, indent=1, sort_keys=False) + "\n")
 
@@ -368,7 +364,7 @@ def build_dataset(
 
         resolve_device(device)  # local workers: an unavailable device fails before any work
     target = dataset_dir(out)
-    out = target.path if isinstance(target, LocalDir) else target.url
+    out = str(out) if is_url(out) else Path(out)
     target.prepare()
     spec, n, seed, overrides = _resolve(target, spec, n, seed, dp, duration)
     target.remove_leftovers()
@@ -410,7 +406,7 @@ def build_dataset(
         }
         with _sigterm_as_interrupt():
             try:
-                with _client(scheduler, workers) as client:
+                with dask_client(scheduler, workers) as client:
                     done, failed = _run_tasks(client, target, configs, progress)
             except BaseException:
                 if scheduler is None:  # our workers are gone: their temporary stores are garbage
@@ -432,7 +428,7 @@ def build_dataset(
 
 def _run_tasks(
     client: Any,
-    out: LocalDir | UrlDir,
+    out: DatasetLocation,
     configs: dict[int, dict[str, Any]],
     progress: BuildProgress | None,
 ) -> tuple[int, int]:
@@ -473,8 +469,12 @@ def _run_tasks(
 
 
 @contextmanager
-def _client(scheduler: str | None, workers: int) -> Iterator[Any]:
-    """A Dask client: to ``scheduler``, or to a new LocalCluster closed on exit."""
+def dask_client(scheduler: str | None, workers: int) -> Iterator[Any]:
+    """The Dask client a build submits its tasks to: connected to ``scheduler``, or to a new
+    ``LocalCluster`` of ``workers`` single-threaded processes, closed on exit.
+
+    :func:`build_dataset` opens one only when some simulation is left to run.
+    """
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
@@ -501,24 +501,7 @@ def _client(scheduler: str | None, workers: int) -> Iterator[Any]:
         cluster.close()
 
 
-#: Parameters drawn per simulation (the histograms of ``mech2ep dataset info --png``).
-DRAWN = (
-    "geometry.template",
-    "geometry.n_deform",
-    "geometry.sigma_deform",
-    "geometry.theta_epi",
-    "geometry.theta_endo",
-    "electrophysiology.d_iso",
-    "electrophysiology.d_ratio",
-    "electrophysiology.xi_h",
-    "electrophysiology.p_scar",
-    "mechanics.k_a",
-    "mechanics.k_t",
-    "mechanics.young",
-    "dt_save",
-)
-
-#: Frames per sample window (DESIGN.md: 6 consecutive frames give 5 displacement fields).
+#: Frames per sample window (docs/samples.md: 6 consecutive frames give 5 displacement fields).
 WINDOW = 6
 
 
@@ -531,7 +514,7 @@ def dataset_info(out: str | Path) -> dict[str, Any]:
     target = dataset_dir(out)
     record = read_record(target)
     if record is None:
-        raise Mech2epError(f"{target.where}: not a dataset (no dataset.json)")
+        raise Mech2epError(f"{target.where}: not a dataset (no {RECORD})")
     n = int(record["n"])
     rows = {int(r["index"]): r for r in read_manifest(target)}
     present, leftovers = target.stores()
@@ -577,39 +560,3 @@ def dataset_info(out: str | Path) -> dict[str, Any]:
         "failures": failures,
         "leftovers": leftovers,
     }
-
-
-def plot_parameter_histograms(out: str | Path, png: str | Path) -> Path:
-    """A PNG of the histograms of the drawn parameters over the dataset's manifest rows."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    rows = read_manifest(out)
-    if not rows:
-        raise Mech2epError(f"{out}: the manifest has no rows to plot")
-    names = [*DRAWN, "electrophysiology.model", "mechanics.material"]
-    cols = 5
-    fig, axes = plt.subplots(
-        (len(names) + cols - 1) // cols, cols, figsize=(3.2 * cols, 2.4 * 3), squeeze=False
-    )
-    for ax, name in zip(axes.flat, names, strict=False):
-        values = [r["parameters"].get(name) for r in rows if r.get("parameters")]
-        values = [v for v in values if v is not None]
-        if values and isinstance(values[0], str):
-            labels = sorted(set(values))
-            ax.bar(labels, [values.count(v) for v in labels])
-        else:
-            ax.hist([float(v) for v in values], bins=min(20, max(5, len(values) // 5)))
-        ax.set_title(name.split(".")[-1], fontsize=9)
-        ax.tick_params(labelsize=7)
-    for ax in list(axes.flat)[len(names) :]:
-        ax.set_visible(False)
-    fig.suptitle(f"{out}: {len(rows)} simulations")
-    fig.tight_layout()
-    png = Path(png)
-    with atomic_path(png) as temp:
-        fig.savefig(temp, dpi=90, format="png")
-    plt.close(fig)
-    return png

@@ -23,7 +23,6 @@ import os
 import shutil
 import tempfile
 import xml.etree.ElementTree as ET
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -32,9 +31,7 @@ from numpy.typing import NDArray
 
 from mech2ep.data.store import SimulationStore, open_store
 from mech2ep.errors import Mech2epError
-
-#: ``progress(done, total)``: called after each VTU is written.
-Progress = Callable[[int, int], None]
+from mech2ep.progress import Progress
 
 
 def export_vtu(

@@ -18,6 +18,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from mech2ep.data.samples import window_displacements
 from mech2ep.nn.network import NetworkConfig, ResUNet
 from mech2ep.nn.voxel import voxelise
+from mech2ep.progress import Progress
 
 __all__ = ["Mech2epModel", "ModelConfig", "window_features"]
 
@@ -87,7 +88,7 @@ class Mech2epModel(torch.nn.Module):
         positions: NDArray[np.floating],
         *,
         batch_size: int = 4,
-        progress: bool = False,
+        progress: Progress | None = None,
     ) -> NDArray[np.float32]:
         """Voltage at every frame of a motion sequence.
 
@@ -95,7 +96,9 @@ class Mech2epModel(torch.nn.Module):
         ----------
         positions : (T, N, 3) positions of the same N points in T frames, mm
         batch_size : windows per network call
-        progress : show a progress bar
+        progress : ``progress(done, total)``: ``done`` of the ``total`` frames to predict
+            (T − window + 1) are predicted; called with 0 before the first network call and
+            after each one. None: quiet
 
         Returns
         -------
@@ -114,10 +117,9 @@ class Mech2epModel(torch.nn.Module):
         device = self.device
         try:
             chunks = [targets[i : i + batch_size] for i in range(0, len(targets), batch_size)]
+            done = 0
             if progress:
-                from rich.progress import track
-
-                chunks = list(track(chunks, description="predicting", transient=True))
+                progress(done, len(targets))
             for chunk in chunks:
                 pts = np.concatenate([x[t] for t in chunk]).astype(np.float32)
                 feats = np.concatenate(
@@ -131,6 +133,9 @@ class Mech2epModel(torch.nn.Module):
                     len(chunk),
                 )
                 out[chunk] = v.float().cpu().numpy().reshape(len(chunk), n)
+                done += len(chunk)
+                if progress:
+                    progress(done, len(targets))
         finally:
             self.train(was_training)
         return out

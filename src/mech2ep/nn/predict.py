@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 
 from mech2ep import __version__
 from mech2ep.errors import Mech2epError
+from mech2ep.progress import Progress
 
 if TYPE_CHECKING:
     from mech2ep.nn.inputs import Motion
@@ -58,7 +59,7 @@ def predict_to_store(
     device: str = "cpu",
     batch_size: int = 4,
     overwrite: bool = False,
-    progress: bool = True,
+    progress: Progress | None = None,
 ) -> Path:
     """Predict the voltage of a motion with a checkpoint and write it as ``out_path`` (a store).
 
@@ -72,7 +73,8 @@ def predict_to_store(
     device : torch device, ``cpu`` or ``cuda``
     batch_size : windows per network call
     overwrite : replace an existing ``out_path`` once the new store is complete
-    progress : show a progress bar while predicting
+    progress : ``progress(done, total)`` as frames are predicted (see
+        :meth:`~mech2ep.nn.model.Mech2epModel.predict`); None: quiet
 
     Returns
     -------
@@ -126,7 +128,7 @@ def predict(
     device: str = "cpu",
     batch_size: int = 4,
     overwrite: bool = False,
-    progress: bool = True,
+    progress: Progress | None = None,
 ) -> PredictionResult:
     """``predict_to_store`` returning the summary numbers as well (for the CLI)."""
     started = time.perf_counter()
