@@ -1,9 +1,9 @@
 """Cost of one mechanics sub-step of the SPH solid on a heart (Warp, one CPU core).
 
-DESIGN.md's anchor: SPHinXsys costs 1.60 µs per particle per mechanics sub-step on its heart
-case (14,333 particles, 39 neighbours; 1.32 µs built for the native instruction set); our
-target is half of its best. Times the recorded launches of a sub-step, side by side in the
-same run:
+The anchor (docs/sph.md, "Cost anchor"): SPHinXsys costs 1.60 µs per particle per mechanics
+sub-step on its heart case (14,333 particles, 39 neighbours; 1.32 µs built for the native
+instruction set); our target is half of its best. Times the recorded launches of a
+sub-step, side by side in the same run:
 
 - before (the 5th session's kernels): the stress kernel forming u_j − u_i for every pair and
   calling exp/log where each term is formed (kept here as it was), the forces gathered by

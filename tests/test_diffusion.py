@@ -157,20 +157,54 @@ def test_csr_application_equals_the_pair_sum() -> None:
     assert np.allclose(op.apply(u), op.apply_pairs(u), rtol=1e-12, atol=1e-14)
 
 
-@pytest.mark.parametrize("ratio", [2.0, 4.0])
-def test_no_growing_mode_in_a_thin_walled_heart(heart3, ratio: float) -> None:
-    """On the dp = 3 mm heart (walls 3-4 particles thick) the unguarded fitted operator had
-    eigenvalues up to +0.58/ms — a mode that grew from round-off and blew the EP run up after
-    ~150 ms. Now the symmetrised operator's largest eigenvalue is ≤ 0 (to 1e-6/ms) while the
-    bulk keeps its fitted, consistent weights."""
+def _top_eigenvalue(op: DiffusionOperator, volume: np.ndarray) -> float:
+    """Largest eigenvalue of the symmetrised operator V^½ L V^−½ (1/ms)."""
     import scipy.sparse as sp
 
-    from mech2ep.sim.diffusion import STABLE_RATE
-
-    tensors = diffusion_tensors(heart3.fiber, 0.2, ratio)
-    op = DiffusionOperator.build(heart3.positions, heart3.volume, heart3.dp, tensors)
-    root = np.sqrt(heart3.volume)
+    root = np.sqrt(volume)
     sym = sp.diags(root) @ op.matrix() @ sp.diags(1.0 / root)
-    top = spla.eigsh(0.5 * (sym + sym.T), k=1, which="LA", return_eigenvectors=False)[0]
-    assert top <= STABLE_RATE
-    assert (op.weights < 0).sum() > 0.01 * op.neighbours.n_pairs or ratio <= 3.0
+    return float(spla.eigsh(0.5 * (sym + sym.T), k=1, which="LA", return_eigenvectors=False)[0])
+
+
+@pytest.mark.parametrize("ratio", [2.0, 4.0])
+def test_no_growing_mode_in_a_thin_walled_heart(heart3, ratio: float, monkeypatch) -> None:
+    """On the dp = 3 mm heart (walls 3-4 particles thick):
+
+    - fitted at every particle and unguarded, the operator has a growing mode (largest
+      eigenvalue > 0.1/ms), so this heart is a case that needs the guard;
+    - as built, its largest eigenvalue is ≤ STABLE_RATE;
+    - against the reference of the same operator with ``_stabilise`` bypassed (the fitted
+      weights), the guard only sets negative weights to zero, on at most 1 % of the pairs, and
+      leaves every pair between two well-supported particles (the bulk, > 80 % of the pairs,
+      some of them negative) at its fitted weight.
+
+    Measured values: docs/electrophysiology.md ("Thin walls")."""
+    from mech2ep.sim import diffusion
+    from mech2ep.sim.diffusion import FIT_FLOOR, STABLE_RATE
+    from mech2ep.sim.neighbours import moment_matrices
+
+    x, volume, dp = heart3.positions, heart3.volume, heart3.dp
+    tensors = diffusion_tensors(heart3.fiber, 0.2, ratio)
+    op = DiffusionOperator.build(x, volume, dp, tensors)
+    fit_everywhere = diffusion._angular_tensors
+    with monkeypatch.context() as patch:
+        patch.setattr(diffusion, "_stabilise", lambda nb, volume, weights, clip: weights)
+        fitted = DiffusionOperator.build(x, volume, dp, tensors)
+        patch.setattr(
+            diffusion, "_angular_tensors", lambda nb, r, t, fit=None: fit_everywhere(nb, r, t)
+        )
+        unguarded = DiffusionOperator.build(x, volume, dp, tensors)
+
+    assert _top_eigenvalue(unguarded, volume) > 0.1
+    assert _top_eigenvalue(op, volume) <= STABLE_RATE
+
+    nb = op.neighbours
+    assert np.array_equal(nb.index, fitted.neighbours.index)
+    changed = op.weights != fitted.weights
+    assert np.all(fitted.weights[changed] < 0) and np.all(op.weights[changed] == 0)
+    assert changed.mean() <= 0.01
+    supported = np.linalg.eigvalsh(moment_matrices(nb, volume))[:, 0] >= FIT_FLOOR
+    bulk = supported[nb.row] & supported[nb.index]
+    assert bulk.mean() > 0.8
+    assert (fitted.weights[bulk] < 0).any()  # so a guard clipping every negative weight fails
+    assert not changed[bulk].any()

@@ -63,7 +63,7 @@ def test_measured_helix_angle_on_a_thick_tube(
     tube: Heart, flag: SurfaceFlag, target: float
 ) -> None:
     """Helix angle measured in the tube's exact cylindrical frame, away from the caps: within
-    10° of θ_epi on the outer surface and θ_endo on the inner one (measured: < 1°)."""
+    10° of θ_epi on the outer surface and θ_endo on the inner one (measured: docs/geometry.md)."""
     assert np.allclose(np.abs(tube.long_axis), [0, 0, 1], atol=1e-3)  # principal axis found
     e_theta, e_z, _ = radial_frame(tube.positions)
     measured = helix_angle(tube.fiber, e_theta, e_z)

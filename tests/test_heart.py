@@ -117,8 +117,9 @@ def _write(path, data: bytes):
 
 
 def test_zero_deformation_is_the_template_itself() -> None:
-    """σ_deform = 0 used to fail on template 7 after 51 identical draws (an identity FFD moved
-    vertices by 1.6e-13 mm and MeshFix's exact test then found 2 intersecting triangles)."""
+    """σ_deform = 0 gives the template itself — no FFD, no redraw, zero displacement — also on
+    template 7, whose near-degenerate triangles fail MeshFix's exact intersection test under
+    even an identity FFD's round-off (docs/decisions.md)."""
     from mech2ep.geometry import make_heart
 
     heart = make_heart(7, seed=3, dp=6.0, n_deform=14, sigma_deform=0.0)

@@ -5,7 +5,7 @@ Protocol for every single-cell number here: a resting cell, the model's default 
 (amplitude A in u/ms for D ms) switched on at t = 0, no other input. APD90 is the time between
 the upward and the downward crossing of u_rest + 0.1 (u_max − u_rest), linearly interpolated.
 
-The reference is written below from the equations in MODELS.md, independently of
+The reference is written below from the equations in docs/models.md, independently of
 ``mech2ep.sim.ionic``: scalar right-hand sides solved with SciPy's LSODA (rtol 1e-8, atol 1e-10)
 piecewise — stimulus on over [0, D], off after, and a new piece at every threshold crossing —
 and sampled every 2 µs.
@@ -30,7 +30,7 @@ T_REST = 1000.0  # ms of unstimulated running for the fixed-point check
 SAMPLE = 0.002  # ms between reference samples
 
 # ---------------------------------------------------------------------------------------------
-# Independent reference: MODELS.md's equations, scalar, in ms (AP rescaled by 12.9 ms/unit).
+# Independent reference: docs/models.md's equations, scalar, in ms (AP rescaled by 12.9 ms/unit).
 # Each Heaviside H(u − θ) is a fixed branch flag ``above[i]`` within a piece of the solve; the
 # solver stops at every crossing of a threshold (a terminal event), flips that flag and goes
 # on, so LSODA only ever sees smooth right-hand sides (H(0) = 1: crossing up switches on).
@@ -72,7 +72,7 @@ def _rhs_ms(t: float, y: NDArray[np.float64], stim: float, above: Flags) -> list
     return [du + stim, dh]
 
 
-_BOCF = dict(  # TNNP set, MODELS.md (k_w⁻ = 65)
+_BOCF = dict(  # TNNP set, docs/models.md (k_w⁻ = 65)
     uo=0.0, uu=1.58, thv=0.3, thw=0.015, thvm=0.015, tho=0.006, tv1m=60.0, tv2m=1150.0,
     tvp=1.4506, tw1m=70.0, tw2m=20.0, kwm=65.0, uwm=0.03, twp=280.0, tfi=0.11, to1=6.0,
     to2=6.0, tso1=43.0, tso2=0.2, kso=2.0, uso=0.65, ts1=2.7342, ts2=3.0, ks=2.0994,
@@ -144,7 +144,7 @@ def measure(t: NDArray[np.float64], u: NDArray[np.float64], u_rest: float) -> di
 
 @cache
 def reference(name: str, amplitude: float, duration: float) -> dict[str, float]:
-    """Peak, APD90 and vmax of the piecewise LSODA solution of MODELS.md's equations."""
+    """Peak, APD90 and vmax of the piecewise LSODA solution of docs/models.md's equations."""
     rhs, thresholds, y0, _ = REFERENCE[name]
     y = np.array(y0, dtype=float)
     above = [bool(y[0] >= th) for th in thresholds]
@@ -255,7 +255,7 @@ def random_states(name: str, n: int, rng: np.random.Generator) -> NDArray[np.flo
 
 @pytest.mark.parametrize("name", MODELS)
 def test_resting_state_is_the_reference_rest(name: str) -> None:
-    """The model's rest equals MODELS.md's (FK: u* ≈ 4e-9 instead of 0, the exact root)."""
+    """The model's rest equals the reference's (FK: u* ≈ 4e-9 instead of 0, the exact root)."""
     model = get_model(name)
     np.testing.assert_allclose(model.rest_state(), REFERENCE[name][2], rtol=0, atol=1e-8)
     assert model.initial_state(3).shape == (model.n_states, 3)
@@ -274,7 +274,7 @@ def test_resting_state_is_a_fixed_point(name: str) -> None:
 
 @pytest.mark.parametrize("name", MODELS)
 def test_rates_match_the_reference_equations(name: str) -> None:
-    """(react(x, δ) − x)/δ with δ = 1e-6 ms equals MODELS.md's right-hand side at 2000 random
+    """(react(x, δ) − x)/δ with δ = 1e-6 ms equals the reference right-hand side at 2000 random
     states, random stimuli and gate scales (gate rates × gate_scale), to rtol 1e-5.
 
     This probes every term, including those a single beat from rest never reaches (recovery
@@ -310,9 +310,8 @@ def test_default_stimulus_excites_and_a_fifth_of_it_does_not(name: str) -> None:
 def test_single_cell_matches_reference(name: str) -> None:
     """Peak and APD90 at max_dt within 1 % of the LSODA reference; upstroke velocity within 2 %.
 
-    1 % and 2 % are the criteria max_dt was chosen by (measured errors: peak ≤ 0.3 %, APD90
-    ≤ 0.3 %, velocity ≤ 1.7 %; first-order Euler on u). AP's upstroke velocity is the
-    stimulus's, so it is not compared.
+    1 % and 2 % are the criteria max_dt was chosen by (the measured errors are in
+    docs/ionic.md). AP's upstroke velocity is the stimulus's, so it is not compared.
     """
     model = get_model(name)
     ref = reference(name, *model.stimulus)

@@ -83,7 +83,7 @@ def test_frame_indifference(name: str) -> None:
 @pytest.mark.parametrize("name", MATERIALS)
 @pytest.mark.parametrize("stretch", [0.9, 1.05, 1.1, 1.2])
 def test_incompressible_uniaxial_closed_form(name: str, stretch: float) -> None:
-    """F = diag(λ, λ^-½, λ^-½), f₀ = e₁, s₀ = e₂ (J = 1): σ₁₁ − σ₂₂ of MODELS.md exactly."""
+    """F = diag(λ, λ^-½, λ^-½), f₀ = e₁, s₀ = e₂ (J = 1): σ₁₁ − σ₂₂ of docs/models.md exactly."""
     m = MATERIALS[name]
     lam = stretch
     f = np.diag([lam, lam**-0.5, lam**-0.5])[None]

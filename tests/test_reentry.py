@@ -388,7 +388,7 @@ def test_a_repeated_s2_site_fires_once_per_window_and_not_on_its_own_pulse() -> 
 def test_repeating_the_s2_makes_several_scroll_waves_in_a_slab() -> None:
     """MS slab 80 × 80 × 3 mm (the sustained-reentry case): one S2 pulse leaves one rotor (one
     phase singularity in the middle layer through the last 500 ms of 2 s); the same site firing
-    in three windows (487.6, 1123.2, 1274.8 ms when measured) leaves more than one on average."""
+    in three windows leaves more than one on average (docs/electrophysiology.md)."""
     side, s2_radius, seed, _ = REENTRY_CASES["MS"]
     x = thin_slab(side, side, 3)
     nx = round(side / DP)
@@ -417,9 +417,9 @@ def test_repeating_the_s2_makes_several_scroll_waves_in_a_slab() -> None:
 
 def test_s1s2_sustains_reentry_in_a_coarse_heart(tmp_path) -> None:
     """Template 1, seed 3, dp 3 mm (5,915 particles), MS, electrophysiology only, 2 s: one S1
-    beat and one S2 pulse (at 520 ms when measured), yet the tissue is still excited at 2 s
-    and nearly every particle is activated ≥ 3 times after the S2 (median 5: a ≈ 290 ms
-    cycle): a scroll wave in the ventricles, not only in slabs."""
+    beat and one S2 pulse, yet the tissue is still excited at 2 s and nearly every particle is
+    activated ≥ 3 times after the S2: a scroll wave in the ventricles, not only in slabs
+    (measured values: docs/electrophysiology.md)."""
     from cli_run import mech2ep
     from mech2ep.data import open_store
 

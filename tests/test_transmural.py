@@ -24,8 +24,8 @@ def test_phi_converges_to_the_spherical_shell_solution(tmp_path) -> None:
     """φ = (1/r_i − 1/r)/(1/r_i − 1/r_o) between concentric spheres.
 
     The Dirichlet values sit on the staircase of boundary particles, up to one spacing from
-    the true surface, so the error is first order in dp; measured order 0.8 over dp 4 → 2
-    mm (0.7 down to 1 mm, see docs/geometry.md). Tolerance: order > 0.6, RMS at 2 mm < 0.035.
+    the true surface, so the error is first order in dp (the measured errors and orders are in
+    docs/geometry.md). Tolerance: order > 0.6, RMS at 2 mm < 0.035.
     """
     path = spherical_shell(tmp_path / "shell.stl", R_IN, R_OUT)
     dps = np.array([4.0, 2.83, 2.0])

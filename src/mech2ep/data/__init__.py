@@ -1,4 +1,11 @@
-"""Simulation stores, datasets and samples (the format between sim/fem, data and nn).
+"""Simulation stores, datasets and samples: the format between a simulator and nn.
+
+A store (:mod:`~mech2ep.data.store`) holds one simulation's reference arrays and frames;
+:mod:`~mech2ep.data.simulation` runs one simulation into a store, :mod:`~mech2ep.data.export`
+writes ParaView files, :mod:`~mech2ep.data.spec` and :mod:`~mech2ep.data.build` draw and build
+datasets (Dask) in a directory or at an fsspec URL (:mod:`~mech2ep.data.location`), and
+:mod:`~mech2ep.data.samples` and :mod:`~mech2ep.data.augment` cut training samples from them.
+The store format is in docs/architecture.md.
 
 The torch-based sample classes (``SampleDataset``, ``collate``, ``split_by_simulation``,
 ``Augmentation``) are imported on first use, so that reading a store does not import torch.

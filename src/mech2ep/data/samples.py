@@ -1,4 +1,4 @@
-"""Training samples: windows of consecutive frames from simulation stores (DESIGN.md, Samples).
+"""Training samples: windows of consecutive frames from simulation stores (docs/samples.md).
 
 A sample is a window of ``window`` (6) consecutive saved frames f₀…f₅ of one store. The input is
 5 displacement vector fields per point (15 values): x(f_k) − x(f_{k−1}) frame-to-frame by

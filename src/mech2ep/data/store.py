@@ -1,4 +1,4 @@
-"""The simulation store: one Zarr v3 group per simulation (DESIGN.md).
+"""The simulation store: one Zarr v3 group per simulation (docs/architecture.md).
 
 | array | shape | dtype | meaning |
 |---|---|---|---|

@@ -233,9 +233,9 @@ def _deform(
 ) -> tuple[LabelledSurface, int, NDArray[np.float64]]:
     """Randomly deform, redrawing folding deformations; returns surface, redraws, |u| per vertex.
 
-    σ = 0 is the template itself: no FFD is drawn (an identity FFD moves vertices by ~1e-13 mm,
-    enough to flip MeshFix's exact intersection test on near-degenerate triangle pairs and
-    reject every draw, as it did for template 7).
+    σ = 0 is the template itself: no FFD is drawn (an identity FFD still moves vertices by
+    round-off, enough to flip MeshFix's exact intersection test on near-degenerate triangle
+    pairs and reject every draw; docs/decisions.md).
     """
     if sigma == 0.0:
         return repair(base), 0, np.zeros(len(base.vertices))

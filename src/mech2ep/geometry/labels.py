@@ -1,7 +1,7 @@
 """Integer codes for surface labels, particle surface flags and myocardial regions.
 
-The region codes are those of the simulation store (DESIGN.md): 0 LV free wall, 1 RV free
-wall, 2 septum, 3 base, 255 unknown.
+The region codes are those of the simulation store (docs/architecture.md): 0 LV free wall,
+1 RV free wall, 2 septum, 3 base, 255 unknown.
 """
 
 from enum import IntEnum, IntFlag

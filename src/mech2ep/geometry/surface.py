@@ -152,7 +152,8 @@ def remesh(surface: LabelledSurface, spacing: float) -> LabelledSurface:
             clus.subdivide(2)
         clus.cluster(n_clusters)
         # Vertices at the area-weighted cluster centroids: pyacvd's projection back onto
-        # the surface (moveclus) moves them by ~h²/8R (0.01 mm here) and costs 14 s.
+        # the surface (moveclus) moves them by only ~h²/8R, far below dp, and costs nearly
+        # all of the remesh's time (docs/decisions.md).
         new = LabelledSurface.from_pyvista(clus.create_mesh(moveclus=False).clean())
     return transfer_labels(surface, new)
 

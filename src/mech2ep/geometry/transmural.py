@@ -47,7 +47,7 @@ def solve_laplace(
     a = laplacian[free][:, free].tocsr()
     rhs = -laplacian[free][:, fixed] @ u[fixed]
     # Symmetric positive definite (every part touches a fixed particle): conjugate gradients
-    # with a Jacobi preconditioner. Sparse LU fills in badly in 3-D (17 s for 59k unknowns).
+    # with a Jacobi preconditioner. Sparse LU fills in badly in 3-D (docs/decisions.md).
     jacobi = sp.diags(1.0 / a.diagonal())
     solution, status = spla.cg(a, rhs, rtol=1e-10, atol=0.0, maxiter=20 * a.shape[0], M=jacobi)
     if status != 0:

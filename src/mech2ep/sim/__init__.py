@@ -1,5 +1,15 @@
-"""Forward electrophysiology (and, later, mechanics) on particles.
+"""Forward electromechanics on particles: the simulator behind ``mech2ep simulate``.
 
-Kernels are written once in NVIDIA Warp for CPU and CUDA; each has a plain NumPy reference
-that the tests compare against on every available device. Units: mm, ms, mm²/ms.
+Electrophysiology: the ionic models (:mod:`~mech2ep.sim.ionic`), anisotropic SPH diffusion,
+Perlin heterogeneity and scar, S1 and S1–S2 protocols and the monodomain time loop
+(:mod:`~mech2ep.sim.ep`, on Warp :mod:`~mech2ep.sim.ep_warp`). Mechanics: the Holzapfel–Ogden
+law, active fibre tension and the total-Lagrangian SPH solid (:mod:`~mech2ep.sim.solid`, on
+Warp :mod:`~mech2ep.sim.solid_warp`), driven one way by the electrophysiology in the coupled
+time loop (:mod:`~mech2ep.sim.coupled`); the typed configuration is :mod:`~mech2ep.sim.config`.
+The verification cases that check these solvers are in :mod:`mech2ep.verify`.
+
+Kernels are written once in NVIDIA Warp for CPU and CUDA (:mod:`~mech2ep.sim.kernels`); each
+has a plain NumPy reference that the tests compare against on every available device. The
+package writes no files: ``mech2ep.data`` turns a run into a store. Units: mm, ms, kPa,
+mm²/ms.
 """

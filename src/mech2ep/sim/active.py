@@ -3,7 +3,7 @@
     dT_a/dt = ε(u) (k_T u − T_a) / τ,   ε(u) = ε₀ + (ε∞ − ε₀) exp(−exp(−ξ_T (u − u₀)))
 
 with u the normalised voltage in [0, 1] (so k_T means the same for every ionic model) and the
-rates per Aliev–Panfilov time unit τ = 12.9 ms for every model (MODELS.md), so contraction has
+rates per Aliev–Panfilov time unit τ = 12.9 ms for every model (docs/models.md), so contraction has
 one time course. ε∞ = 0.1 < ε₀ = 1 (Eriksson et al. 2013): slow build-up while excited, fast
 relaxation at rest. The step is exact for u held fixed over it (T_a relaxes exponentially to
 k_T u), so any step size is stable.
@@ -49,8 +49,8 @@ class ActiveTension:
     ) -> NDArray[np.float64]:
         """T_a after dt ms with u held fixed (exact), kPa.
 
-        ``target + (tension − target) exp(−rate(u) dt)``, in place on two buffers (0.53 →
-        0.25 ms at 19k particles against that line written out).
+        ``target + (tension − target) exp(−rate(u) dt)``, in place on two buffers rather than
+        as that line written out, because it runs at every EP step on every particle.
         """
         decay = self.rate(u)
         decay *= -dt

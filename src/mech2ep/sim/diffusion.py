@@ -2,7 +2,7 @@
 
 Per particle, D_i = c_i (D_iso I + D_aniso f₀⊗f₀) in mm²/ms, with c_i the heterogeneity scale.
 The paper's ``D_ratio`` is read as the fibre/cross-fibre ratio (D_iso + D_aniso)/D_iso (its
-literal formula would make the along-fibre diffusivity negative; see DESIGN.md).
+literal formula would make the along-fibre diffusivity negative; see docs/decisions.md).
 
 Operator (Español & Revenga 2003, with the kernel-gradient correction of SPHinXsys):
 
@@ -15,7 +15,8 @@ isotropic D = κI it is 2κ, the usual SPH Laplacian); B corrects the truncated 
 surface. V_i w_ij is symmetric, so Σ_i V_i L_i = 0 exactly: no flux leaves the tissue, and
 scar particles, which have no pairs, receive none. For fibre/cross-fibre ratios above 3 some
 cross-fibre pair weights are negative (the bracket is 3 D_c − D_f there); the operator stays
-symmetric and its stability is checked through its spectrum (see the tests).
+symmetric and its stability is checked through its spectrum (see the tests). The
+measurements behind these choices are in docs/electrophysiology.md and docs/decisions.md.
 """
 
 from __future__ import annotations
@@ -55,9 +56,9 @@ def _angular_tensors(
     With pair weights radial_ij (e·A_i e) the sum Σ_j w_ij (u_j − u_i) is then exact for
     every quadratic u at particle i: its second moment equals D_i. In the continuum
     A = (5/2)(D − tr D/5 · I)/(moment) — the Español–Revenga bracket — and on a lattice or a
-    truncated support it absorbs the discrete kernel's moment errors (1–4 % on a cubic
-    lattice at h = 1.3 dp). A 6 × 6 solve per particle; particles outside ``fit`` or with
-    too few pairs keep the continuum form.
+    truncated support it absorbs the discrete kernel's moment errors, which the continuum
+    form leaves in every conduction velocity. A 6 × 6 solve per particle; particles outside
+    ``fit`` or with too few pairs keep the continuum form.
     """
     e = nb.direction
     s = 0.5 * radial * nb.distance**2
@@ -100,7 +101,7 @@ def _stabilise(
     The fitted weights are consistent but, where the kernel support is cut on several sides
     (thin walls at coarse dp) and some weights are negative (fibre ratio > 3), the operator
     can have positive eigenvalues — a mode that grows from round-off until the run blows up
-    (0.58/ms measured on a dp = 3 mm heart). Pairs touching ``clip`` (particles too poorly
+    (docs/electrophysiology.md, "Thin walls"). Pairs touching ``clip`` (particles too poorly
     supported to be fitted) lose their negative weights first; then, while the largest
     eigenvalue of the symmetrised operator V^½ L V^−½ exceeds :data:`STABLE_RATE`, the pairs
     touching the particles its eigenvector lives on lose theirs too. With only non-negative
@@ -201,8 +202,9 @@ class DiffusionOperator:
     def apply(self, u: NDArray[np.float64]) -> NDArray[np.float64]:
         """L u (per ms), float64, with SciPy's CSR mat-vec of :meth:`matrix` (cached).
 
-        5x faster than summing the pairs in NumPy (0.9 vs 4.4 ms on 20k particles);
-        :meth:`apply_pairs` is that literal sum, kept as the reference it is tested against.
+        The compiled mat-vec is much faster than summing the pairs in NumPy
+        (docs/benchmarks.md); :meth:`apply_pairs` is that literal sum, kept as the reference
+        it is tested against.
         """
         return np.asarray(self._csr @ u)
 

@@ -21,22 +21,18 @@ table. It is zero at every lattice point (integer multiples of ``block_size`` in
 coordinate; FastNoiseLite applies no offset or rotation to 3-D Perlin coordinates) and
 FastNoiseLite scales it by 0.96492 ≈ 1/1.036 so that |ξ| ≤ 1. We use this raw output as the
 paper's ξ_i, without renormalising (a per-heart rescaling would make ξ_h mean something different
-in each heart). Its one-point statistics: mean 0, standard deviation 0.261, 99.9 % of |ξ| below
-0.73, largest value found by local maximisation 0.985. The noise is computed in float32 and
-clipped to [−1, 1], so c_i ∈ [1 − ξ_h, 1 + ξ_h] exactly and c_i > 0 for every ξ_h < 1; in
-practice std(c) ≈ 0.26 ξ_h.
+in each heart). The noise is computed in float32 and clipped to [−1, 1], so
+c_i ∈ [1 − ξ_h, 1 + ξ_h] exactly and c_i > 0 for every ξ_h < 1; its measured one-point and
+correlation statistics are in docs/heterogeneity.md.
 
 Block size
 ----------
 ``block_size`` is the lattice spacing of the noise in mm (FastNoiseLite ``frequency =
-1/block_size``). The correlation of ξ falls to 0.5 at a lag of 0.44·block_size and to 0 near
-0.8·block_size; a region where ξ > 0 has a mean chord of about 1.1·block_size. The default
-:data:`DEFAULT_BLOCK_SIZE` = 15 mm thus gives blobs of 1–2 cm in an ~80 mm heart (about five
-blocks along the long axis), like the middle panel of the paper's Fig. 4b. Scar uses
-:data:`DEFAULT_SCAR_BLOCK_SIZE` = 25 mm: thresholding keeps only the cores of the highest blobs
-(for p_scar = 0.1 the kept regions have a mean chord of about 0.6·block_size), so for
-p_scar = 0.05–0.2 about five patches of 1–3 cm hold 90 % of the scar in an ~80 mm heart
-(measured on make_heart(1, seed=0, dp=2); 15 mm spreads it over 11–14 patches and many specks).
+1/block_size``). The defaults are chosen by the size of the blobs they give in an ~80 mm heart:
+:data:`DEFAULT_BLOCK_SIZE` = 15 mm gives blobs of 1–2 cm, like the middle panel of the paper's
+Fig. 4b; scar uses :data:`DEFAULT_SCAR_BLOCK_SIZE` = 25 mm because thresholding keeps only the
+cores of the highest blobs, so a larger block gives a few compact patches rather than many
+specks (docs/heterogeneity.md, "Defaults", with the measurements).
 
 References
 ----------

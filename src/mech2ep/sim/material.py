@@ -1,4 +1,4 @@
-"""Holzapfel–Ogden passive myocardium with a volumetric penalty (paper Table 2, MODELS.md).
+"""Holzapfel–Ogden passive myocardium with a volumetric penalty (paper Table 2, docs/models.md).
 
 Strain energy per reference volume (kPa):
 
@@ -7,8 +7,8 @@ Strain energy per reference volume (kPa):
         + a_fs/(2b_fs) (e^{b_fs I₈²} − 1) + K (ln J)²/2
 
 with I₁ = tr C, I₄f = f₀·Cf₀, I₄s = s₀·Cs₀, I₈ = f₀·Cs₀, C = FᵀF, J = det F. The −a ln J term
-makes the reference state stress-free (without it P(I) = a I, the pitfall MODELS.md warns
-of); fibre and sheet terms act only in tension. First Piola–Kirchhoff stress:
+makes the reference state stress-free (without it P(I) = a I, as docs/models.md explains);
+fibre and sheet terms act only in tension. First Piola–Kirchhoff stress:
 
     P = a e^{b(I₁−3)} F − a F⁻ᵀ + 2ψ₄f f⊗f₀ + 2ψ₄s s⊗s₀ + ψ₈ (f⊗s₀ + s⊗f₀) + K ln J F⁻ᵀ,
 

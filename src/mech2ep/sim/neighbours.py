@@ -1,9 +1,8 @@
 """SPH kernel, neighbour lists and kernel-gradient correction in the reference configuration.
 
 Electrophysiology is solved on the undeformed tissue (total Lagrangian), so neighbours, kernel
-values and correction matrices are built once. Conventions follow SPHinXsys (see SPH.md in
-the shared folder): e_ij = (x_i − x_j)/r_ij points from j to i, dW/dr < 0, and
-∇_i W_ij = (dW/dr) e_ij.
+values and correction matrices are built once. Conventions follow SPHinXsys (docs/sph.md):
+e_ij = (x_i − x_j)/r_ij points from j to i, dW/dr < 0, and ∇_i W_ij = (dW/dr) e_ij.
 
 Kernel: Wendland C2 in 3-D with smoothing length h = 1.3 dp and support 2h,
 W(q) = 21/(16π h³) (1 − q/2)⁴ (1 + 2q), dW/dr = −21/(16π h⁴) · 5q (1 − q/2)³, q = r/h.

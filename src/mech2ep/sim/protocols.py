@@ -34,40 +34,20 @@ through the site's middle, so the blocked wave's free ends lie a whole site diam
 
 *Why a per-model recovery time.* The normalised voltage does not show when tissue can conduct
 again: after repolarisation the models stay refractory for very different times while their
-voltage is already back at rest (the voltage tail carries no trace of it: v falls from 0.2 to
-0.01 within 15–40 ms for every model). Measured in a 40 × 40 × 3 mm slab, dp = 1 mm,
-D_iso = 0.1 mm²/ms, ratio 2.5, after one planar S1 from rest, a 10 mm S2 ball starts a wave
-back towards the S1 side once the ball's centre has been repolarised (v < 0.2) for about
-50–60 ms with AP, −20–10 ms with MS, −20–−10 ms with FK and 0–20 ms with BOCF (along/across
-the fibres). So "half the site repolarised" fires too early for AP (nothing propagates) and
-any single lag long enough for AP fires too late for the others (the whole site has
-recovered: no block). ``S2_RECOVERY_MS`` holds each model's lag plus a margin, chosen by
-whether S1–S2 runs in slabs were still reentrant at 2 s: AP 70 ms failed (3/3), 100 and
-130 ms worked; MS 0 ms failed (2/2), 20 and 40 ms worked; BOCF 40 ms gives unidirectional block
-(reentry in 2 of 10 attempts, see below); FK recovers before its voltage reaches 0.2, so its
-entry is 0 (the rule cannot fire earlier than "half repolarised"), and no sustained FK reentry
-was obtained (see below). ``DEFAULT_S2_RECOVERY_MS`` is used for a model not in the table
-(pass ``model`` to :func:`make_protocol`).
+voltage is already back at rest. ``S2_RECOVERY_MS`` holds each model's measured lag plus a
+margin, chosen by whether S1–S2 runs in slabs were still reentrant at 2 s; FK's entry is 0 (it
+recovers before its voltage reaches ``REPOLARISED``, and the rule cannot fire earlier than
+"half repolarised"). ``DEFAULT_S2_RECOVERY_MS`` is used for a model not in the table (pass
+``model`` to :func:`make_protocol`). The measurements behind each value, and what was tried
+for FK and BOCF, are in docs/electrophysiology.md ("S2 timing and size, measured").
 
 An S2 site the S1 wave never reaches (e.g. walled off by scar) gives up once all tissue is
 silent (v < ``QUIET``) with less than ``s2_fraction`` of it ever excited: the protocol then has
 nothing pending and the simulator restarts with fresh sites.
 
-*Size.* The two free ends must be far enough apart not to meet and annihilate. In slabs
-(dp = 1 mm, 3 mm thick, D_iso = 0.1 mm²/ms, ratio 2.5–4, counting each restart as an attempt):
-MS in 80–100 mm slabs held reentry to 2 s in 13 of 15 attempts with ``s2_radius`` = 20 mm,
-1 of 3 with 15 mm and 0 of 13 with 10 mm (the ends collide and the wave closes); AP in 60 mm
-slabs in 10 of 13 attempts with 10 mm and 5 of 8 with 20 mm. Sustained reentry also needs
-tissue larger than the rotor: AP holds one rotor of ≈ 0.7 s period in a 60 mm slab, MS a
-rotor pair of ≈ 0.23 s period in an 80 mm slab (its single-beat wavelength is ≈ 10 cm). FK and
-BOCF waves are longer still (≈ 0.7 mm/ms along fibres at dp = 1 mm). BOCF in 100 mm slabs: the
-S2 waves broke and curled every time, and in 2 of 10 attempts the rotors lasted to 2 s
-(≈ 0.26 s period); otherwise they drifted into the slab's edge after one or two turns (and the
-simulator's restart draws new sites). FK in 100–150 mm slabs (10 attempts, recovery 0–10 ms
-after v < 0.2 or 20 ms after v < 0.5, S2 radius 20 mm): never alive past 1.1 s — the S2 pulse
-re-excites the still-depolarised half of the site (FK's slow inward current) and the S2 wave
-closes around that island instead of breaking; stimulating only the repolarised half lets
-the wave invade the other half at once (FK conducts again before v < 0.2).
+*Size.* The two free ends must be far enough apart not to meet and annihilate, and sustained
+reentry needs tissue larger than the rotor: hence the default ``s2_radius`` of 20 mm (the
+success rates per radius and slab size are in docs/electrophysiology.md).
 """
 
 from __future__ import annotations
@@ -92,7 +72,7 @@ QUIET = 0.05
 #: below EXCITED by then, so only real action potentials count towards the next window.
 REARM_MS = 10.0
 #: Time after repolarisation (v < REPOLARISED) from which tissue counts as recovered, per
-#: ionic model, ms (see the module docstring for the measurements behind each value).
+#: ionic model, ms (docs/electrophysiology.md for the measurements behind each value).
 S2_RECOVERY_MS: dict[str, float] = {"AP": 100.0, "MS": 20.0, "FK": 0.0, "BOCF": 40.0}
 #: Recovery time for a model without an entry, ms.
 DEFAULT_S2_RECOVERY_MS = 50.0

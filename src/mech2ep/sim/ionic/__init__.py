@@ -4,7 +4,9 @@ Each model is a frozen dataclass holding a frozen parameter set (the paper's Tab
 a NumPy reference step ``react`` (float64) and the same step as a Warp kernel ``react_warp``
 (float32, CPU or CUDA). State arrays have shape (n_states, n); row 0 is the excitatory
 variable u. Time in ms throughout (AP's dimensionless time is rescaled inside, 12.9 ms per
-unit). See docs/ionic.md for the equations' sources, time stepping and measured values.
+unit). Equations, parameter values and sources: docs/models.md; time stepping and measured
+values: docs/ionic.md. A new model subclasses ``IonicModel`` and is registered by name in
+``_registry.py`` (docs/architecture.md).
 """
 
 from mech2ep.sim.ionic._base import IonicModel, ModelParams

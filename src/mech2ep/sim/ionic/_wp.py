@@ -1,8 +1,8 @@
 """Warp type names for the ionic kernels' signatures: the real Warp types at run time, ``Any``
 to the type checker (which cannot read ``wp.array(dtype=...)`` annotations).
 
-Importing this module initialises Warp (≈0.5 s), so the model files import it only inside the
-cached functions that build their kernels.
+Importing this module initialises Warp, which is slow beside NumPy (docs/ionic.md), so the model
+files import it only inside the cached functions that build their kernels.
 """
 
 from typing import TYPE_CHECKING, Any, TypeAlias

@@ -63,9 +63,10 @@ class AlievPanfilov(IonicModel[APParams]):
     Time stepping: explicit Euler for u and for v (v's equation is quadratic in v, so the
     Rush–Larsen exponential does not apply). ``gate_scale`` multiplies dv/dt. Voltage = u
     (u_peak = 1, the upper root of the cubic); in mV, V = 100 u − 80 (svFSI's scaling).
-    max_dt = 0.2 ms (0.0155 model units): single-cell APD90 within 0.3 % of a converged
-    reference (1.1 % at 0.4 ms); Euler on u is stable to ≈ 0.2 model units = 2.6 ms
-    (|∂f/∂u| ≲ 10 per unit). The upstroke is slow (≈ 10 ms), its velocity set by the stimulus.
+    max_dt = 0.2 ms (0.0155 model units): the largest step that meets the single-cell criteria
+    of ``IonicModel.max_dt`` (errors in docs/ionic.md); Euler on u is stable to ≈ 0.2 model
+    units = 2.6 ms (|∂f/∂u| ≲ 10 per unit). The upstroke is slow, its velocity set by the
+    stimulus. Equations and sources: docs/models.md.
 
     References
     ----------
@@ -101,7 +102,7 @@ class AlievPanfilov(IonicModel[APParams]):
         state[1] = v + tau * gate_scale * dv
 
     @staticmethod
-    def _warp_kernel() -> tuple[Any, Any]:
+    def warp_kernel() -> tuple[Any, Any]:
         return _build_warp()
 
 

@@ -134,9 +134,10 @@ class BuenoOrovioCherryFenton(IonicModel[BOCFParams]):
     in itself with u frozen over the step). ``gate_scale`` multiplies dv/dt, dw/dt, ds/dt.
     Voltage = u/u_peak, u_peak the peak of a resting cell under the default stimulus (≈ 1.49,
     computed once per parameter set): the upstroke stops where v inactivates, well below
-    u_u = 1.58, so no root gives the peak. max_dt = 0.05 ms: single-cell peak within 0.3 %,
-    APD90 within 0.1 % and upstroke velocity within 2 % of a converged reference; Euler on u
-    is stable to 2τ_fi/(u_u − θ_v) ≈ 0.17 ms.
+    u_u = 1.58, so no root gives the peak. max_dt = 0.05 ms: the largest step that meets the
+    single-cell criteria of ``IonicModel.max_dt`` (errors in docs/ionic.md) and stays below
+    half the Euler limit on u, 2τ_fi/(u_u − θ_v) ≈ 0.17 ms. Equations and the k_w⁻ = 65 the
+    paper's table omits: docs/models.md.
 
     References
     ----------
@@ -195,7 +196,7 @@ class BuenoOrovioCherryFenton(IonicModel[BOCFParams]):
         state[3] = rush_larsen(s, s_target, s_rate, dt, gate_scale)
 
     @staticmethod
-    def _warp_kernel() -> tuple[Any, Any]:
+    def warp_kernel() -> tuple[Any, Any]:
         return _build_warp()
 
 

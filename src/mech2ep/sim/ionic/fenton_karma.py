@@ -95,9 +95,10 @@ class FentonKarma(IonicModel[FKParams]):
     (the slow inward current leaks a little at u = 0, so (0, 1, 1) itself drifts by ~10⁻⁹).
     Time stepping: explicit Euler for u, Rush–Larsen for v and w (exact: with p frozen over the
     step each is linear in itself). ``gate_scale`` multiplies dv/dt and dw/dt. Voltage = u
-    (u_peak = 1, the reversal of J_fi). max_dt = 0.05 ms: single-cell APD90 within 0.04 % and
-    upstroke velocity within 1 % of a converged reference (−8 % at 0.1 ms); Euler on u is
-    stable to 2τ_d/(1 − u_c) ≈ 0.4 ms.
+    (u_peak = 1, the reversal of J_fi). max_dt = 0.05 ms: the largest step that meets the
+    single-cell criteria of ``IonicModel.max_dt`` (the upstroke velocity is the binding one;
+    errors in docs/ionic.md); Euler on u is stable to 2τ_d/(1 − u_c) ≈ 0.4 ms. Equations and
+    the choice of the MLR-I set: docs/models.md.
 
     References
     ----------
@@ -144,7 +145,7 @@ class FentonKarma(IonicModel[FKParams]):
         state[2] = rush_larsen(w, target, rate_w, dt, gate_scale)
 
     @staticmethod
-    def _warp_kernel() -> tuple[Any, Any]:
+    def warp_kernel() -> tuple[Any, Any]:
         return _build_warp()
 
 

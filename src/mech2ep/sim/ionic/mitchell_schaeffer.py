@@ -64,9 +64,9 @@ class MitchellSchaeffer(IonicModel[MSParams]):
     Time stepping: explicit Euler for u, Rush–Larsen for h (exact with the branch frozen over
     the step). ``gate_scale`` multiplies dh/dt. Voltage = u/u₂ with
     u₂ = (1 + √(1 − 4τ_in/τ_out))/2 ≈ 0.947, the upper fixed point of u while h = 1.
-    max_dt = 0.2 ms: single-cell APD90, peak and upstroke velocity within 0.4 % of a converged
-    reference (−2.6 % velocity at 0.4 ms); Euler on u is stable to ≈ 0.7 ms
-    (|∂f/∂u| ≤ 2.8 per ms at u₂).
+    max_dt = 0.2 ms: the largest step that meets the single-cell criteria of
+    ``IonicModel.max_dt`` (errors in docs/ionic.md); Euler on u is stable to ≈ 0.7 ms
+    (|∂f/∂u| ≤ 2.8 per ms at u₂). Equations and sources: docs/models.md.
 
     References
     ----------
@@ -103,7 +103,7 @@ class MitchellSchaeffer(IonicModel[MSParams]):
         state[1] = rush_larsen(h, target, rate, dt, gate_scale)
 
     @staticmethod
-    def _warp_kernel() -> tuple[Any, Any]:
+    def warp_kernel() -> tuple[Any, Any]:
         return _build_warp()
 
 

@@ -17,8 +17,8 @@ def diffuse(
     i = wp.tid()
     ui = u[i]
     total = wp.float32(0.0)
-    # A while loop: Warp's CPU code for range() supports any step sign and costs 1.3-1.5x
-    # more per pair here (measured in benchmarks/ep_step.py); same summation order.
+    # A while loop, not range(): Warp's CPU code for range() supports any step sign, which
+    # costs instructions on every pair (docs/benchmarks.md); same summation order.
     k = offsets[i]
     end = offsets[i + 1]
     while k < end:

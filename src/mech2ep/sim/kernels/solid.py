@@ -1,12 +1,12 @@
 """Warp kernels of the SPH solid (``mech2ep.sim.solid_warp``); float32, int32 indices.
 
-Per-pair arrays carry the neighbour's volume already: ``g[k] = V_j B_iᵀ ∇_i W_ij`` (read by
-the stress kernel four pairs at a time: ``index4``/``g4``, each row padded to a multiple of
-four with zero-weight pairs of the particle with itself — 12 % faster than pair by pair) with
-``g_sum[i]`` = Σ_k g[k] over i's pairs, so that F_i = I + Σ_k u_j ⊗ g_k − u_i ⊗ g_sum_i needs
-no difference per pair (the stress kernel 1.26× faster, benchmarks/solid_step.py). The stress
-kernel writes each particle's ``state`` = (P̃_i; v_i), the four rows the force kernels gather
-from every neighbour (one per-neighbour array: Warp's CPU code pays for every array access).
+Per-pair arrays carry the neighbour's volume already: ``g[k] = V_j B_iᵀ ∇_i W_ij``, read by
+the stress kernel four pairs at a time (``index4``/``g4``, each row padded to a multiple of
+four with zero-weight pairs of the particle with itself, so one matrix product takes four
+pairs), with ``g_sum[i]`` = Σ_k g[k] over i's pairs, so that
+F_i = I + Σ_k u_j ⊗ g_k − u_i ⊗ g_sum_i needs no difference per pair. The stress kernel writes
+each particle's ``state`` = (P̃_i; v_i), the four rows the force kernels gather from every
+neighbour (one per-neighbour array: Warp's CPU code pays for every array access).
 
 Two ways to the forces, the same sums:
 
@@ -15,10 +15,11 @@ Two ways to the forces, the same sums:
   first three); no two threads write the same place.
 - by pair (``solid_pair_forces`` + ``solid_finish``, the CPU's): each pair i < j once,
   ``pair_up[k] = V_i V_j (∇_i W_ij, 2 |W′_ij| / r_ij)``; the pair's force q goes to i and −q to
-  j (both terms are antisymmetric, Newton's third law), atomically. Half the pair reads and
-  arithmetic: 1.4× faster than the gather on one core, where the atomics are plain adds.
+  j (both terms are antisymmetric, Newton's third law), atomically: half the pair reads and
+  arithmetic, and on one CPU core the atomics are plain adds.
 
-Units: mm, ms, kPa.
+The measured effect of each of these choices is in docs/benchmarks.md ("Mechanics sub-step")
+and docs/decisions.md. Units: mm, ms, kPa.
 """
 
 from mech2ep.sim._warp import warp
@@ -86,8 +87,8 @@ def solid_stress(
     i8 = wp.dot(ff, ss)
     e_f = wp.max(wp.dot(ff, ff) - 1.0, 0.0)  # I4f − 1; fibre and sheet terms act only in
     e_s = wp.max(wp.dot(ss, ss) - 1.0, 0.0)  # tension: ψ = a e exp(b e²) for e > 0, else 0
-    # The library calls first, while few values are live, and without branches: the stress
-    # kernel 1.13× faster than calling them where the terms are formed (solid_step.py).
+    # The library calls first, while few values are live, and without branches: each call
+    # spills the live matrices, so calling them where the terms are formed costs more.
     x_iso = wp.exp(params[1] * (i1 - 3.0))
     x_f = wp.exp(params[3] * e_f * e_f)
     x_s = wp.exp(params[5] * e_s * e_s)
