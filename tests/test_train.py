@@ -7,14 +7,17 @@ import os
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 import torch
 
 from cli_run import mech2ep, mech2ep_all
+from mech2ep.data.samples import SampleDataset
 from mech2ep.errors import Mech2epError
+from mech2ep.nn import training
 from mech2ep.nn.checkpoint import load, read_checkpoint
-from mech2ep.nn.training import TrainConfig, collect_stores, train
+from mech2ep.nn.training import TrainConfig, collect_stores, load_config, train
 from waves import write_wave_store
 
 
@@ -38,18 +41,18 @@ def _losses(history: list[dict[str, object]]) -> list[object]:
 
 
 def test_same_seed_same_run_and_resume_continues_exactly(wave_data: Path, tmp_path: Path) -> None:
-    whole = train(_config(wave_data, tmp_path / "a"), progress=False)
-    again = train(_config(wave_data, tmp_path / "b"), progress=False)
+    whole = train(_config(wave_data, tmp_path / "a"))
+    again = train(_config(wave_data, tmp_path / "b"))
     assert _losses(whole) == _losses(again)
-    other = train(_config(wave_data, tmp_path / "c", seed=4, epochs=1), progress=False)
+    other = train(_config(wave_data, tmp_path / "c", seed=4, epochs=1))
     assert other[0]["train_loss"] != whole[0]["train_loss"]
-    loaded = train(_config(wave_data, tmp_path / "w", epochs=1, workers=2), progress=False)
+    loaded = train(_config(wave_data, tmp_path / "w", epochs=1, workers=2))
     assert _losses(loaded) == _losses(whole[:1])  # loader processes change nothing
 
     split = _config(wave_data, tmp_path / "d")
-    first = train(split, progress=False, stop_after=1)
+    first = train(split, stop_after=1)
     assert len(first) == 1 and read_checkpoint(tmp_path / "d" / "last.pt")["epoch"] == 1
-    resumed = train(split, resume=True, progress=False)
+    resumed = train(split, resume=True)
     assert _losses(resumed) == _losses(whole)  # bit-identical, not just close
     a, d = load(tmp_path / "a" / "last.pt"), load(tmp_path / "d" / "last.pt")
     for (name, p), q in zip(a.state_dict().items(), d.state_dict().values(), strict=True):
@@ -60,7 +63,7 @@ def test_run_directory_holds_checkpoints_metrics_and_config(
     wave_data: Path, tmp_path: Path
 ) -> None:
     run = tmp_path / "run"
-    history = train(_config(wave_data, run, epochs=2), progress=False)
+    history = train(_config(wave_data, run, epochs=2))
     names = {p.name for p in run.iterdir()}
     assert {"last.pt", "best.pt", "metrics.csv", "config.yaml", "tensorboard"} <= names
     assert not [n for n in names if n.startswith(".")]  # no temporary files left
@@ -73,10 +76,66 @@ def test_run_directory_holds_checkpoints_metrics_and_config(
     last = read_checkpoint(run / "last.pt")
     assert last["optimizer"] and last["scheduler"] and last["rng"]
     assert last["train_config"]["seed"] == 3 and last["version"]
-    # The held-out simulation is not trained on (split by simulation).
-    assert last["train_config"]["val"] is None
     assert any(p.name.startswith("events") for p in (run / "tensorboard").iterdir())
     assert load(run / "best.pt").config.feature_scale > 0
+
+
+@pytest.mark.parametrize(
+    ("choice", "n_train"),
+    [
+        ({}, 2),  # the default 0.1 of 3 rounds to none: the last store is held out
+        ({"val_fraction": 0.7, "seed": 8}, 1),
+    ],
+)
+def test_held_out_simulations_are_not_trained_on(
+    wave_data: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    choice: dict[str, object],
+    n_train: int,
+) -> None:
+    """What the run trained on and validated on: disjoint stores, together all of them; the
+    epoch's samples are the training stores' windows (3 each) and no others."""
+    made: list[list[str]] = []  # the stores of each SampleDataset the run makes, training first
+
+    def recording(stores: list[str], *args: Any, **kwargs: Any) -> SampleDataset:
+        made.append([Path(s).name for s in stores])
+        return SampleDataset(stores, *args, **kwargs)
+
+    monkeypatch.setattr(training, "SampleDataset", recording)
+    history = train(_config(wave_data, tmp_path / "run", epochs=1, **choice))
+    trained, validated = made
+    assert len(trained) == n_train and len(validated) == 3 - n_train
+    assert not set(trained) & set(validated)
+    assert sorted(trained + validated) == [f"{i:05d}.zarr" for i in range(3)]
+    assert history[0]["samples"] == 3 * n_train and "val_mae" in history[0]
+    if not choice:
+        assert validated == ["00002.zarr"]
+
+
+def test_a_yaml_list_is_a_one_line_error(tmp_path: Path) -> None:
+    listed = tmp_path / "listed.yaml"
+    listed.write_text("- epochs: 3\n- seed: 1\n")
+    with pytest.raises(Mech2epError, match=r"listed\.yaml: must be a mapping") as raised:
+        load_config(listed, data=["x"], out="y")
+    assert "\n" not in str(raised.value)
+
+
+def test_cli_display_of_the_training_callbacks(capsys: pytest.CaptureFixture[str]) -> None:
+    """The CLI's bar follows ``progress``; ``on_epoch`` closes it and prints the epoch line."""
+    from mech2ep.cli.progress import TrainingDisplay
+
+    display = TrainingDisplay(epochs=2)
+    for done, samples in ((0, 0), (1, 2), (2, 3)):
+        display.progress(1, done, 2, samples)
+    assert not display.showing  # closed with the epoch's last batch
+    display.progress(2, 0, 2, 0)
+    assert display.showing
+    row = {"epoch": 2, "train_loss": 0.25, "samples_per_s": 3.0, "wall_s": 1.2}
+    display.on_epoch(row, True)
+    assert not display.showing
+    out = capsys.readouterr().out.splitlines()
+    assert out[-1] == "epoch 2/2: train loss 0.25, 3.0 samples/s, 1 s *best*"
 
 
 def test_collect_stores_refuses_folders_without_stores(tmp_path: Path) -> None:

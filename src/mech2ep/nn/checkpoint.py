@@ -13,6 +13,9 @@ A checkpoint is a ``torch.save`` dictionary:
 ``history``         one dict of metrics per completed epoch
 ``best``            ``{"epoch", "by", "value"}``: the best epoch so far by validation MAE (by
                     training loss when there is no validation data), or ``None``
+``data``            ``{"train_stores", "val_stores", "target_mean"}``: the split the run trained
+                    and validated on, and the training targets' mean voltage (the mean
+                    predictor every evaluation reports beside the model), or ``None``
 
 Only plain containers, tensors and numbers are stored, so ``load`` uses
 ``torch.load(weights_only=True)``: a checkpoint cannot run code when opened.
@@ -47,6 +50,7 @@ def save_checkpoint(path: str | Path, model: Mech2epModel, **state: Any) -> Path
         "train_config",
         "history",
         "best",
+        "data",
     }
     if unknown:
         raise ValueError(f"unknown checkpoint entries {sorted(unknown)}")
@@ -64,6 +68,7 @@ def save_checkpoint(path: str | Path, model: Mech2epModel, **state: Any) -> Path
         "train_config": None,
         "history": [],
         "best": None,
+        "data": None,
     }
     payload.update(state)
     path = Path(path)

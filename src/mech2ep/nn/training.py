@@ -29,20 +29,30 @@ from typing import Any, Literal
 import numpy as np
 import torch
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field
 
 from mech2ep._atomic import atomic_path
+from mech2ep.config import read_yaml, validate
 from mech2ep.data.augment import Augmentation
 from mech2ep.data.samples import Batch, SampleDataset, collate, split_by_simulation
 from mech2ep.data.store import open_store
-from mech2ep.errors import Mech2epError, first_problem
+from mech2ep.errors import Mech2epError
 from mech2ep.nn.checkpoint import read_checkpoint, save_checkpoint
 from mech2ep.nn.distributed import Distributed, device_from_name
 from mech2ep.nn.model import Mech2epModel, ModelConfig
 from mech2ep.nn.network import NetworkConfig, network_config
-from mech2ep.nn.run_log import RunLog, epoch_line, progress_bar
+from mech2ep.nn.run_log import RunLog
 
-__all__ = ["TrainConfig", "collect_stores", "load_config", "train"]
+__all__ = ["EpochReport", "TrainConfig", "TrainProgress", "collect_stores", "load_config", "train"]
+
+#: ``progress(epoch, done, total, samples)``: the training batches of epoch ``epoch`` (1-based,
+#: of ``config.epochs``): ``done`` of this process's ``total`` batches are trained, holding
+#: ``samples`` samples; called with ``done = 0`` before the first batch and after each one.
+TrainProgress = Callable[[int, int, int, int], None]
+#: ``on_epoch(row, improved)``: once an epoch's checkpoints and metrics are written: its row of
+#: the history (``epoch``, ``train_loss``, ``val_mae``, ``samples_per_s``, ``wall_s``, ...) and
+#: whether it is the best epoch so far (:func:`mech2ep.nn.run_log.epoch_line` formats it).
+EpochReport = Callable[[dict[str, Any], bool], None]
 
 _SCALE_SAMPLES = 64  # samples (evenly spaced) that set the displacement scale
 _BASELINE_SAMPLES = 256  # samples (evenly spaced) that set the training-mean baseline
@@ -267,7 +277,8 @@ def train(
     config: TrainConfig,
     *,
     resume: bool = False,
-    progress: bool = True,
+    progress: TrainProgress | None = None,
+    on_epoch: EpochReport | None = None,
     stop_after: int | None = None,
 ) -> list[dict[str, Any]]:
     """Train (or resume) a run; return its history, one dict of metrics per epoch.
@@ -276,8 +287,12 @@ def train(
     ----------
     config : the run's configuration
     resume : continue ``config.out`` from its ``last.pt`` (same settings; ``epochs`` may grow)
-    progress : show a progress bar with samples/s
+    progress : ``progress(epoch, done, total, samples)`` as batches are trained
+        (:data:`TrainProgress`); None: quiet
+    on_epoch : ``on_epoch(row, improved)`` after each epoch (:data:`EpochReport`); None: quiet
     stop_after : stop after this many epochs of this call (an interruption, for tests)
+
+    Under DDP only rank 0 calls ``progress`` and ``on_epoch``.
     """
     run = Path(config.out)
     dist = Distributed(device_from_name(config.device))
@@ -341,6 +356,11 @@ def train(
             model, device_ids=[device.index] if device.type == "cuda" else None
         )
     target_mean = _target_mean(train_set)
+    split = {
+        "train_stores": list(stores),
+        "val_stores": list(val_stores),
+        "target_mean": target_mean,
+    }
     metrics = None
     if dist.main:
         run.mkdir(parents=True, exist_ok=True)
@@ -351,7 +371,15 @@ def train(
     try:
         for epoch in range(start, end):
             row = _train_epoch(
-                net, optimizer, scheduler, train_set, config, epoch, dist, autocast, progress
+                net,
+                optimizer,
+                scheduler,
+                train_set,
+                config,
+                epoch,
+                dist,
+                autocast,
+                progress if dist.main else None,
             )
             if val_set is not None and len(val_set) > 0:
                 # the bare model: ranks may hold different numbers of validation batches, and a
@@ -367,10 +395,10 @@ def train(
                 names = ["last.pt", "best.pt"] if improved else ["last.pt"]
                 for name in names:
                     state = (optimizer, scheduler, config, history, best, epoch, name)
-                    _save_epoch(run, model, *state)
+                    _save_epoch(run, model, *state, data=split)
                 metrics.write(history)
-                if progress:
-                    print(epoch_line(row, config.epochs, improved), flush=True)
+                if on_epoch:
+                    on_epoch(row, improved)
             dist.barrier()
     finally:
         if metrics is not None:
@@ -388,6 +416,7 @@ def _save_epoch(
     best: dict[str, Any] | None,
     epoch: int,
     name: str = "last.pt",
+    data: dict[str, Any] | None = None,
 ) -> None:
     save_checkpoint(
         run / name,
@@ -399,6 +428,7 @@ def _save_epoch(
         train_config=config.model_dump(mode="json"),
         history=history,
         best=best,
+        data=data,
     )
 
 
@@ -411,7 +441,7 @@ def _train_epoch(
     epoch: int,
     dist: Distributed,
     autocast: Callable[[], Any],
-    progress: bool,
+    progress: TrainProgress | None,
 ) -> dict[str, Any]:
     dataset.set_epoch(epoch)
     batches = _epoch_batches(len(dataset), config, epoch, dist)
@@ -419,7 +449,9 @@ def _train_epoch(
     loss_sum = points = samples = 0.0
     started = time.perf_counter()
     loader = _loader(dataset, batches, config.workers)
-    for batch in progress_bar(loader, len(batches), epoch, config.epochs, progress and dist.main):
+    if progress:
+        progress(epoch + 1, 0, len(batches), 0)
+    for done, batch in enumerate(loader, 1):
         batch = batch.to(dist.device)
         with autocast():
             pred = _forward(net, batch).float()
@@ -431,6 +463,8 @@ def _train_epoch(
         loss_sum += float(loss.detach()) * len(pred)
         points += len(pred)
         samples += len(batch)
+        if progress:
+            progress(epoch + 1, done, len(batches), int(samples))
     wall = time.perf_counter() - started
     loss_sum, points, samples = dist.sum([loss_sum, points, samples])
     return {
@@ -443,15 +477,11 @@ def _train_epoch(
 
 
 def load_config(path: str | Path, **overrides: Any) -> TrainConfig:
-    """A ``TrainConfig`` from a YAML file, with keyword overrides (``None`` values ignored)."""
-    path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text()) or {}
-    except (OSError, yaml.YAMLError) as exc:
-        raise Mech2epError(f"{path}: cannot read the training configuration ({exc})") from None
+    """A ``TrainConfig`` from a YAML file, with keyword overrides (``None`` values ignored).
+
+    A file that is not a YAML mapping, or a bad key, is a one-line :class:`Mech2epError`
+    naming the file and the key.
+    """
+    data = read_yaml(path)
     data.update({k: v for k, v in overrides.items() if v is not None})
-    try:
-        return TrainConfig.model_validate(data)
-    except ValidationError as exc:
-        where, message = first_problem(exc)
-        raise Mech2epError(f"{path}: {where}: {message}") from None
+    return validate(TrainConfig, data, str(path))
