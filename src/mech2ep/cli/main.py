@@ -8,6 +8,7 @@ import typer
 
 from mech2ep import __version__
 from mech2ep.cli.dataset import dataset_app
+from mech2ep.cli.evaluate import evaluate
 from mech2ep.cli.export import export
 from mech2ep.cli.geometry import geometry
 from mech2ep.cli.model import model_app
@@ -33,6 +34,7 @@ app.add_typer(dataset_app, name="dataset")
 app.add_typer(model_app, name="model")
 app.command(no_args_is_help=True)(train)
 app.command(no_args_is_help=True)(predict)
+app.command(no_args_is_help=True)(evaluate)
 
 
 def _version(value: bool) -> None:

@@ -1,0 +1,103 @@
+"""Evaluate a model on simulation stores: scores per simulation and by category.
+
+``evaluate(model, stores)`` predicts each store's voltage from its motion alone, scores it
+(:func:`~mech2ep.analysis.metrics.score_simulation`, beside the mean predictor) and returns
+one row per simulation with its Table 3 parameters; :func:`write_report` writes them as
+``metrics.json`` (rows and the aggregates by model × protocol × scar) and ``metrics.csv``.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mech2ep.analysis.metrics import aggregate, score_simulation
+from mech2ep.errors import Mech2epError
+
+#: Store attributes copied into each row: (row key, path in the store's recorded config).
+PARAMETERS = (
+    ("model", ("electrophysiology", "model")),
+    ("protocol", ("electrophysiology", "protocol")),
+    ("d_iso", ("electrophysiology", "d_iso")),
+    ("d_ratio", ("electrophysiology", "d_ratio")),
+    ("xi_h", ("electrophysiology", "xi_h")),
+    ("p_scar", ("electrophysiology", "p_scar")),
+    ("material", ("mechanics", "material")),
+    ("k_a", ("mechanics", "k_a")),
+    ("k_t", ("mechanics", "k_t")),
+    ("young", ("mechanics", "young")),
+    ("dt_save", ("dt_save",)),
+    ("template", ("geometry", "template")),
+    ("dp", ("geometry", "dp")),
+)
+
+
+def store_parameters(attrs: dict[str, Any]) -> dict[str, Any]:
+    """The Table 3 parameters of a store, from its recorded configuration."""
+    config = attrs.get("config", {})
+    row: dict[str, Any] = {}
+    for key, path in PARAMETERS:
+        value: Any = config
+        for part in path:
+            value = value.get(part) if isinstance(value, dict) else None
+        row[key] = value
+    row["scar"] = bool((row.get("p_scar") or 0) > 0)
+    return row
+
+
+def evaluate(
+    model_path: str | Path,
+    stores: Sequence[str | Path],
+    mean_value: float,
+    *,
+    batch_size: int = 4,
+    progress: Callable[[int, int], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Score ``model_path`` on every store; one row per store (parameters and scores).
+
+    ``mean_value``: the training data's mean voltage (the mean predictor's constant).
+    ``progress(done, total)`` after each store.
+    """
+    from mech2ep.data.store import open_store
+    from mech2ep.nn.checkpoint import load
+
+    if not stores:
+        raise Mech2epError("no simulation stores to evaluate")
+    model = load(model_path)
+    rows = []
+    for done, path in enumerate(stores, start=1):
+        store = open_store(path)
+        truth = store.voltage().astype(np.float32)
+        prediction = model.predict(store.positions(), batch_size=batch_size)
+        score = score_simulation(
+            truth, prediction, store.time, store.reference("positions"), mean_value
+        )
+        rows.append({"store": str(path), **store_parameters(store.attrs), **score.as_dict()})
+        if progress is not None:
+            progress(done, len(stores))
+    return rows
+
+
+CATEGORIES = (("model", "protocol", "scar"), ("model",), ("protocol",), ("scar",), ())
+
+
+def write_report(rows: list[dict[str, Any]], out: str | Path) -> Path:
+    """``metrics.json`` (rows and aggregates) and ``metrics.csv`` (one row per simulation)."""
+    folder = Path(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    summary = {
+        "simulations": rows,
+        "by": {"+".join(keys) or "all": aggregate(rows, keys) for keys in CATEGORIES},
+    }
+    (folder / "metrics.json").write_text(json.dumps(summary, indent=1) + "\n")
+    columns = [k for k in rows[0] if k != "per_frame_mae"]
+    with (folder / "metrics.csv").open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=columns, extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows(rows)
+    return folder

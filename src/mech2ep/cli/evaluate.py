@@ -1,0 +1,74 @@
+"""``mech2ep evaluate``: a model's scores on simulations, beside the mean predictor's."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+
+def evaluate(
+    data: list[str] = typer.Option(
+        ..., "--data", help="Dataset directories, directories of stores or stores (repeatable)."
+    ),
+    model: Path = typer.Option(..., "--model", help="Checkpoint, e.g. RUN/best.pt."),
+    out: Path = typer.Option(..., "--out", help="Report directory (metrics.json, metrics.csv)."),
+    mean: float | None = typer.Option(
+        None,
+        "--mean",
+        help="The mean predictor's voltage (default: the training mean the checkpoint holds).",
+    ),
+    batch_size: int = typer.Option(4, "--batch-size", help="Windows per network call."),
+) -> None:
+    """Predict every simulation from its motion and score it: MAE (all frames and frames with a
+    wave) beside the mean predictor's, activation-map correlation, focal-origin distance."""
+    from mech2ep.analysis.evaluate import evaluate as run_evaluation
+    from mech2ep.analysis.evaluate import write_report
+    from mech2ep.cli.progress import count_bar
+    from mech2ep.errors import Mech2epError
+    from mech2ep.nn.checkpoint import read_checkpoint
+    from mech2ep.nn.training import collect_stores
+
+    stores = collect_stores(data)
+    if mean is None:
+        recorded = read_checkpoint(model).get("data") or {}
+        if recorded.get("target_mean") is None:
+            raise Mech2epError(f"{model}: no training mean recorded; pass --mean")
+        mean = float(recorded["target_mean"])
+        held = set(recorded.get("train_stores") or [])
+        seen = [s for s in stores if s in held]
+        if seen:
+            raise Mech2epError(f"{seen[0]}: the model was trained on it; evaluate held-out data")
+    with count_bar("evaluating") as report:
+        rows = run_evaluation(model, stores, mean, batch_size=batch_size, progress=report)
+    folder = write_report(rows, out)
+    typer.echo(f"{len(rows)} simulations, mean predictor {mean:.3f}; wrote {folder}/metrics.json")
+    typer.echo(
+        f"{'model':6} {'protocol':8} {'scar':5} {'n':>3} {'MAE':>7} {'mean':>7} {'ratio':>6} "
+        f"{'MAE wave':>9} {'mean wave':>9} {'act r':>6} {'origin':>7}"
+    )
+    from mech2ep.analysis.metrics import aggregate
+
+    for row in aggregate(rows, ("model", "protocol", "scar")) + aggregate(rows, ()):
+        typer.echo(
+            f"{_text(row, 'model', 'all'):6} {_text(row, 'protocol', ''):8} "
+            f"{_yes(row.get('scar')):5} {row['n']:3d} {_f(row['mae'])} {_f(row['mae_mean'])} "
+            f"{_f(row.get('ratio_to_mean'), 6, 2)} {_f(row['mae_wave'], 9)} "
+            f"{_f(row['mae_mean_wave'], 9)} {_f(row['activation_correlation'], 6, 2)} "
+            f"{_f(row['origin_distance_mm'], 7, 1)}"
+        )
+
+
+def _f(value: float | None, width: int = 7, digits: int = 3) -> str:
+    return f"{'—':>{width}}" if value is None else f"{value:{width}.{digits}f}"
+
+
+def _text(row: dict[str, object], key: str, absent: str) -> str:
+    """The row's ``key`` as text: ``absent`` for the overall row, "—" where unknown."""
+    if key not in row:
+        return absent
+    return "—" if row[key] is None else str(row[key])
+
+
+def _yes(value: object) -> str:
+    return "" if value is None else ("yes" if value else "no")
