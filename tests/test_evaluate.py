@@ -68,3 +68,19 @@ def test_evaluating_training_data_is_refused(trained, tmp_path: Path) -> None:
     )
     assert result.returncode == 1 and "trained on it" in result.stderr
     assert "Traceback" not in result.stderr and not (tmp_path / "r").exists()
+
+
+def test_model_ship_keeps_weights_and_split_drops_the_optimizer(trained, tmp_path: Path) -> None:
+    from mech2ep.nn.checkpoint import load
+
+    model, _, held = trained
+    result = mech2ep("model", "ship", str(model), "--out", str(tmp_path / "m.pt"))
+    assert result.returncode == 0, result.stderr
+    shipped = read_checkpoint(tmp_path / "m.pt")
+    full = read_checkpoint(model)
+    assert shipped["optimizer"] is None and full["optimizer"] is not None
+    assert shipped["data"] == full["data"] and shipped["history"] == full["history"]
+    assert (tmp_path / "m.pt").stat().st_size < 0.6 * model.stat().st_size
+    x = open_store(held).positions()
+    a, b = load(model).predict(x), load(tmp_path / "m.pt").predict(x)
+    np.testing.assert_array_equal(a, b)  # NaN (unpredicted frames) equal to NaN

@@ -297,3 +297,48 @@ def test_prediction_figure_with_and_without_ground_truth(
     assert with_truth.std() > 0 and without.std() > 0
     with pytest.raises(Mech2epError, match="PNG"):
         render_prediction(store, tmp_path / "c.jpg")
+
+
+def test_comparison_video_puts_truth_beside_prediction(
+    predictions: dict[str, Path], tmp_path: Path
+) -> None:
+    """Truth | prediction: twice the width of one view, every frame; the left half is the
+    store's own video of the true voltage, frame for frame."""
+    import imageio.v2 as imageio
+
+    from mech2ep.analysis.frames import write_video
+
+    size = (160, 120)
+    both = write_video(predictions["store"], tmp_path / "both.mp4", window_size=size, compare=True)
+    alone = write_video(predictions["store"], tmp_path / "truth.mp4", window_size=size)
+    with imageio.get_reader(both) as a, imageio.get_reader(alone) as b:
+        pairs = list(zip(a, b, strict=True))
+    assert len(pairs) == FRAMES
+    width = pairs[0][1].shape[1]
+    for left_right, truth in pairs:
+        assert left_right.shape[1] == 2 * width
+        # the same picture up to the codec's error and the caption's "true: " prefix
+        diff = np.abs(left_right[:, :width].astype(int) - truth.astype(int))
+        assert np.mean(diff > 40) < 0.1
+    # the right half shows something else (the untrained model's prediction) once predicted
+    last = pairs[-1][0].astype(int)
+    rows = slice(last.shape[0] // 4, 3 * last.shape[0] // 4)  # the heart, below the caption
+    assert np.mean(np.abs(last[rows, :width] - last[rows, width:]) > 40) > 0.01
+    with pytest.raises(Mech2epError, match="voltage_pred"):
+        write_video(
+            open_store(predictions["npz"]).where,
+            tmp_path / "x.mp4",
+            compare=False,
+            field="voltage_pred_missing",
+        )
+
+
+def test_activation_maps_figure(predictions: dict[str, Path], tmp_path: Path) -> None:
+    import imageio.v3 as iio
+
+    from mech2ep.analysis.prediction import render_activation_maps
+
+    picture = iio.imread(render_activation_maps(predictions["store"], tmp_path / "act.png"))
+    assert picture.ndim == 3 and picture.std() > 0
+    with pytest.raises(Mech2epError, match="no true voltage"):
+        render_activation_maps(predictions["npz"], tmp_path / "b.png")

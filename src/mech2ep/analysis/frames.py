@@ -148,6 +148,8 @@ def write_video(
     window_size: tuple[int, int] = (960, 720),
     arrows: bool = True,
     progress: Progress | None = None,
+    compare: bool = False,
+    field: str = "voltage",
 ) -> Path:
     """Render every frame of a simulation store to an H.264 MP4 video.
 
@@ -164,6 +166,9 @@ def write_video(
     arrows : draw the motion since the previous saved frame as red arrows
     progress : ``progress(done, total)``, called with the frames rendered so far after each
         one; None: quiet
+    compare : a prediction store (``frames/voltage_pred``): the true voltage on the left, the
+        predicted one on the right (at rest before the first predicted frame), same view
+    field : the per-frame array drawn when not comparing (``voltage``, or ``voltage_pred``)
 
     Returns
     -------
@@ -189,20 +194,31 @@ def write_video(
         drawn = _drawn_points(shown, scale)
         lo, hi = np.minimum(lo, drawn.min(axis=0)), np.maximum(hi, drawn.max(axis=0))
 
-    scene = _Scene(store, reference, _corners(np.stack([lo, hi])), size, n_frames)
+    fit = _corners(np.stack([lo, hi]))
+    fields = ["voltage", "voltage_pred"] if compare else [field]
+    for name in fields:
+        if name != "voltage":
+            store.frames_array(name, 0)  # a store without the array fails here, before drawing
+    labels = ["true", "predicted"] if compare else ["predicted" if field != "voltage" else ""]
+    scenes = [_Scene(store, reference, fit, size, n_frames, label) for label in labels]
     try:
         with atomic_path(path) as temp:
             writer = _open_video_writer(temp, int(fps))
             try:
-                for done, shown in enumerate(_frames(store, reference), 1):
-                    scene.draw(shown, scale)
-                    writer.append_data(_pad(scene.image()))
+                streams = [_frames(store, reference, name) for name in fields]
+                for done, side_by_side in enumerate(zip(*streams, strict=True), 1):
+                    images = []
+                    for scene, one in zip(scenes, side_by_side, strict=True):
+                        scene.draw(one, scale)
+                        images.append(scene.image())
+                    writer.append_data(_pad(np.hstack(images)))
                     if progress is not None:
                         progress(done, n_frames)
             finally:
                 writer.close()
     finally:
-        scene.close()
+        for scene in scenes:
+            scene.close()
     return path
 
 
@@ -291,11 +307,13 @@ class _Scene:
         fit: NDArray[Any],
         window_size: tuple[int, int],
         n_frames: int,
+        label: str = "",
     ) -> None:
         import pyvista as pv
         from matplotlib.colors import LinearSegmentedColormap
 
         width, height = window_size
+        self.label = label
         self.attrs = store.attrs
         self.n_frames = n_frames
         self.font = min(width / _BASE_SIZE[0], height / _BASE_SIZE[1])
@@ -384,7 +402,8 @@ class _Scene:
             )
             self.arrows.copy_from(glyphs)
         self.arrow_actor.visibility = bool(len(chosen))
-        self.caption.input = caption(self.attrs, shown, self.n_frames)
+        text = caption(self.attrs, shown, self.n_frames)
+        self.caption.input = f"{self.label}: {text}" if self.label else text
         self.overlay.ResetCameraClippingRange()
         self.plotter.render()
 
@@ -419,23 +438,28 @@ def _frame(
     index: int,
     reference: NDArray[np.float32],
     previous: NDArray[np.float32],
+    field: str = "voltage",
 ) -> Frame:
     positions = _positions(store, index, reference)
+    values = store.voltage(index) if field == "voltage" else store.frames_array(field, index)
     return Frame(
         index=index,
         time=float(store.time[index]),
         positions=positions,
-        voltage=np.asarray(store.voltage(index), dtype=np.float32),
+        # unpredicted frames (NaN) are drawn at rest
+        voltage=np.nan_to_num(np.asarray(values, dtype=np.float32), nan=0.0),
         step=positions - previous,
         max_displacement=float(np.linalg.norm(positions - reference, axis=1).max(initial=0.0)),
     )
 
 
-def _frames(store: SimulationStore, reference: NDArray[np.float32]) -> Iterator[Frame]:
+def _frames(
+    store: SimulationStore, reference: NDArray[np.float32], field: str = "voltage"
+) -> Iterator[Frame]:
     """Every frame in order, each with its motion since the one before."""
     previous = reference
     for index in range(len(store.time)):
-        shown = _frame(store, index, reference, previous)
+        shown = _frame(store, index, reference, previous, field)
         previous = shown.positions
         yield shown
 

@@ -18,7 +18,7 @@ from mech2ep.analysis.scene import check_png_path
 from mech2ep.data.store import SimulationStore, open_store
 from mech2ep.errors import Mech2epError
 
-__all__ = ["frame_errors", "render_prediction"]
+__all__ = ["frame_errors", "render_activation_maps", "render_prediction"]
 
 
 def _greys() -> Any:
@@ -105,6 +105,69 @@ def render_prediction(
     if image is not None:
         bar = fig.add_axes((0.91, 0.45 if truth else 0.2, 0.015, 0.4 if truth else 0.6))
         fig.colorbar(image, cax=bar, label="voltage (normalised)")
+    with atomic_path(path) as temp:
+        fig.savefig(temp, dpi=110, format="png")
+    plt.close(fig)
+    return path
+
+
+def render_activation_maps(store_or_path: str | Path | SimulationStore, png: str | Path) -> Path:
+    """Activation maps of a prediction store with ground truth (the paper's Fig. 4): the local
+    activation time (first upstroke through 0.5, ms) from the true and from the predicted
+    voltage on the reference heart, seen from two sides, and truth against prediction.
+
+    Only the predicted frames enter both maps, so they see the same time span.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from mech2ep.analysis.metrics import activation_times
+
+    path = check_png_path(png)
+    store = (
+        store_or_path if isinstance(store_or_path, SimulationStore) else open_store(store_or_path)
+    )
+    if not store.attrs.get("ground_truth", False):
+        raise Mech2epError(f"{store.where}: no true voltage to compare the activation with")
+    pred = store.frames_array("voltage_pred").astype(np.float64)
+    predicted = np.isfinite(pred).all(axis=1)
+    if predicted.sum() < 2:
+        raise Mech2epError(f"{store.where}: fewer than two predicted frames")
+    time = store.time.astype(np.float64)[predicted]
+    truth = activation_times(store.voltage().astype(np.float64)[predicted], time)
+    guess = activation_times(pred[predicted], time)
+    x = store.reference("positions")
+    low, high = float(time[0]), float(time[-1])
+    fig = plt.figure(figsize=(11.0, 5.6))
+    grid = fig.add_gridspec(2, 3, width_ratios=[1, 1, 1.1])
+    image = None
+    for row, (name, act) in enumerate((("true", truth), ("predicted", guess))):
+        for col, azim in enumerate((-60, 120)):
+            ax = fig.add_subplot(grid[row, col], projection="3d")
+            ax.set_axis_off()
+            ax.view_init(elev=15, azim=azim)
+            ax.set_box_aspect(np.ptp(x, axis=0))
+            never = ~np.isfinite(act)
+            ax.scatter(*x[never].T, c="0.85", s=2, linewidths=0)
+            image = ax.scatter(
+                *x[~never].T, c=act[~never], cmap="jet", vmin=low, vmax=high, s=2, linewidths=0
+            )
+            ax.set_title(f"{name} activation" + (" (other side)" if col else ""), fontsize=9)
+    ax = fig.add_subplot(grid[:, 2])
+    both = np.isfinite(truth) & np.isfinite(guess)
+    ax.plot([low, high], [low, high], color="0.6", lw=1)
+    ax.scatter(truth[both], guess[both], s=2, color="k", alpha=0.4, linewidths=0)
+    r = np.corrcoef(truth[both], guess[both])[0, 1] if both.sum() >= 10 else float("nan")
+    ax.set_xlabel("true activation time (ms)")
+    ax.set_ylabel("predicted activation time (ms)")
+    ax.set_title(f"r = {r:.2f}, {both.mean():.0%} of the points activated in both", fontsize=9)
+    ax.set_aspect("equal")
+    fig.subplots_adjust(left=0.02, right=0.97, top=0.93, bottom=0.1, wspace=0.15)
+    if image is not None:
+        bar = fig.add_axes((0.05, 0.06, 0.5, 0.02))
+        fig.colorbar(image, cax=bar, orientation="horizontal", label="activation time (ms)")
     with atomic_path(path) as temp:
         fig.savefig(temp, dpi=110, format="png")
     plt.close(fig)

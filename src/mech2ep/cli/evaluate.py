@@ -11,7 +11,11 @@ def evaluate(
     data: list[str] = typer.Option(
         ..., "--data", help="Dataset directories, directories of stores or stores (repeatable)."
     ),
-    model: Path = typer.Option(..., "--model", help="Checkpoint, e.g. RUN/best.pt."),
+    model: str = typer.Option(
+        "pretrained",
+        "--model",
+        help="Checkpoint (e.g. RUN/best.pt) or a shipped model's name [pretrained].",
+    ),
     out: Path = typer.Option(..., "--out", help="Report directory (metrics.json, metrics.csv)."),
     mean: float | None = typer.Option(
         None,

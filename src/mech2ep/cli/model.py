@@ -1,4 +1,5 @@
-"""``mech2ep model summary|init``: the network's layer table, an untrained checkpoint."""
+"""``mech2ep model summary|init|ship``: the layer table, an untrained checkpoint, a checkpoint
+for users (weights without the optimizer state)."""
 
 from __future__ import annotations
 
@@ -71,3 +72,21 @@ def init(
     save_checkpoint(out, model)
     count = sum(p.numel() for p in model.parameters() if p.requires_grad)
     typer.echo(f"wrote {out}: untrained {size} ResUNet, {count:,} parameters")
+
+
+@model_app.command()
+def ship(
+    checkpoint: Path = typer.Argument(..., help="A training checkpoint, e.g. RUN/best.pt."),
+    out: Path = typer.Option(..., "--out", "-o", help="The file to write (weights only)."),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing --out."),
+) -> None:
+    """A checkpoint for users: the weights, configuration, history and the training split and
+    mean, without the optimizer's state (a third of the size)."""
+    from mech2ep.nn.checkpoint import model_from_checkpoint, read_checkpoint, save_checkpoint
+
+    if out.exists() and not overwrite:
+        raise Mech2epError(f"{out} exists; choose another --out or pass --overwrite")
+    payload = read_checkpoint(checkpoint)
+    keep = ("epoch", "train_config", "history", "best", "data")
+    save_checkpoint(out, model_from_checkpoint(payload), **{k: payload[k] for k in keep})
+    typer.echo(f"wrote {out}: {out.stat().st_size / 1e6:.1f} MB, epoch {payload['epoch']}")

@@ -10,7 +10,11 @@ import typer
 
 
 def predict(
-    model: Path = typer.Option(..., "--model", help="Checkpoint, e.g. RUN/best.pt."),
+    model: str = typer.Option(
+        "pretrained",
+        "--model",
+        help="Checkpoint (e.g. RUN/best.pt) or a shipped model's name [pretrained].",
+    ),
     motion: str = typer.Option(
         ...,
         "--input",
@@ -26,6 +30,18 @@ def predict(
     png: Path | None = typer.Option(
         None, "--png", help="Also draw predicted (and true) voltage at a few frames, and the MAE."
     ),
+    activation_png: Path | None = typer.Option(
+        None,
+        "--activation-png",
+        help="Also the activation maps of the true and the predicted voltage (needs the input's "
+        "voltage).",
+    ),
+    mp4: Path | None = typer.Option(
+        None,
+        "--mp4",
+        help="Also a video: true beside predicted voltage (predicted alone if the "
+        "input has no voltage).",
+    ),
 ) -> None:
     """Predict the voltage of every frame from the heart's motion; write a store (PRED.zarr)."""
     from mech2ep.cli.progress import count_bar
@@ -35,6 +51,14 @@ def predict(
         from mech2ep.analysis.scene import check_png_path
 
         check_png_path(png)  # a bad name fails before the prediction, not after
+    if activation_png is not None:
+        from mech2ep.analysis.scene import check_png_path
+
+        check_png_path(activation_png)
+    if mp4 is not None and mp4.suffix.lower() != ".mp4":
+        from mech2ep.errors import Mech2epError
+
+        raise Mech2epError(f"--mp4 {mp4}: the video file must end in .mp4")
 
     with ExitStack() as stack:
         # a bar only on a terminal; logs get the summary alone
@@ -63,3 +87,16 @@ def predict(
         from mech2ep.analysis.prediction import render_prediction
 
         typer.echo(f"wrote {render_prediction(result.path, png)}")
+    if activation_png is not None:
+        from mech2ep.analysis.prediction import render_activation_maps
+
+        typer.echo(f"wrote {render_activation_maps(result.path, activation_png)}")
+    if mp4 is not None:
+        from mech2ep.analysis.frames import write_video
+        from mech2ep.data.store import open_store
+
+        opened = open_store(result.path)
+        truth = bool(opened.attrs.get("ground_truth", False))
+        with count_bar("rendering") as report:
+            written = write_video(opened, mp4, compare=truth, field="voltage_pred", progress=report)
+        typer.echo(f"wrote {written}")

@@ -78,8 +78,11 @@ def save_checkpoint(path: str | Path, model: Mech2epModel, **state: Any) -> Path
 
 
 def read_checkpoint(path: str | Path) -> dict[str, Any]:
-    """The checkpoint dictionary at ``path``, checked to be a mech2ep checkpoint."""
-    path = Path(path)
+    """The checkpoint dictionary at ``path`` (or of a shipped model's name, e.g.
+    ``"pretrained"``), checked to be a mech2ep checkpoint."""
+    from mech2ep.pretrained import resolve
+
+    path = resolve(path)
     if not path.is_file():
         raise Mech2epError(f"{path}: no such checkpoint file")
     try:
@@ -106,7 +109,8 @@ def model_from_checkpoint(payload: dict[str, Any]) -> Mech2epModel:
 
 
 def load(path: str | Path, device: str | torch.device = "cpu") -> Mech2epModel:
-    """The model of a checkpoint (``model init`` or training), in eval mode on ``device``.
+    """The model of a checkpoint (``model init`` or training) or of a shipped model's name
+    (``"pretrained"``), in eval mode on ``device``.
 
     >>> model = load("run/best.pt")                        # doctest: +SKIP
     >>> voltage = model.predict(positions)  # (T, N, 3) mm → (T, N)  # doctest: +SKIP
