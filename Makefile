@@ -1,6 +1,7 @@
 # mech2ep: two commands on a fresh machine (Python 3.11, pip, gcc):
-#   make demo   set up .venv, then generate and render one heart, simulate a coarse beat of it
-#               and render it (PNG + MP4), all into demo-output/
+#   make demo   set up .venv, then generate and render one heart; simulate a focal beat and a
+#               reentrant episode in hearts of templates no model saw, predict their voltage
+#               from their motion with the shipped model, and score it (all into demo-output/)
 #   make test   set up .venv, then run the whole default test suite
 PYTHON ?= python3.11
 VENV := .venv
@@ -21,10 +22,18 @@ $(STAMP): pyproject.toml constraints.txt
 demo: install
 	$(BIN)/mech2ep geometry --template 1 --seed 116 --dp 2.0 \
 		--out demo-output/heart.vtu --png demo-output/heart.png
-	$(BIN)/mech2ep simulate --template 1 --seed 116 --dp 3.0 --model AP --protocol S1 \
-		--duration 500 --dt-save 10 --out demo-output/beat.zarr --overwrite
-	$(BIN)/mech2ep export demo-output/beat.zarr --frame 30 --png demo-output/beat.png \
-		--mp4 demo-output/beat.mp4
+	$(BIN)/mech2ep simulate --template 9 --seed 2026 --dp 3.0 --model FK --protocol S1 \
+		--duration 1000 --dt-save 20 --out demo-output/focal.zarr --overwrite
+	$(BIN)/mech2ep export demo-output/focal.zarr --frame 15 --png demo-output/focal-frame.png
+	$(BIN)/mech2ep predict --input demo-output/focal.zarr --out demo-output/focal-pred.zarr \
+		--overwrite --png demo-output/focal-pred.png \
+		--activation-png demo-output/focal-activation.png --mp4 demo-output/focal-pred.mp4
+	$(BIN)/mech2ep simulate --template 10 --seed 2027 --dp 3.0 --model MS --protocol S1S2 \
+		--duration 1600 --dt-save 20 --out demo-output/reentry.zarr --overwrite
+	$(BIN)/mech2ep predict --input demo-output/reentry.zarr --out demo-output/reentry-pred.zarr \
+		--overwrite --png demo-output/reentry-pred.png --mp4 demo-output/reentry-pred.mp4
+	$(BIN)/mech2ep evaluate --data demo-output/focal.zarr --data demo-output/reentry.zarr \
+		--out demo-output/report
 
 test: install
 	$(BIN)/python -m pytest

@@ -164,9 +164,9 @@ def render_activation_maps(store_or_path: str | Path | SimulationStore, png: str
     ax.set_ylabel("predicted activation time (ms)")
     ax.set_title(f"r = {r:.2f}, {both.mean():.0%} of the points activated in both", fontsize=9)
     ax.set_aspect("equal")
-    fig.subplots_adjust(left=0.02, right=0.97, top=0.93, bottom=0.1, wspace=0.15)
+    fig.subplots_adjust(left=0.02, right=0.97, top=0.93, bottom=0.16, wspace=0.15)
     if image is not None:
-        bar = fig.add_axes((0.05, 0.06, 0.5, 0.02))
+        bar = fig.add_axes((0.05, 0.09, 0.5, 0.02))
         fig.colorbar(image, cax=bar, orientation="horizontal", label="activation time (ms)")
     with atomic_path(path) as temp:
         fig.savefig(temp, dpi=110, format="png")

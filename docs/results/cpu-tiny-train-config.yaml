@@ -1,0 +1,25 @@
+data:
+- /work/data/cpu-train
+- /work/data/cpu-train-reentry
+- /work/data/cpu-train-focal
+val: null
+val_fraction: 0.1
+out: /work/runs/cpu-tiny
+size: tiny
+network: null
+voxel_size: null
+displacement: frame
+window: 6
+stride: 1
+epochs: 12
+batch_size: 8
+samples_per_epoch: 2000
+lr: 0.001
+weight_decay: 0.01
+scheduler: constant
+augment: false
+augmentation: {}
+seed: 0
+device: auto
+amp: true
+workers: 0

@@ -1,0 +1,10 @@
+# The CPU training recipe (issue 18): paper Table 3 at dp = 3 mm, the paper's durations.
+# test set, with scars; templates [9, 10] (never seen in training).
+# Build: mech2ep dataset build --spec specs/cpu-test-scar.yaml --out data/cpu-test-scar --seed SEED
+n: 8
+scar: true
+dp: 3.0
+dt_save: [13.0, 32.0]
+duration: {S1: 2600.0, S1S2: 3900.0}
+geometry:
+  templates: [9, 10]

@@ -1,0 +1,16 @@
+# The CPU training recipe (issue 18), reentrant part: S1-S2 for the models whose reentry takes
+# in dp = 3 mm hearts (MS, FK; AP and BOCF failed 21 attempts each in the test set, issue 14),
+# at most 3 restarts, templates 1-8.
+# Build: mech2ep dataset build --spec specs/cpu-train-reentry.yaml --out data/cpu-train-reentry --seed 11
+n: 4
+scar: false
+dp: 3.0
+dt_save: [13.0, 32.0]
+duration: {S1: 2600.0, S1S2: 3900.0}
+geometry:
+  templates: [1, 2, 3, 4, 5, 6, 7, 8]
+electrophysiology:
+  models: [MS, FK]
+  protocols: [S1S2]
+fixed:
+  electrophysiology.max_restarts: 3
