@@ -38,6 +38,14 @@ DEFAULT_D_ISO = {"S1": 0.3, "S1S2": 0.1}
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 
 
+def _protocol_of(data: dict[str, Any]) -> str:
+    """The protocol a raw configuration mapping asks for, for its defaults ("S1" if unknown:
+    the field's own validation then reports a bad name)."""
+    protocol = data.get("protocol", "S1")
+    key = protocol.upper().replace("-", "") if isinstance(protocol, str) else protocol
+    return key if key in DEFAULT_D_ISO else "S1"
+
+
 class EPParams(Strict):
     """The electrophysiology of one simulation (YAML section ``electrophysiology``).
 
@@ -79,9 +87,7 @@ class EPParams(Strict):
     @classmethod
     def _protocol_defaults(cls, data: Any) -> Any:
         if isinstance(data, dict) and data.get("d_iso") is None:
-            protocol = data.get("protocol", "S1")
-            key = protocol.upper().replace("-", "") if isinstance(protocol, str) else protocol
-            data = {**data, "d_iso": DEFAULT_D_ISO.get(key, DEFAULT_D_ISO["S1"])}
+            data = {**data, "d_iso": DEFAULT_D_ISO[_protocol_of(data)]}
         return data
 
 
@@ -104,9 +110,7 @@ class EPConfig(EPParams):
     @classmethod
     def _default_duration(cls, data: Any) -> Any:
         if isinstance(data, dict) and data.get("duration") is None:
-            protocol = data.get("protocol", "S1")
-            key = protocol.upper().replace("-", "") if isinstance(protocol, str) else protocol
-            data = {**data, "duration": DEFAULT_DURATION.get(key, DEFAULT_DURATION["S1"])}
+            data = {**data, "duration": DEFAULT_DURATION[_protocol_of(data)]}
         return data
 
 
