@@ -19,33 +19,30 @@ import numpy as np
 from mech2ep.analysis.metrics import aggregate, score_simulation
 from mech2ep.errors import Mech2epError
 
-#: Store attributes copied into each row: (row key, path in the store's recorded config).
+#: Table 3 parameters copied into each row: (row key, dotted key of the recorded config).
 PARAMETERS = (
-    ("model", ("electrophysiology", "model")),
-    ("protocol", ("electrophysiology", "protocol")),
-    ("d_iso", ("electrophysiology", "d_iso")),
-    ("d_ratio", ("electrophysiology", "d_ratio")),
-    ("xi_h", ("electrophysiology", "xi_h")),
-    ("p_scar", ("electrophysiology", "p_scar")),
-    ("material", ("mechanics", "material")),
-    ("k_a", ("mechanics", "k_a")),
-    ("k_t", ("mechanics", "k_t")),
-    ("young", ("mechanics", "young")),
-    ("dt_save", ("dt_save",)),
-    ("template", ("geometry", "template")),
-    ("dp", ("geometry", "dp")),
+    ("model", "electrophysiology.model"),
+    ("protocol", "electrophysiology.protocol"),
+    ("d_iso", "electrophysiology.d_iso"),
+    ("d_ratio", "electrophysiology.d_ratio"),
+    ("xi_h", "electrophysiology.xi_h"),
+    ("p_scar", "electrophysiology.p_scar"),
+    ("material", "mechanics.material"),
+    ("k_a", "mechanics.k_a"),
+    ("k_t", "mechanics.k_t"),
+    ("young", "mechanics.young"),
+    ("dt_save", "dt_save"),
+    ("template", "geometry.template"),
+    ("dp", "geometry.dp"),
 )
 
 
 def store_parameters(attrs: dict[str, Any]) -> dict[str, Any]:
     """The Table 3 parameters of a store, from its recorded configuration."""
-    config = attrs.get("config", {})
-    row: dict[str, Any] = {}
-    for key, path in PARAMETERS:
-        value: Any = config
-        for part in path:
-            value = value.get(part) if isinstance(value, dict) else None
-        row[key] = value
+    from mech2ep.data.build import flatten
+
+    config = flatten(attrs.get("config", {}))
+    row: dict[str, Any] = {key: config.get(dotted) for key, dotted in PARAMETERS}
     row["scar"] = bool((row.get("p_scar") or 0) > 0)
     return row
 

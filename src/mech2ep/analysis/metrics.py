@@ -27,24 +27,15 @@ def activation_times(
     voltage : (T, N) normalised voltage (NaN frames are skipped)
     time : (T,) frame times, ms
     """
+    from mech2ep.sim.ep import ActivationTimes
+
     v = np.asarray(voltage, dtype=np.float64)
     t = np.asarray(time, dtype=np.float64)
     keep = np.isfinite(v).all(axis=1)
-    v, t = v[keep], t[keep]
-    out = np.full(v.shape[1], np.nan)
-    if len(t) < 2:
-        return out
-    below = v[:-1] < threshold
-    above = v[1:] >= threshold
-    crossing = below & above
-    has = crossing.any(axis=0)
-    first = np.argmax(crossing, axis=0)
-    cols = np.flatnonzero(has)
-    k = first[cols]
-    v0, v1 = v[k, cols], v[k + 1, cols]
-    frac = (threshold - v0) / (v1 - v0)
-    out[cols] = t[k] + frac * (t[k + 1] - t[k])
-    return out
+    observer = ActivationTimes(v.shape[1], threshold)  # the simulator's own rule, frame by frame
+    for time_ms, frame in zip(t[keep], v[keep], strict=True):
+        observer(float(time_ms), frame)
+    return observer.times
 
 
 @dataclass(frozen=True)
