@@ -28,6 +28,7 @@ def evaluate(
     wave) beside the mean predictor's, activation-map correlation, focal-origin distance."""
     from mech2ep.analysis.evaluate import evaluate as run_evaluation
     from mech2ep.analysis.evaluate import write_report
+    from mech2ep.analysis.metrics import aggregate
     from mech2ep.cli.progress import count_bar
     from mech2ep.errors import Mech2epError
     from mech2ep.nn.checkpoint import read_checkpoint
@@ -51,8 +52,6 @@ def evaluate(
         f"{'model':6} {'protocol':8} {'scar':5} {'n':>3} {'MAE':>7} {'mean':>7} {'ratio':>6} "
         f"{'MAE wave':>9} {'mean wave':>9} {'act r':>6} {'origin':>7}"
     )
-    from mech2ep.analysis.metrics import aggregate
-
     for row in aggregate(rows, ("model", "protocol", "scar")) + aggregate(rows, ()):
         typer.echo(
             f"{_text(row, 'model', 'all'):6} {_text(row, 'protocol', ''):8} "
