@@ -84,3 +84,13 @@ def test_model_ship_keeps_weights_and_split_drops_the_optimizer(trained, tmp_pat
     x = open_store(held).positions()
     a, b = load(model).predict(x), load(tmp_path / "m.pt").predict(x)
     np.testing.assert_array_equal(a, b)  # NaN (unpredicted frames) equal to NaN
+
+
+def test_an_unwritable_report_directory_fails_before_predicting(trained, tmp_path: Path) -> None:
+    model, _, held = trained
+    (tmp_path / "file").write_text("")
+    result = mech2ep(
+        "evaluate", "--data", str(held), "--model", str(model), "--out", "file/r", cwd=tmp_path
+    )
+    assert result.returncode == 1 and "--out file/r: cannot write" in result.stderr
+    assert "Traceback" not in result.stderr and len(result.stderr.strip().splitlines()) == 1

@@ -35,15 +35,19 @@ def evaluate(
     from mech2ep.nn.training import collect_stores
 
     stores = collect_stores(data)
+    recorded = read_checkpoint(model).get("data") or {}
+    trained_on = set(recorded.get("train_stores") or [])
+    seen = [s for s in stores if s in trained_on]
+    if seen:
+        raise Mech2epError(f"{seen[0]}: the model was trained on it; evaluate held-out data")
     if mean is None:
-        recorded = read_checkpoint(model).get("data") or {}
         if recorded.get("target_mean") is None:
             raise Mech2epError(f"{model}: no training mean recorded; pass --mean")
         mean = float(recorded["target_mean"])
-        held = set(recorded.get("train_stores") or [])
-        seen = [s for s in stores if s in held]
-        if seen:
-            raise Mech2epError(f"{seen[0]}: the model was trained on it; evaluate held-out data")
+    try:  # an unusable report directory fails now, not after every prediction
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise Mech2epError(f"--out {out}: cannot write the report there ({exc.strerror})") from None
     with count_bar("evaluating") as report:
         rows = run_evaluation(model, stores, mean, batch_size=batch_size, progress=report)
     folder = write_report(rows, out)
