@@ -259,7 +259,7 @@ def test_restart_when_excitation_dies_and_error_after_max_restarts() -> None:
         if t == 10.0:
             first_frames.append(v.copy())
 
-    with pytest.raises(Mech2epError, match=r"ceased before 2000\.0 ms in 3 attempts"):
+    with pytest.raises(Mech2epError, match=r"ceased before 2000 ms in 3 attempts"):
         sim.run([obs, first])
     assert obs.starts == 3  # the first attempt and two restarts
     assert not all(np.array_equal(first_frames[0], f) for f in first_frames[1:])  # fresh draws

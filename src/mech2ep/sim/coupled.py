@@ -8,7 +8,8 @@ tension, nothing flows back into the electrophysiology)::
               whole steps of its own stable step as fit (the remainder is carried on)
     record:   at a saved frame, the solid integrates what it carried, and every recorder
               receives the frame (index, time, voltage, positions)
-    stop or restart: at the end; or, for S1-S2, when all excitation has ceased with no pulse
+    stop or restart: at the end; at a frame, when an S1 stimulus did not capture (its wave
+              never left the site); or, for S1-S2, when all excitation has ceased with no pulse
               pending (a fresh attempt from rest, new sites from the same rng)
     stimulate, react ½dt, diffuse dt, react ½dt (Strang splitting, in the EP solver)
 
@@ -90,8 +91,13 @@ class EPStepper(Protocol):
         """Whether excitation ceased at a step not yet checked (solvers that check on the
         device report here, at frames and the last step); False if not ``check``."""
 
-    def ceased(self, voltage: NDArray[np.float64], frame: bool) -> bool:
-        """Whether all excitation has ceased with no pulse pending (S1S2 only)."""
+    def ceased(self, t: float, voltage: NDArray[np.float64], frame: bool) -> bool:
+        """Whether the attempt is lost at time t (ms): at a frame, an S1 stimulus that did not
+        capture; for S1S2, all excitation ceased with no pulse pending."""
+
+    @property
+    def stop_cause(self) -> str:
+        """Why the last attempt stopped early, one line ("" while it runs)."""
 
     def step(self, t: float, voltage: NDArray[np.float64]) -> None:
         """Stimulate, react ½dt, diffuse dt, react ½dt: from t to t + dt."""
@@ -166,7 +172,7 @@ def run(
             if last:
                 finished = True
                 break
-            if ep.ceased(voltage, index is not None):
+            if ep.ceased(t, voltage, index is not None):
                 break
             ep.step(t, voltage)
         if finished:
@@ -181,10 +187,12 @@ def run(
             return RunResult(restarts, schedule.n_steps, ep.dt, ep.firing_times(), summary)
         restarts += 1
         if restarts > config.max_restarts:
-            raise Mech2epError(
-                f"S1S2: excitation ceased before {config.duration} ms in {restarts} attempts; "
-                "try a larger heart, a lower D_iso or another seed"
+            hint = (
+                "raise electrophysiology.stimulus_radius or stimulus_scale, or try another seed"
+                if "capture" in ep.stop_cause
+                else "try a larger heart, a lower D_iso or another seed"
             )
+            raise Mech2epError(f"{ep.stop_cause} in {restarts} attempts; {hint}")
 
 
 def backends(device: str) -> tuple[str, str]:

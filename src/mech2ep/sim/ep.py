@@ -59,9 +59,13 @@ class EPParams(Strict):
     d_ratio: Finite = Field(default=3.0, ge=1, description="fibre/cross-fibre ratio (2-4)")
     xi_h: Finite = Field(default=0.0, ge=0, description="heterogeneity strength (0-0.3)")
     p_scar: Finite = Field(default=0.0, ge=0, le=1, description="scar fraction (0-0.2)")
-    stimulus_radius: Finite = Field(default=3.0, gt=0, description="S1 site radius, mm")
+    stimulus_radius: Finite = Field(
+        default=3.0, gt=0, description="S1 site radius, mm (at least 2 dp is used)"
+    )
     s2_radius: Finite = Field(
-        default=20.0, gt=0, description="S2 site radius, mm (≥ 20 keeps the S2 wave's ends apart)"
+        default=20.0,
+        gt=0,
+        description="S2 site radius, mm (≥ 20 keeps the S2 wave's ends apart; at least 2 dp)",
     )
     interval: Finite | None = Field(
         default=None, gt=0, description="S1 pacing interval, ms (default drawn from 500-1300)"
@@ -69,7 +73,10 @@ class EPParams(Strict):
     n_s2: int | None = Field(default=None, ge=1, description="S2 sites (default 1 or 2, drawn)")
     s2_repeats: int = Field(default=1, ge=1, description="pulses per S2 site, one per window")
     max_restarts: int = Field(
-        default=20, ge=0, description="S1S2 restarts allowed when all excitation ceases early"
+        default=20,
+        ge=0,
+        description="fresh draws allowed when a stimulus does not capture or (S1S2) all "
+        "excitation ceases early",
     )
     stimulus_scale: Finite = Field(
         default=3.0,
@@ -178,7 +185,9 @@ class EPSimulation:
         factor = math.sqrt(max(config.stimulus_scale, 1e-9))
         self.amplitude, self.pulse_ms = amplitude * factor, pulse * factor
         self.n = len(positions)
+        self.dp = dp
         self.fixed_protocol = protocol
+        self.stop_cause = ""  # why the last attempt stopped early ("" while it runs)
 
     def _fresh(self) -> tuple[NDArray[np.float64], Protocol]:
         state = self.model.initial_state(self.n)
@@ -196,6 +205,7 @@ class EPSimulation:
             n_s2=self.config.n_s2,
             model=self.config.model,
             s2_repeats=self.config.s2_repeats,
+            dp=self.dp,
         )
         return state, protocol
 
@@ -210,6 +220,7 @@ class EPSimulation:
     def start(self) -> None:
         """A fresh attempt: resting state and a protocol drawn from the rng."""
         self._state, self._protocol = self._fresh()
+        self.stop_cause = ""
         self._stim = np.zeros(self.n)
 
     def observe_voltage(self, needed: bool = True) -> NDArray[np.float64]:
@@ -222,10 +233,18 @@ class EPSimulation:
         """Always False: this path checks at every step, in :meth:`ceased`."""
         return False
 
-    def ceased(self, voltage: NDArray[np.float64], frame: bool) -> bool:
-        """S1S2: all excitation below :data:`CEASED` with no pulse pending."""
+    def ceased(self, t: float, voltage: NDArray[np.float64], frame: bool) -> bool:
+        """S1S2: all excitation below :data:`CEASED` with no pulse pending; at frames also
+        an S1 stimulus that did not capture (:func:`capture_failure`)."""
         protocol = self._protocol
-        return protocol.kind == "S1S2" and not protocol.pending() and voltage.max() < CEASED
+        cause = capture_failure(protocol, self.dp, t, voltage) if frame else None
+        if cause is not None:
+            self.stop_cause = cause
+            return True
+        if protocol.kind == "S1S2" and not protocol.pending() and voltage.max() < CEASED:
+            self.stop_cause = f"S1S2: excitation ceased before {self.config.duration:g} ms"
+            return True
+        return False
 
     def step(self, t: float, voltage: NDArray[np.float64]) -> None:
         """Stimulate, react ½dt, diffuse dt (Heun), react ½dt, scar back to rest."""
@@ -248,6 +267,22 @@ class EPSimulation:
         first = u + self.dt * self.operator.apply(u)
         second = first + self.dt * self.operator.apply(first)
         state[0] = 0.5 * (u + second)
+
+
+def capture_failure(
+    protocol: Protocol, dp: float, t: float, voltage: NDArray[np.float64]
+) -> str | None:
+    """At a frame at time t (ms): why an S1 stimulus of ``protocol`` did not take
+    (:meth:`~mech2ep.sim.protocols.Protocol.uncaptured`), or None. Both EP paths call it at
+    frames only, so they restart at the same frame."""
+    protocol.observe_capture(voltage)
+    site = protocol.uncaptured(t, voltage)
+    if site is None:
+        return None
+    return (
+        f"{protocol.kind}: the S1 stimulus at t = {site.start:g} ms did not capture (its wave "
+        f"never left the site of {len(site.particles)} particles at dp {dp:g} mm)"
+    )
 
 
 def frame_observer(observe: Observer) -> Callable[[Frame], None]:

@@ -45,7 +45,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mech2ep.sim.coupled import CEASED, RunResult
-from mech2ep.sim.ep import EPConfig, EPSimulation, Observer, frame_observer
+from mech2ep.sim.ep import EPConfig, EPSimulation, Observer, capture_failure, frame_observer
 from mech2ep.sim.protocols import Protocol
 
 if TYPE_CHECKING:
@@ -189,6 +189,7 @@ class WarpEPSimulation:
     def start(self) -> None:
         """A fresh attempt: the reference's resting state and protocol, on the device."""
         state, self._protocol = self.reference._fresh()
+        self.reference.stop_cause = ""
         self._state.assign(state.astype(np.float32))
         self._flags.zero_()
         self.uploads = self.downloads = self.device_checks = 0
@@ -208,19 +209,36 @@ class WarpEPSimulation:
         if not (self._checks and check):
             return False
         flags = self._flags.numpy()[: self._checks]
-        if np.any(flags == 0):
-            return True  # excitation ceased at a step since the last frame
+        if np.any(flags == 0):  # excitation ceased at a step since the last frame
+            self.reference.stop_cause = (
+                f"S1S2: excitation ceased before {self.config.duration:g} ms"
+            )
+            return True
         self._flags.zero_()
         self._checks = 0
         return False
 
-    def ceased(self, voltage: NDArray[np.float64], frame: bool) -> bool:
-        """S1S2 with no pulse pending: checked on the host at frames; between frames a
+    @property
+    def stop_cause(self) -> str:
+        """Why the last attempt stopped early ("" while it runs)."""
+        return self.reference.stop_cause
+
+    def ceased(self, t: float, voltage: NDArray[np.float64], frame: bool) -> bool:
+        """An S1 stimulus that did not capture, checked on the host at frames as on the NumPy
+        path; S1S2 with no pulse pending: checked on the host at frames, and between frames a
         device flag is set, read by :meth:`ceased_since_check`."""
+        ref = self.reference
+        cause = capture_failure(self._protocol, ref.dp, t, voltage) if frame else None
+        if cause is not None:
+            ref.stop_cause = cause
+            return True
         if not (self._s1s2 and not self._protocol.pending()):  # so no S2 site waits either
             return False
         if frame:
-            return bool(voltage.max() < CEASED)
+            if voltage.max() < CEASED:
+                ref.stop_cause = f"S1S2: excitation ceased before {self.config.duration:g} ms"
+                return True
+            return False
         from mech2ep.sim._warp import warp
 
         warp().launch(

@@ -78,6 +78,12 @@ S2_RECOVERY_MS: dict[str, float] = {"AP": 100.0, "MS": 20.0, "FK": 0.0, "BOCF": 
 DEFAULT_S2_RECOVERY_MS = 50.0
 #: Fraction of an S2 site that must have recovered when it fires.
 S2_FRACTION = 0.5
+#: Stimulus sites are at least this many particle spacings in radius: smaller ones hold a
+#: handful of particles, which diffusion drains before they excite their neighbours
+#: (docs/electrophysiology.md, "Stimulus capture").
+MIN_SITE_RADIUS_DP = 2.0
+#: An S1 site has captured once a particle this many spacings beyond its radius is excited.
+CAPTURE_MARGIN_DP = 2.0
 
 
 def s2_recovery_ms(model: str | None) -> float:
@@ -105,6 +111,11 @@ class Site:
     recovered : fraction of the site recovered when it fired (NaN before)
     given_up : True if the site will never fire (the tissue fell silent before the S1 wave
         had excited enough of it)
+    centre : index of the particle at the site's centre (-1: a site built by hand)
+    near : particles within the site's capture reach of its centre (None: capture is not
+        checked, e.g. a plane stimulus built by hand); the site has *captured* once a particle
+        outside them has been excited
+    captured : whether the site's wave has left it (see :meth:`Protocol.observe_capture`)
     """
 
     label: str
@@ -116,6 +127,9 @@ class Site:
     repolarised_at: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
     recovered: float = float("nan")
     given_up: bool = False
+    centre: int = -1
+    near: NDArray[np.int64] | None = None
+    captured: bool = False
 
 
 @dataclass
@@ -159,6 +173,30 @@ class Protocol:
             elif any(0.0 <= t - f < self.pulse_ms for f in site.fired):
                 on.append(site.particles)
         return np.unique(np.concatenate(on)) if on else np.zeros(0, np.int64)
+
+    def observe_capture(self, voltage: NDArray[np.float64]) -> None:
+        """Mark the S1 sites whose wave has left them: a particle outside the site's reach
+        (its radius plus ``CAPTURE_MARGIN_DP`` particle spacings) is excited (v > EXCITED)."""
+        for site in self.sites:
+            if site.label != "S1" or site.near is None or site.captured:
+                continue
+            outside = voltage.copy()
+            outside[site.near] = 0.0
+            site.captured = bool(outside.max() > EXCITED)
+
+    def uncaptured(self, t: float, voltage: NDArray[np.float64]) -> Site | None:
+        """The S1 site whose stimulus did not take by time t (ms), if any: its pulse is over
+        and its wave never left it, while the tissue has fallen silent (v < QUIET everywhere)
+        or its next pulse is due. Call :meth:`observe_capture` with the same voltage first."""
+        for site in self.sites:
+            if site.label != "S1" or site.near is None or site.captured or site.start is None:
+                continue
+            since = t - site.start
+            if since < self.pulse_ms:
+                continue
+            if voltage.max() < QUIET or since >= self.interval:
+                return site
+        return None
 
     def _waiting(self, site: Site) -> bool:
         """An S2 site that has pulses to come and still watches the tissue for its window."""
@@ -246,6 +284,7 @@ def make_protocol(
     s2_recovery: float | None = None,
     s2_fraction: float = S2_FRACTION,
     s2_repeats: int = 1,
+    dp: float | None = None,
 ) -> Protocol:
     """Draw a protocol's sites and timing from ``rng``.
 
@@ -265,6 +304,8 @@ def make_protocol(
         (default: the model's entry in ``S2_RECOVERY_MS``)
     s2_fraction : fraction of an S2 site recovered when it fires, in (0, 1]
     s2_repeats : pulses per S2 site, each in its own vulnerable window
+    dp : particle spacing, mm: when given, both radii are at least ``MIN_SITE_RADIUS_DP`` · dp
+        and S1 sites are checked for capture (``Site.near``); None: radii as given, unchecked
 
     Returns
     -------
@@ -291,12 +332,20 @@ def make_protocol(
     if len(candidates) == 0:
         raise Mech2epError("no excitable particles to stimulate (is everything scar?)")
     tree = cKDTree(positions)
+    if dp is not None:
+        radius = max(radius, MIN_SITE_RADIUS_DP * dp)
+        s2_radius = max(s2_radius, MIN_SITE_RADIUS_DP * dp)
 
     def site_at(label: str, centre: int, r: float) -> Site:
         idx = np.asarray(tree.query_ball_point(positions[centre], r), dtype=np.int64)
         if excitable is not None:
             idx = idx[excitable[idx]]
-        return Site(label, np.sort(idx))
+        site = Site(label, np.sort(idx), centre=centre)
+        if dp is not None and label == "S1":
+            reach = r + CAPTURE_MARGIN_DP * dp
+            near = np.asarray(tree.query_ball_point(positions[centre], reach), np.int64)
+            site.near = near if len(near) < n else None  # nothing outside: nothing to check
+        return site
 
     drawn_interval = float(rng.uniform(*S1_INTERVAL_RANGE))
     s1 = site_at("S1", int(rng.choice(candidates)), radius)

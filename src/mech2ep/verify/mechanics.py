@@ -677,9 +677,14 @@ class _ActivationEveryStep:
         """As the EP solver says."""
         return self.ep.ceased_since_check(check)
 
-    def ceased(self, voltage: NDArray[np.float64], frame: bool) -> bool:
+    def ceased(self, t: float, voltage: NDArray[np.float64], frame: bool) -> bool:
         """As the EP solver says."""
-        return self.ep.ceased(voltage, frame)
+        return self.ep.ceased(t, voltage, frame)
+
+    @property
+    def stop_cause(self) -> str:
+        """As the EP solver says."""
+        return self.ep.stop_cause
 
     def step(self, t: float, voltage: NDArray[np.float64]) -> None:
         """Show (t, voltage) to the activation times, then step from t to t + dt."""
