@@ -8,3 +8,6 @@ dt_save: [13.0, 32.0]
 duration: {S1: 2600.0, S1S2: 3900.0}
 geometry:
   templates: [9, 10]
+fixed:
+  # AP and BOCF S1-S2 do not take at dp = 3 mm (issue 14): give up after 3 attempts
+  electrophysiology.max_restarts: 2

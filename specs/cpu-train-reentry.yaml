@@ -1,8 +1,8 @@
 # The CPU training recipe (issue 18), reentrant part: S1-S2 for the models whose reentry takes
 # in dp = 3 mm hearts (MS, FK; AP and BOCF failed 21 attempts each in the test set, issue 14),
-# at most 3 restarts, templates 1-8.
+# at most 3 restarts, templates 1-8 (n 4 in the first run; the same seed extends it).
 # Build: mech2ep dataset build --spec specs/cpu-train-reentry.yaml --out data/cpu-train-reentry --seed 11
-n: 4
+n: 12
 scar: false
 dp: 3.0
 dt_save: [13.0, 32.0]

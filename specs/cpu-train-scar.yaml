@@ -1,10 +1,13 @@
 # The CPU training recipe (issue 18): paper Table 3 at dp = 3 mm, the paper's durations.
 # train set, with scars; templates [1, 2, 3, 4, 5, 6, 7, 8].
 # Build: mech2ep dataset build --spec specs/cpu-train-scar.yaml --out data/cpu-train-scar --seed SEED
-n: 16
+n: 8
 scar: true
 dp: 3.0
 dt_save: [13.0, 32.0]
 duration: {S1: 2600.0, S1S2: 3900.0}
 geometry:
   templates: [1, 2, 3, 4, 5, 6, 7, 8]
+fixed:
+  # AP and BOCF S1-S2 do not take at dp = 3 mm (issue 14): give up after 3 attempts
+  electrophysiology.max_restarts: 2
