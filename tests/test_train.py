@@ -113,6 +113,35 @@ def test_held_out_simulations_are_not_trained_on(
         assert validated == ["00002.zarr"]
 
 
+def test_init_starts_from_a_checkpoints_weights(wave_data: Path, tmp_path: Path) -> None:
+    """--init: the run starts at the checkpoint's weights and input scale (with a learning rate
+    of 1e-12 its parameters stay within 1e-9 of them; without --init they start elsewhere);
+    a checkpoint of another network, window or voxel size is a one-line error."""
+    first = tmp_path / "first"
+    train(_config(wave_data, first, epochs=1))
+    start = read_checkpoint(first / "last.pt")
+    tuned = tmp_path / "tuned"
+    train(_config(wave_data, tuned, epochs=1, lr=1e-12, init=str(first / "last.pt")))
+    fresh = tmp_path / "fresh"
+    train(_config(wave_data, fresh, epochs=1, lr=1e-12, seed=9))
+    kept, other = read_checkpoint(tuned / "last.pt"), read_checkpoint(fresh / "last.pt")
+    assert kept["model_config"] == start["model_config"]  # the feature scale included
+    names = [n for n, _ in load(first / "last.pt").named_parameters()]
+    gaps = [float((kept["model"][n] - start["model"][n]).abs().max()) for n in names]
+    assert max(gaps) < 1e-9
+    assert max(float((other["model"][n] - start["model"][n]).abs().max()) for n in names) > 1e-2
+    for change, named in [
+        ({"size": "small"}, "network 8-16-32/64 x1 (15 in) (this run: 32-64-128/256"),
+        ({"window": 5}, "window 6 (this run: 5)"),
+        ({"voxel_size": 7.0}, "voxel size"),
+    ]:
+        config = _config(wave_data, tmp_path / "bad", init=str(first / "last.pt"), **change)
+        with pytest.raises(Mech2epError, match=r"--init .*a different model") as caught:
+            train(config)
+        assert named in str(caught.value) and "\n" not in str(caught.value)
+        assert not (tmp_path / "bad").exists()
+
+
 def test_a_yaml_list_is_a_one_line_error(tmp_path: Path) -> None:
     listed = tmp_path / "listed.yaml"
     listed.write_text("- epochs: 3\n- seed: 1\n")

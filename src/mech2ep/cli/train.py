@@ -41,6 +41,9 @@ def train(
     device: str | None = typer.Option(None, "--device", help="auto | cpu | cuda[:K] [auto]."),
     workers: int | None = typer.Option(None, "--workers", help="Data-loader processes [0]."),
     resume: bool = typer.Option(False, "--resume", help="Continue --out from its last.pt."),
+    init: str | None = typer.Option(
+        None, "--init", help="Start from this checkpoint's weights (fine-tuning; fresh optimiser)."
+    ),
 ) -> None:
     """Train the sparse ResUNet: MSE, AdamW; checkpoints every epoch, best by validation MAE.
 
@@ -69,6 +72,7 @@ def train(
         "device": device,
         "workers": workers,
         "augment": False if no_augment else None,
+        "init": init,
     }
     if config is not None:
         settings = load_config(config, **flags)

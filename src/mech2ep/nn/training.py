@@ -93,6 +93,11 @@ class TrainConfig(BaseModel):
     device: str = "auto"
     amp: bool = Field(default=True, description="bfloat16 autocast on CUDA (ignored on the CPU)")
     workers: int = Field(default=0, ge=0, description="DataLoader worker processes")
+    init: str | None = Field(
+        default=None,
+        description="start from this checkpoint's weights and input scale (a .pt or a shipped "
+        "model's name), with a fresh optimiser: fine-tuning on other data",
+    )
 
     def network_config(self) -> NetworkConfig:
         base = self.network or network_config(self.size)
@@ -209,6 +214,30 @@ def _check_resume(saved: dict[str, Any], config: TrainConfig, run: Path) -> None
         )
 
 
+def _check_init(payload: dict[str, Any], config: TrainConfig, stores: list[str]) -> None:
+    """One line if the checkpoint of ``config.init`` is not the model this run would build."""
+    saved = ModelConfig.model_validate(payload["model_config"])
+    voxel = config.voxel_size if config.voxel_size is not None else _dp_of(stores[0])
+    pairs = [
+        ("network", _widths(saved.network), _widths(config.network_config())),
+        ("voxel size", saved.voxel_size, voxel),
+        ("window", saved.window, config.window),
+        ("displacement", saved.displacement, config.displacement),
+    ]
+    differ = [f"{name} {old} (this run: {new})" for name, old, new in pairs if old != new]
+    if differ:
+        raise Mech2epError(
+            f"--init {config.init}: a different model ({'; '.join(differ)}); "
+            "train with the checkpoint's settings or without --init"
+        )
+
+
+def _widths(network: NetworkConfig) -> str:
+    """A network by its shape, e.g. "8-16-32/64 x1 (15 in)"."""
+    widths = "-".join(map(str, network.encoder))
+    return f"{widths}/{network.latent} x{network.blocks} ({network.in_channels} in)"
+
+
 def _model_and_data(
     config: TrainConfig,
     stores: list[str],
@@ -321,11 +350,18 @@ def train(
     else:
         val_stores = []
 
+    initial = None
+    if saved is None and config.init is not None:
+        initial = read_checkpoint(config.init)
+        _check_init(initial, config, stores)
     torch.manual_seed(config.seed)
+    source = saved if saved is not None else initial  # the model configuration's source
     model_config, train_set, val_set = _model_and_data(
-        config, stores, val_stores, None if saved is None else saved["model_config"]
+        config, stores, val_stores, None if source is None else source["model_config"]
     )
     model = Mech2epModel(model_config).to(device)
+    if initial is not None:
+        model.load_state_dict(initial["model"])
     optimizer = torch.optim.AdamW(
         model.parameters(), lr=config.lr, weight_decay=config.weight_decay
     )
