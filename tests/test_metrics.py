@@ -5,7 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mech2ep.analysis.metrics import activation_times, aggregate, score_simulation
+from mech2ep.analysis.metrics import (
+    activation_times,
+    aggregate,
+    beat_activation,
+    beat_windows,
+    focal_origin,
+    score_simulation,
+    upstrokes,
+)
 
 
 def planar_wave(speed: float, x: np.ndarray, time: np.ndarray, width: float = 30.0) -> np.ndarray:
@@ -89,3 +97,73 @@ def test_aggregate_means_by_category() -> None:
     by_model = aggregate(rows, ("model",))
     assert [(r["model"], r["n"]) for r in by_model] == [("AP", 2), ("MS", 1)]
     assert by_model[0]["mae"] == pytest.approx(0.2) and by_model[0]["ratio_to_mean"] == 0.5
+
+
+def paced_wave(period: float, x: np.ndarray, time: np.ndarray, speed: float = 0.5) -> np.ndarray:
+    """Beats every ``period`` ms from x = 0: each a 10 ms linear upstroke behind the front,
+    a 150 ms plateau, then rest; (T, N)."""
+    since = (time[:, None] - (x / speed)[None, :]) % period
+    started = time[:, None] >= (x / speed)[None, :]
+    return np.where(started & (since < 160.0), np.clip(since / 10.0, 0.0, 1.0), 0.0)
+
+
+PACED_TIME = np.arange(0.0, 1600.0, 5.0)
+
+
+def test_upstrokes_of_every_beat_are_exact() -> None:
+    """u = ½ at t = x/c + 5 + k·T, linear between frames, so exact for every beat k."""
+    point, when = upstrokes(paced_wave(600.0, X, PACED_TIME), PACED_TIME)
+    assert np.all(np.diff(when) >= 0)
+    expected = X[point] / 0.5 + 5.0
+    np.testing.assert_allclose((when - expected) % 600.0, 0.0, atol=1e-9)
+    assert len(when) == 3 * len(X)  # 0, 600 and 1200 ms, each reaching x = 50 mm by 105 ms
+
+
+def test_beats_are_the_bursts_of_the_truths_upstrokes() -> None:
+    """Three beats, cut halfway through the quiet gaps; the first (begun before the first
+    frame interval ends) is not scored."""
+    beats = beat_windows(paced_wave(600.0, X, PACED_TIME), PACED_TIME)
+    assert len(beats) == 3
+    (s0, e0, k0), (s1, e1, k1), (s2, e2, k2) = beats
+    # bursts: 5-105, 605-705, 1205-1305 ms; gap midpoints 355 and 955
+    assert s0 == -np.inf and e0 == pytest.approx(355.0) and not k0
+    assert (s1, e1, k1) == (pytest.approx(355.0), pytest.approx(955.0), True)
+    assert s2 == pytest.approx(955.0) and e2 == np.inf and k2
+    np.testing.assert_allclose(
+        beat_activation(paced_wave(600.0, X, PACED_TIME), PACED_TIME, s1, e1), X / 0.5 + 605.0
+    )
+
+
+def test_a_beat_the_prediction_half_misses_is_scored_per_beat() -> None:
+    """The prediction stays at 0.4 in the second beat for x > 25 mm: per beat, the maps agree
+    wherever both activate (r = 1, RMS 0); the first-upstroke map would put those points a
+    whole beat (600 ms) late."""
+    truth = paced_wave(600.0, X, PACED_TIME)
+    pred = truth.copy()
+    beat2 = (PACED_TIME >= 355.0) & (PACED_TIME < 955.0)
+    far = X > 25.0
+    pred[np.ix_(beat2, far)] = np.minimum(pred[np.ix_(beat2, far)], 0.4)
+    score = score_simulation(truth, pred, PACED_TIME, POSITIONS, mean_value=0.2)
+    assert score.beats == 2
+    assert score.activation_correlation == pytest.approx(1.0)
+    assert score.activation_rms_ms == pytest.approx(0.0, abs=1e-9)
+    assert score.origin_distance_mm == 0.0
+    # the first upstroke after the first beat: 600 ms apart where the prediction missed beat 2
+    late = PACED_TIME >= 355.0
+    first_truth = activation_times(truth[late], PACED_TIME[late])
+    first_pred = activation_times(pred[late], PACED_TIME[late])
+    np.testing.assert_allclose((first_pred - first_truth)[far], 600.0, atol=1e-9)
+
+
+def test_a_few_spurious_early_crossings_do_not_move_the_origin() -> None:
+    """A wave from x = 20 mm on 1,001 points; three predicted points at x = 90 mm cross 0.5 at
+    1 ms. The earliest point alone is 70 mm off; the median of the earliest 1 % (10 points:
+    the 3 strays and 7 within 0.35 mm of the origin) stays within 0.5 mm."""
+    x = np.linspace(0.0, 100.0, 1001)
+    positions = np.stack([x, np.zeros_like(x), np.zeros_like(x)], axis=1)
+    truth = np.abs(x - 20.0) / 0.5 + 5.0
+    guess = truth.copy()
+    guess[[900, 901, 902]] = 1.0
+    assert focal_origin(truth, positions)[0] == pytest.approx(20.0, abs=0.5)
+    assert positions[int(np.argmin(guess))][0] == pytest.approx(90.0)
+    assert focal_origin(guess, positions)[0] == pytest.approx(20.0, abs=0.5)

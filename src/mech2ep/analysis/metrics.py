@@ -2,6 +2,13 @@
 
 Voltages are normalised (rest 0, plateau 1); times in ms; positions in mm. Frames without a
 prediction (NaN, the first ``window − 1``) are left out of every number.
+
+Activation maps are compared **per beat**: paced runs hold several beats (S1 every 500–1300 ms
+over 2600 ms), and a point's first upstroke alone mixes them wherever the prediction stays just
+below threshold in one beat. The beats are read from the truth: its upstrokes come in bursts,
+one per wave through the heart, separated by quiet gaps longer than :data:`BEAT_GAP_MS`; each
+beat's window runs from the middle of the gap before it to the middle of the gap after it, and
+in each window the truth's and the prediction's first upstroke per point are that beat's maps.
 """
 
 from __future__ import annotations
@@ -14,6 +21,102 @@ from numpy.typing import NDArray
 
 #: A frame shows a wave when at least this fraction of the tissue is above 0.5.
 WAVE_FRACTION = 0.05
+#: Upstrokes of the truth further apart than this (ms, with none between) belong to two beats.
+BEAT_GAP_MS = 100.0
+#: The focal origin of an activation map: the median position of its earliest-activated points,
+#: this fraction of those it activates (at least ORIGIN_POINTS); a few spurious early crossings
+#: of a predicted voltage must not move it across the heart.
+ORIGIN_FRACTION = 0.01
+ORIGIN_POINTS = 5
+#: A beat is scored when the truth activates at least this fraction of the points in it and it
+#: starts after the first predicted frame interval (so no upstroke of it is hidden).
+BEAT_COVERAGE = 0.5
+
+
+def upstrokes(
+    voltage: NDArray[np.floating], time: NDArray[np.floating], threshold: float = 0.5
+) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """Every upward crossing of ``threshold``: (point index, time ms) pairs, sorted by time,
+    linear between frames (the rule of :class:`~mech2ep.sim.ep.ActivationTimes`: below, then
+    at or above). ``voltage`` (T, N), ``time`` (T,) ms."""
+    v = np.asarray(voltage, dtype=np.float64)
+    t = np.asarray(time, dtype=np.float64)
+    frame, point = np.nonzero((v[:-1] < threshold) & (v[1:] >= threshold))
+    before, after = v[frame, point], v[frame + 1, point]
+    when = t[frame] + (threshold - before) / (after - before) * (t[frame + 1] - t[frame])
+    order = np.argsort(when, kind="stable")
+    return point[order].astype(np.int64), when[order]
+
+
+def beat_windows(
+    voltage: NDArray[np.floating], time: NDArray[np.floating], threshold: float = 0.5
+) -> list[tuple[float, float, bool]]:
+    """The beats of a (true) voltage: (start ms, end ms, scored) per beat, in time order.
+
+    Bursts of upstrokes separated by more than :data:`BEAT_GAP_MS` are beats; each window ends
+    halfway through the gap to the next (the first starts at −inf, the last ends at +inf).
+    ``scored``: the beat activates ≥ :data:`BEAT_COVERAGE` of the points and its first
+    upstroke lies after the first frame interval.
+    """
+    v = np.asarray(voltage, dtype=np.float64)
+    t = np.asarray(time, dtype=np.float64)
+    point, when = upstrokes(v, t, threshold)
+    if len(when) == 0:
+        return []
+    cut = np.flatnonzero(np.diff(when) > BEAT_GAP_MS)
+    firsts = np.concatenate([[0], cut + 1])
+    lasts = np.concatenate([cut, [len(when) - 1]])
+    bounds = [-np.inf, *((when[cut] + when[cut + 1]) / 2), np.inf]
+    beats = []
+    for k, (i, j) in enumerate(zip(firsts, lasts, strict=True)):
+        coverage = len(np.unique(point[i : j + 1])) / v.shape[1]
+        late_enough = len(t) < 2 or when[i] > t[1]
+        beats.append(
+            (
+                float(bounds[k]),
+                float(bounds[k + 1]),
+                bool(coverage >= BEAT_COVERAGE and late_enough),
+            )
+        )
+    return beats
+
+
+def beat_activation(
+    voltage: NDArray[np.floating],
+    time: NDArray[np.floating],
+    start: float,
+    end: float,
+    threshold: float = 0.5,
+) -> NDArray[np.float64]:
+    """First upstroke per point in [start, end) ms (NaN where none): one beat's map."""
+    point, when = upstrokes(voltage, time, threshold)
+    inside = (when >= start) & (when < end)
+    times = np.full(np.asarray(voltage).shape[1], np.nan)
+    # sorted by time, so each point's first occurrence is its earliest upstroke
+    points, first = np.unique(point[inside], return_index=True)
+    times[points] = when[inside][first]
+    return times
+
+
+def beat_maps(
+    truth: NDArray[np.floating],
+    prediction: NDArray[np.floating],
+    time: NDArray[np.floating],
+    threshold: float = 0.5,
+) -> list[tuple[float, float, NDArray[np.float64], NDArray[np.float64]]]:
+    """(start ms, end ms, true map, predicted map) of each scored beat of the truth (all its
+    beats if none qualifies); frames must all be predicted (no NaN)."""
+    beats = beat_windows(truth, time, threshold)
+    chosen = [b for b in beats if b[2]] or beats
+    return [
+        (
+            start,
+            end,
+            beat_activation(truth, time, start, end, threshold),
+            beat_activation(prediction, time, start, end, threshold),
+        )
+        for start, end, _ in chosen
+    ]
 
 
 def activation_times(
@@ -50,12 +153,14 @@ class SimulationScore:
         (≥ 5 % of the tissue above 0.5); NaN if there is none
     frames, wave_frames : predicted frames, and those of them with a wave
     activation_correlation : Pearson correlation of the activation times of truth and
-        prediction over the points both activate (NaN with fewer than 10 such points)
-    activation_rms_ms : RMS difference of those activation times, ms
-    activated_truth, activated_both : fractions of the points activated in the truth, and
-        in both
-    origin_distance_mm : distance between the earliest-activated points of truth and
-        prediction (focal origin), mm
+        prediction over the points both activate in a beat, averaged over the scored beats
+        (:func:`beat_maps`; NaN with no beat of 10 such points)
+    activation_rms_ms : RMS difference of those activation times, ms, averaged over beats
+    origin_distance_mm : distance between the focal origins (:func:`focal_origin`) of truth
+        and prediction in a beat, mm, averaged over beats
+    beats : beats scored
+    activated_truth, activated_both : fractions of the points ever activated (first
+        upstroke) in the truth, and in both
     per_frame_mae : MAE of each predicted frame
     """
 
@@ -67,9 +172,10 @@ class SimulationScore:
     wave_frames: int
     activation_correlation: float
     activation_rms_ms: float
+    origin_distance_mm: float
+    beats: int
     activated_truth: float
     activated_both: float
-    origin_distance_mm: float
     per_frame_mae: tuple[float, ...]
 
     def as_dict(self) -> dict[str, Any]:
@@ -119,17 +225,10 @@ def score_simulation(
     act_y = activation_times(y_p, t[predicted], threshold)
     act_p = activation_times(p_p, t[predicted], threshold)
     both = np.isfinite(act_y) & np.isfinite(act_p)
-    corr = rms = distance = float("nan")
-    if both.sum() >= 10:
-        a, b = act_y[both], act_p[both]
-        if a.std() > 0 and b.std() > 0:
-            corr = float(np.corrcoef(a, b)[0, 1])
-        rms = float(np.sqrt(np.mean((a - b) ** 2)))
-    if np.isfinite(act_y).any() and np.isfinite(act_p).any():
-        x = np.asarray(positions, dtype=np.float64)
-        origin_y = x[int(np.nanargmin(act_y))]
-        origin_p = x[int(np.nanargmin(act_p))]
-        distance = float(np.linalg.norm(origin_y - origin_p))
+    x = np.asarray(positions, dtype=np.float64)
+    per_beat = [_compare_maps(a, b, x) for *_, a, b in beat_maps(y_p, p_p, t[predicted], threshold)]
+    scored = [c for c in per_beat if c is not None]
+    corr, rms, distance = (_finite_mean([c[k] for c in scored]) for k in range(3))
     return SimulationScore(
         mae=float(per_frame.mean()),
         mae_mean=float(base_frame.mean()),
@@ -139,11 +238,43 @@ def score_simulation(
         wave_frames=int(wave.sum()),
         activation_correlation=corr,
         activation_rms_ms=rms,
+        beats=len(scored),
         activated_truth=float(np.isfinite(act_y).mean()),
         activated_both=float(both.mean()),
         origin_distance_mm=distance,
         per_frame_mae=tuple(float(m) for m in per_frame),
     )
+
+
+def _finite_mean(values: list[float]) -> float:
+    """Mean of the finite values (NaN if none)."""
+    finite = [v for v in values if np.isfinite(v)]
+    return float(np.mean(finite)) if finite else float("nan")
+
+
+def _compare_maps(
+    truth: NDArray[np.float64], guess: NDArray[np.float64], positions: NDArray[np.float64]
+) -> tuple[float, float, float] | None:
+    """(correlation, RMS difference ms, distance between the focal origins mm, see
+    :func:`focal_origin`) of two activation maps over the points both activate; None with
+    fewer than 10 such points."""
+    both = np.isfinite(truth) & np.isfinite(guess)
+    if both.sum() < 10:
+        return None
+    a, b = truth[both], guess[both]
+    corr = float(np.corrcoef(a, b)[0, 1]) if a.std() > 0 and b.std() > 0 else float("nan")
+    rms = float(np.sqrt(np.mean((a - b) ** 2)))
+    distance = np.linalg.norm(focal_origin(truth, positions) - focal_origin(guess, positions))
+    return corr, rms, float(distance)
+
+
+def focal_origin(activation: NDArray[np.float64], positions: NDArray[np.float64]) -> NDArray:
+    """Where a map's activation starts, mm: the median position (per axis) of its earliest
+    :data:`ORIGIN_FRACTION` of activated points (at least :data:`ORIGIN_POINTS`)."""
+    activated = np.flatnonzero(np.isfinite(activation))
+    k = max(ORIGIN_POINTS, round(ORIGIN_FRACTION * len(activated)))
+    earliest = activated[np.argsort(activation[activated], kind="stable")[:k]]
+    return np.asarray(np.median(positions[earliest], axis=0))
 
 
 def aggregate(rows: list[dict[str, Any]], keys: tuple[str, ...]) -> list[dict[str, Any]]:

@@ -113,8 +113,9 @@ def render_prediction(
 
 def render_activation_maps(store_or_path: str | Path | SimulationStore, png: str | Path) -> Path:
     """Activation maps of a prediction store with ground truth (the paper's Fig. 4): the local
-    activation time (first upstroke through 0.5, ms) from the true and from the predicted
-    voltage on the reference heart, seen from two sides, and truth against prediction.
+    activation time (upstroke through 0.5, ms) of the first scored beat
+    (:func:`~mech2ep.analysis.metrics.beat_maps`) from the true and from the predicted voltage
+    on the reference heart, seen from two sides, and truth against prediction.
 
     Only the predicted frames enter both maps, so they see the same time span.
     """
@@ -123,7 +124,7 @@ def render_activation_maps(store_or_path: str | Path | SimulationStore, png: str
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from mech2ep.analysis.metrics import activation_times
+    from mech2ep.analysis.metrics import beat_maps
 
     path = check_png_path(png)
     store = (
@@ -136,10 +137,13 @@ def render_activation_maps(store_or_path: str | Path | SimulationStore, png: str
     if predicted.sum() < 2:
         raise Mech2epError(f"{store.where}: fewer than two predicted frames")
     time = store.time.astype(np.float64)[predicted]
-    truth = activation_times(store.voltage().astype(np.float64)[predicted], time)
-    guess = activation_times(pred[predicted], time)
+    beats = beat_maps(store.voltage().astype(np.float64)[predicted], pred[predicted], time)
+    if not beats:
+        raise Mech2epError(f"{store.where}: the true voltage never rises through 0.5")
+    start, end, truth, guess = beats[0]
     x = store.reference("positions")
-    low, high = float(time[0]), float(time[-1])
+    shown = np.concatenate([truth[np.isfinite(truth)], guess[np.isfinite(guess)]])
+    low, high = (float(shown.min()), float(shown.max())) if len(shown) else (start, end)
     fig = plt.figure(figsize=(11.0, 5.6))
     grid = fig.add_gridspec(2, 3, width_ratios=[1, 1, 1.1])
     image = None
@@ -162,7 +166,12 @@ def render_activation_maps(store_or_path: str | Path | SimulationStore, png: str
     r = np.corrcoef(truth[both], guess[both])[0, 1] if both.sum() >= 10 else float("nan")
     ax.set_xlabel("true activation time (ms)")
     ax.set_ylabel("predicted activation time (ms)")
-    ax.set_title(f"r = {r:.2f}, {both.mean():.0%} of the points activated in both", fontsize=9)
+    ax.set_title(
+        f"beat {start:.0f}–{end:.0f} ms: r = {r:.2f}, {both.mean():.0%} activated in both"
+        if np.isfinite(end) and np.isfinite(start)
+        else f"r = {r:.2f}, {both.mean():.0%} of the points activated in both",
+        fontsize=9,
+    )
     ax.set_aspect("equal")
     fig.subplots_adjust(left=0.02, right=0.97, top=0.93, bottom=0.16, wspace=0.15)
     if image is not None:
