@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 
 from mech2ep.errors import Mech2epError
 from mech2ep.geometry import fibres as fib
+from mech2ep.geometry.cavities import label_endocardium, opening_axis
 from mech2ep.geometry.ffd import FreeFormDeformation
 from mech2ep.geometry.labels import ENDO_FLAGS, Region, SurfaceFlag, SurfaceLabel
 from mech2ep.geometry.particles import (
@@ -130,10 +131,12 @@ class Heart:
 
         A ``label`` cell array (as in the ``heart.vtp`` written beside every heart) gives
         the surfaces; otherwise the largest of several nested closed components is the
-        epicardium and the others are endocardia, and a single closed surface gets φ and
-        fibres from the distance to it. Regions are unknown unless LV and RV endocardia are
+        epicardium and the others are endocardia; a single closed surface has its
+        cavity-facing faces taken as endocardium when they form cups open at the base
+        (:mod:`~mech2ep.geometry.cavities`: a heart cut at the base), else gets φ and fibres
+        from the distance to it (a torus). Regions are unknown unless LV and RV endocardia are
         labelled. The long axis is the mean outward normal of a labelled base, else the
-        principal axis of the particles, unless given.
+        cavities' opening, else the principal axis of the particles, unless given.
 
         Raises
         ------
@@ -150,6 +153,8 @@ class Heart:
             raise Mech2epError(f"{path}: the surface is not closed ({'; '.join(problems)})")
         if not (surface.labels > 0).any():
             surface = _label_nested(surface)
+            if not (surface.labels == SurfaceLabel.ENDO).any():  # one piece: find the cavities
+                surface = label_endocardium(surface, dp)
         info = {"source": str(path), "seed": _seed_of(rng), **angles}
         heart = _build(surface, dp, angles, long_axis, info, {})
         return heart.replace(info={**heart.info, "seconds": _since(started)})
@@ -353,7 +358,8 @@ def _fibre_depth(
 
 
 def _long_axis(surface: LabelledSurface, positions: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Apex → base: the mean outward normal of the base, else the principal axis."""
+    """Apex → base: the mean outward normal of the base, else the opening of cup-shaped
+    endocardia (:func:`~mech2ep.geometry.cavities.opening_axis`), else the principal axis."""
     base = surface.labels == SurfaceLabel.BASE
     if base.any():
         v = surface.vertices[surface.faces[base]]
@@ -361,6 +367,11 @@ def _long_axis(surface: LabelledSurface, positions: NDArray[np.float64]) -> NDAr
         sign = 1.0 if surface.volume > 0 else -1.0
         if np.linalg.norm(normal) > 0:
             return np.asarray(sign * normal, dtype=np.float64)
+    endo = np.isin(surface.labels, [SurfaceLabel.ENDO, SurfaceLabel.LV_ENDO, SurfaceLabel.RV_ENDO])
+    if not base.any() and endo.any():
+        opening = opening_axis(surface, endo)
+        if opening is not None:
+            return opening
     centred = positions - positions.mean(axis=0)
     _, _, vt = np.linalg.svd(centred, full_matrices=False)
     return np.asarray(vt[0], dtype=np.float64)

@@ -183,6 +183,7 @@ def run(
                     "bulk_modulus_kpa": solid.bulk,
                     "mechanics_substeps": substeps,
                     "mechanics_wall_s": round(mechanics_wall, 3),
+                    "held_particles": int(np.count_nonzero(solid.base)),
                 }
             return RunResult(restarts, schedule.n_steps, ep.dt, ep.firing_times(), summary)
         restarts += 1

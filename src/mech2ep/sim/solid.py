@@ -125,6 +125,7 @@ class SolidStepping:
     dt: float
     active: ActiveTension
     contractile: NDArray[np.bool_]
+    base: NDArray[np.bool_]
     tension: NDArray[np.float64]
     substeps: int
     lag: float
