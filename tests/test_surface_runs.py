@@ -7,8 +7,6 @@ regions): what a user gets from another tool.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 from numpy.typing import NDArray
