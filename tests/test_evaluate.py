@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -59,6 +60,13 @@ def test_evaluate_cli_writes_the_report(trained, tmp_path: Path) -> None:
     report = json.loads((tmp_path / "r" / "metrics.json").read_text())
     assert len(report["simulations"]) == 1 and report["by"]["all"][0]["n"] == 1
     assert (tmp_path / "r" / "metrics.csv").read_text().startswith("store,")
+    page = (tmp_path / "r" / "index.html").read_text()
+    sources = re.findall(r"src='([^']+)'", page)
+    assert len(sources) == 3 and all((tmp_path / "r" / s).stat().st_size > 1000 for s in sources)
+    assert "http" not in page and "<script" not in page  # offline, static
+    row = report["simulations"][0]
+    for value in (row["mae"], row["mae_mean"], 1 - row["mae"]):  # MAE, baseline, accuracy
+        assert f"{value:.3f}" in page
 
 
 def test_evaluating_training_data_is_refused(trained, tmp_path: Path) -> None:

@@ -3,7 +3,9 @@
 ``evaluate(model, stores)`` predicts each store's voltage from its motion alone, scores it
 (:func:`~mech2ep.analysis.metrics.score_simulation`, beside the mean predictor) and returns
 one row per simulation with its Table 3 parameters; :func:`write_report` writes them as
-``metrics.json`` (rows and the aggregates by model × protocol × scar) and ``metrics.csv``.
+``metrics.json`` (rows and the aggregates by model × protocol × scar), ``metrics.csv``, the
+figures of :mod:`~mech2ep.analysis.report_figures` and ``index.html``
+(:mod:`~mech2ep.analysis.report_html`).
 """
 
 from __future__ import annotations
@@ -83,8 +85,14 @@ def evaluate(
 CATEGORIES = (("model", "protocol", "scar"), ("model",), ("protocol",), ("scar",), ())
 
 
-def write_report(rows: list[dict[str, Any]], out: str | Path) -> Path:
-    """``metrics.json`` (rows and aggregates) and ``metrics.csv`` (one row per simulation)."""
+def write_report(
+    rows: list[dict[str, Any]], out: str | Path, context: dict[str, Any] | None = None
+) -> Path:
+    """``metrics.json`` (rows and aggregates), ``metrics.csv`` (one row per simulation), the
+    figures and ``index.html``; ``context`` (e.g. model, data) heads the page."""
+    from mech2ep.analysis.report_figures import write_figures
+    from mech2ep.analysis.report_html import write_index
+
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)
     summary = {
@@ -97,4 +105,6 @@ def write_report(rows: list[dict[str, Any]], out: str | Path) -> Path:
         writer = csv.DictWriter(handle, fieldnames=columns, extrasaction="ignore")
         writer.writeheader()
         writer.writerows(rows)
+    figures = write_figures(rows, folder)
+    write_index(summary, folder, figures, context)
     return folder

@@ -50,8 +50,12 @@ def evaluate(
         raise Mech2epError(f"--out {out}: cannot write the report there ({exc.strerror})") from None
     with count_bar("evaluating") as report:
         rows = run_evaluation(model, stores, mean, batch_size=batch_size, progress=report)
-    folder = write_report(rows, out)
-    typer.echo(f"{len(rows)} simulations, mean predictor {mean:.3f}; wrote {folder}/metrics.json")
+    context = {"model": model, "data": ", ".join(data), "mean predictor": f"{mean:.4f}"}
+    folder = write_report(rows, out, context)
+    typer.echo(
+        f"{len(rows)} simulations, mean predictor {mean:.3f}; wrote {folder}/index.html, "
+        "metrics.json, metrics.csv and figures"
+    )
     typer.echo(
         f"{'model':6} {'protocol':8} {'scar':5} {'n':>3} {'MAE':>7} {'mean':>7} {'ratio':>6} "
         f"{'MAE wave':>9} {'mean wave':>9} {'act r':>6} {'origin':>7}"
