@@ -19,6 +19,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from mech2ep.analysis.dynamics import excited_regions, neighbour_pairs, temporal_change
+
 #: A frame shows a wave when at least this fraction of the tissue is above 0.5.
 WAVE_FRACTION = 0.05
 #: Upstrokes of the truth further apart than this (ms, with none between) belong to two beats.
@@ -159,6 +161,11 @@ class SimulationScore:
     origin_distance_mm : distance between the focal origins (:func:`focal_origin`) of truth
         and prediction in a beat, mm, averaged over beats
     beats : beats scored
+    regions_truth, regions_pred : mean number of separate excited regions over the wave
+        frames (:func:`~mech2ep.analysis.dynamics.excited_regions`); NaN without wave frames
+    regions_difference : mean |regions_pred − regions_truth| over the wave frames
+    temporal_ratio : the prediction's mean frame-to-frame change over the truth's
+        (:func:`~mech2ep.analysis.dynamics.temporal_change`; 1: as lively as the truth)
     activated_truth, activated_both : fractions of the points ever activated (first
         upstroke) in the truth, and in both
     per_frame_mae : MAE of each predicted frame
@@ -174,6 +181,10 @@ class SimulationScore:
     activation_rms_ms: float
     origin_distance_mm: float
     beats: int
+    regions_truth: float
+    regions_pred: float
+    regions_difference: float
+    temporal_ratio: float
     activated_truth: float
     activated_both: float
     per_frame_mae: tuple[float, ...]
@@ -228,6 +239,10 @@ def score_simulation(
     x = np.asarray(positions, dtype=np.float64)
     per_beat = [_compare_maps(a, b, x) for *_, a, b in beat_maps(y_p, p_p, t[predicted], threshold)]
     scored = [c for c in per_beat if c is not None]
+    pairs = neighbour_pairs(x)
+    regions_y = excited_regions(y_p[wave], pairs, threshold).astype(np.float64)
+    regions_p = excited_regions(p_p[wave], pairs, threshold).astype(np.float64)
+    change_y = temporal_change(y_p)
     corr, rms, distance = (_finite_mean([c[k] for c in scored]) for k in range(3))
     return SimulationScore(
         mae=float(per_frame.mean()),
@@ -239,6 +254,12 @@ def score_simulation(
         activation_correlation=corr,
         activation_rms_ms=rms,
         beats=len(scored),
+        regions_truth=float(regions_y.mean()) if wave.any() else float("nan"),
+        regions_pred=float(regions_p.mean()) if wave.any() else float("nan"),
+        regions_difference=float(np.abs(regions_p - regions_y).mean())
+        if wave.any()
+        else float("nan"),
+        temporal_ratio=temporal_change(p_p) / change_y if change_y > 0 else float("nan"),
         activated_truth=float(np.isfinite(act_y).mean()),
         activated_both=float(both.mean()),
         origin_distance_mm=distance,
@@ -290,6 +311,10 @@ def aggregate(rows: list[dict[str, Any]], keys: tuple[str, ...]) -> list[dict[st
         "activation_correlation",
         "activation_rms_ms",
         "origin_distance_mm",
+        "regions_truth",
+        "regions_pred",
+        "regions_difference",
+        "temporal_ratio",
     )
     groups: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
     for row in rows:

@@ -44,6 +44,9 @@ PER_SIMULATION = (
     ("frames", "frames", 0),
     ("wave_frames", "wave frames", 0),
     ("beats", "beats", 0),
+    ("regions_truth", "excited regions, truth", 1),
+    ("regions_pred", "excited regions, predicted", 1),
+    ("temporal_ratio", "frame-to-frame change / truth's", 2),
 )
 
 
