@@ -102,8 +102,11 @@ class EPSpace(Strict):
 
     @model_validator(mode="after")
     def _every_protocol(self) -> EPSpace:
-        for pair in self.d_iso.values():
-            _ordered(pair)
+        for protocol, pair in self.d_iso.items():
+            if pair[0] > pair[1]:
+                raise ValueError(
+                    f"d_iso.{protocol}: a range is [low, high] with low <= high, got {list(pair)}"
+                )
         missing = [p for p in self.protocols if p not in self.d_iso]
         if missing:
             raise ValueError(f"d_iso has no range for protocol {', '.join(missing)}")

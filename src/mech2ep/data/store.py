@@ -72,8 +72,13 @@ class StoreWriter:
         missing = [k for k in REFERENCE_ARRAYS if k not in reference]
         if missing:
             raise Mech2epError(f"store {self.path}: reference arrays missing: {', '.join(missing)}")
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.temp = Path(tempfile.mkdtemp(prefix=f".{self.path.name}.", dir=self.path.parent))
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self.temp = Path(tempfile.mkdtemp(prefix=f".{self.path.name}.", dir=self.path.parent))
+        except OSError as exc:
+            raise Mech2epError(
+                f"{self.path}: cannot write the store there ({exc.strerror}: {exc.filename})"
+            ) from None
         self.started = time.perf_counter()
         self.attrs = dict(attrs)
         n = len(reference["positions"])

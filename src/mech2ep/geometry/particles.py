@@ -8,6 +8,7 @@ problems of :mod:`mech2ep.geometry.transmural`).
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -67,6 +68,35 @@ class Lattice:
         return (edt[i[:, 0], i[:, 1], i[:, 2]] - 0.5) * self.dp
 
 
+#: Bytes the fill needs per lattice cell of the surface's bounding box (the cell indices, the
+#: inside test's points and flags, labels and lookup; measured peak ≈ 100 B/cell).
+BYTES_PER_CELL = 128
+#: The fill may use at most this fraction of the memory available when it starts.
+MEMORY_FRACTION = 0.5
+
+
+def _available_memory() -> int:
+    """Bytes of physical memory available now (the total if the OS does not say)."""
+    try:
+        return int(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - non-POSIX
+        return 8 * 2**30
+
+
+def _check_lattice_size(shape: NDArray[np.int64], dp: float) -> None:
+    """Refuse, before allocating, a lattice whose fill would not fit in memory."""
+    cells = int(np.prod(shape.astype(np.float64)))
+    available = _available_memory()
+    need, have = cells * BYTES_PER_CELL, MEMORY_FRACTION * available
+    if need > have:
+        smallest = dp * (need / have) ** (1 / 3)
+        raise Mech2epError(
+            f"--dp {dp:g}: the heart's bounding box holds {cells:.3g} lattice cells, about "
+            f"{need / 2**30:.0f} GiB to fill, more than half the {available / 2**30:.0f} GiB "
+            f"available; use --dp {smallest:.2g} or more"
+        )
+
+
 def fill(surface: LabelledSurface, dp: float) -> tuple[Lattice, int]:
     """Lattice particles inside a closed surface, keeping the largest face-connected body.
 
@@ -78,6 +108,7 @@ def fill(surface: LabelledSurface, dp: float) -> tuple[Lattice, int]:
 
     lo = np.floor(surface.vertices.min(axis=0) / dp).astype(np.int64) - 1
     hi = np.ceil(surface.vertices.max(axis=0) / dp).astype(np.int64) + 1
+    _check_lattice_size(hi - lo, dp)
     axes = [np.arange(lo[k], hi[k]) for k in range(3)]
     index = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
     mesh = trimesh.Trimesh(surface.vertices, surface.faces, process=False)

@@ -157,7 +157,7 @@ def predict(
         model = model_from_checkpoint(payload)
     except Exception as exc:  # a checkpoint whose config or weights do not fit the network
         raise Mech2epError(
-            f"{model_path}: the checkpoint's model cannot be built ({exc})"
+            f"{model_path}: the checkpoint's model cannot be built ({_first_line(exc)})"
         ) from None
     model = model.to(torch_device)
     window = model.config.window
@@ -225,3 +225,12 @@ def _foreign_reference(motion: Motion) -> dict[str, NDArray[Any]]:
         "scar": np.zeros(n, dtype=bool),
         "region": np.full(n, 255, dtype=np.uint8),
     }
+
+
+def _first_line(exc: BaseException) -> str:
+    """An exception's message cut to one line of at most 160 characters (torch's state-dict
+    errors list every mismatched tensor on its own line)."""
+    lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
+    text = " ".join(lines[:2]) if lines else type(exc).__name__
+    more = f" (+{len(lines) - 2} lines)" if len(lines) > 2 else ""
+    return text[:160] + ("…" if len(text) > 160 else "") + more

@@ -21,10 +21,16 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from mech2ep.config import Strict, read_yaml, validate, with_overrides
-from mech2ep.sim.ep import DEFAULT_D_ISO, DEFAULT_DURATION, EPConfig, EPParams
+from mech2ep.sim.ep import (
+    DEFAULT_D_ISO,
+    DEFAULT_DURATION,
+    EPConfig,
+    EPParams,
+    check_frames_fit,
+)
 from mech2ep.sim.solid import SolidConfig
 
 __all__ = [
@@ -76,6 +82,12 @@ class SimulationConfig(Strict):
     geometry: GeometryParams = Field(default_factory=GeometryParams)
     electrophysiology: EPParams = Field(default_factory=EPParams)
     mechanics: MechanicsParams = Field(default_factory=MechanicsParams)
+
+    @model_validator(mode="after")
+    def _frames_fit(self) -> SimulationConfig:
+        protocol = self.electrophysiology.protocol
+        check_frames_fit(self.dt_save, self.duration or DEFAULT_DURATION[protocol])
+        return self
 
     def ep_config(self) -> EPConfig:
         """What the EP solver takes: the ``electrophysiology`` section with the run's timing

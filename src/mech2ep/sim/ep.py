@@ -120,6 +120,20 @@ class EPConfig(EPParams):
             data = {**data, "duration": DEFAULT_DURATION[_protocol_of(data)]}
         return data
 
+    @model_validator(mode="after")
+    def _frames_fit(self) -> EPConfig:
+        check_frames_fit(self.dt_save, self.duration)
+        return self
+
+
+def check_frames_fit(dt_save: float, duration: float) -> None:
+    """A ValueError if a run of ``duration`` ms would save fewer than two frames."""
+    if dt_save > duration:
+        raise ValueError(
+            f"dt_save {dt_save:g} ms is longer than the duration {duration:g} ms, so the run "
+            "would save one frame; use a shorter dt_save (paper: 13-32 ms) or a longer duration"
+        )
+
 
 class ActivationTimes:
     """Observer: the first time (ms) each particle's voltage rises through ``threshold``.

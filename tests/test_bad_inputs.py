@@ -1,0 +1,164 @@
+# ruff: noqa: E501  (the table reads best one case per line)
+"""Bad input, systematically (issue 15.4): every case exits 1 with one line on stderr that names
+the file or parameter and the problem, no traceback, and nothing written under the output name.
+
+All commands run at once in subprocesses (each imports torch), from inputs built once.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cli_run import mech2ep_all
+from waves import write_wave_store
+
+
+@dataclass(frozen=True)
+class Case:
+    """A command (``{d}`` is the inputs' folder), what its error line must contain, and the
+    output that must not exist afterwards (relative to the folder; None: the command writes
+    nothing)."""
+
+    name: str
+    args: tuple[str, ...]
+    says: tuple[str, ...]
+    output: str | None = None
+
+
+SIM = ("simulate", "--no-mechanics", "--dp", "6", "--duration", "100")
+PREDICT = ("predict", "--model", "{d}/tiny.pt", "--out", "{d}/pred.zarr", "--input")
+
+CASES = (
+    # configuration files
+    Case("yaml-invalid", (*SIM, "--config", "{d}/invalid.yaml", "--out", "{d}/s.zarr"), ("invalid.yaml",), "s.zarr"),
+    Case("yaml-list", (*SIM, "--config", "{d}/list.yaml", "--out", "{d}/s.zarr"), ("list.yaml", "mapping"), "s.zarr"),
+    Case("yaml-wrong-type", (*SIM, "--config", "{d}/wrongtype.yaml", "--out", "{d}/s.zarr"), ("electrophysiology.d_iso",), "s.zarr"),
+    Case("yaml-unknown-key", (*SIM, "--config", "{d}/unknown.yaml", "--out", "{d}/s.zarr"), ("electrophysiology.speed",), "s.zarr"),
+    Case("yaml-missing-file", (*SIM, "--config", "{d}/nowhere.yaml", "--out", "{d}/s.zarr"), ("nowhere.yaml",), "s.zarr"),
+    # simulate flags
+    Case("dp-negative", (*SIM, "--dp", "-1", "--out", "{d}/s.zarr"), ("--dp",), "s.zarr"),
+    Case("dp-too-small", ("simulate", "--dp", "0.05", "--out", "{d}/s.zarr"), ("--dp 0.05", "GiB"), "s.zarr"),
+    Case("model-unknown", (*SIM, "--model", "XX", "--out", "{d}/s.zarr"), ("--model",), "s.zarr"),
+    Case("protocol-unknown", (*SIM, "--protocol", "S3", "--out", "{d}/s.zarr"), ("--protocol",), "s.zarr"),
+    Case("dt-save-too-long", (*SIM, "--dt-save", "500", "--out", "{d}/s.zarr"), ("dt_save 500", "duration 100"), "s.zarr"),
+    Case("scar-fraction-above-one", (*SIM, "--scar-fraction", "1.5", "--out", "{d}/s.zarr"), ("--scar-fraction",), "s.zarr"),
+    Case("out-under-a-file", (*SIM, "--out", "{d}/afile.txt/s.zarr"), ("afile.txt",), None),
+    Case("heart-missing", (*SIM, "--heart", "{d}/nowhere.vtu", "--out", "{d}/s.zarr"), ("nowhere.vtu",), "s.zarr"),
+    # dataset specs and folders
+    Case("spec-inverted-range", ("dataset", "build", "--spec", "{d}/inverted.yaml", "--out", "{d}/ds"), ("inverted.yaml", "d_iso.S1"), "ds"),
+    Case("spec-unknown-key", ("dataset", "build", "--spec", "{d}/spec_unknown.yaml", "--out", "{d}/ds"), ("spec_unknown.yaml", "colour"), "ds"),
+    Case("spec-list", ("dataset", "build", "--spec", "{d}/list.yaml", "--out", "{d}/ds"), ("list.yaml",), "ds"),
+    Case("dataset-info-not-a-dataset", ("dataset", "info", "{d}/empty"), ("empty",), None),
+    Case("dataset-info-a-file", ("dataset", "info", "{d}/afile.txt"), ("afile.txt",), None),
+    # training
+    Case("train-no-stores", ("train", "--data", "{d}/empty", "--out", "{d}/run"), ("empty",), "run"),
+    Case("train-data-a-file", ("train", "--data", "{d}/afile.txt", "--out", "{d}/run"), ("afile.txt",), "run"),
+    Case("train-zero-epochs", ("train", "--data", "{d}/waves", "--out", "{d}/run", "--epochs", "0"), ("--epochs",), "run"),
+    Case("train-init-missing", ("train", "--data", "{d}/waves", "--out", "{d}/run", "--init", "{d}/nowhere.pt"), ("nowhere.pt",), "run"),
+    Case("train-init-other-model", ("train", "--data", "{d}/waves", "--out", "{d}/run", "--init", "{d}/tiny.pt", "--size", "small"), ("--init", "different model"), "run"),
+    # motion inputs
+    Case("npz-wrong-key", (*PREDICT, "{d}/wrongkey.npz"), ("wrongkey.npz", "positions"), "pred.zarr"),
+    Case("npz-wrong-dtype", (*PREDICT, "{d}/strings.npz"), ("strings.npz",), "pred.zarr"),
+    Case("npz-wrong-shape", (*PREDICT, "{d}/flat.npz"), ("flat.npz", "(T, N, 3)"), "pred.zarr"),
+    Case("npz-nan", (*PREDICT, "{d}/nan.npz"), ("nan.npz",), "pred.zarr"),
+    Case("npz-one-frame", (*PREDICT, "{d}/oneframe.npz"), ("oneframe.npz", "frame"), "pred.zarr"),
+    Case("npz-metres", (*PREDICT, "{d}/metres.npz"), ("metres.npz", "mm"), "pred.zarr"),
+    Case("npz-not-a-zip", (*PREDICT, "{d}/garbage.npz"), ("garbage.npz",), "pred.zarr"),
+    Case("vtu-point-counts-differ", (*PREDICT, "{d}/vtus"), ("vtus",), "pred.zarr"),
+    Case("store-missing-array", (*PREDICT, "{d}/noframes.zarr"), ("noframes.zarr",), "pred.zarr"),
+    Case("store-half-written", (*PREDICT, "{d}/half.zarr"), ("half.zarr",), "pred.zarr"),
+    # checkpoints
+    Case("checkpoint-corrupt", ("predict", "--model", "{d}/corrupt.pt", "--input", "{d}/waves/00000.zarr", "--out", "{d}/pred.zarr"), ("corrupt.pt",), "pred.zarr"),
+    Case("checkpoint-truncated", ("predict", "--model", "{d}/truncated.pt", "--input", "{d}/waves/00000.zarr", "--out", "{d}/pred.zarr"), ("truncated.pt",), "pred.zarr"),
+    Case("checkpoint-weights-of-another-size", ("predict", "--model", "{d}/mismatch.pt", "--input", "{d}/waves/00000.zarr", "--out", "{d}/pred.zarr"), ("mismatch.pt",), "pred.zarr"),
+    Case("evaluate-data-missing", ("evaluate", "--model", "{d}/tiny.pt", "--data", "{d}/nowhere", "--out", "{d}/report"), ("nowhere",), "report"),
+    Case("export-input-missing", ("export", "{d}/nowhere.zarr", "--png", "{d}/x.png"), ("nowhere.zarr",), "x.png"),
+    Case("geometry-template-unknown", ("geometry", "--template", "99", "--out", "{d}/h.vtu"), ("--template 99",), "h.vtu"),
+    Case("model-ship-not-a-checkpoint", ("model", "ship", "{d}/afile.txt", "--out", "{d}/shipped.pt"), ("afile.txt",), "shipped.pt"),
+)  # fmt: skip
+
+
+def _inputs(d: Path) -> None:
+    """Every malformed input of the table, under ``d``."""
+    import torch
+
+    from mech2ep.nn.checkpoint import save_checkpoint
+    from mech2ep.nn.model import Mech2epModel, ModelConfig
+    from mech2ep.nn.network import network_config
+
+    (d / "invalid.yaml").write_text("electrophysiology: [unclosed\n")
+    (d / "list.yaml").write_text("- 1\n- 2\n")
+    (d / "wrongtype.yaml").write_text("electrophysiology:\n  d_iso: fast\n")
+    (d / "unknown.yaml").write_text("electrophysiology:\n  speed: 1\n")
+    (d / "inverted.yaml").write_text("n: 4\nelectrophysiology:\n  d_iso: {S1: [0.4, 0.2]}\n")
+    (d / "spec_unknown.yaml").write_text("n: 4\ncolour: red\n")
+    (d / "afile.txt").write_text("not a directory\n")
+    (d / "empty").mkdir()
+    for i in range(2):
+        write_wave_store(d / "waves" / f"{i:05d}.zarr", seed=i, side=6, frames=8)
+    x = np.random.default_rng(0).uniform(0, 60, size=(8, 50, 3)).astype(np.float32)
+    np.savez(d / "wrongkey.npz", pos=x)
+    np.savez(d / "strings.npz", positions=np.full((8, 50, 3), "a"))
+    np.savez(d / "flat.npz", positions=x[:, :, 0])
+    nan = x.copy()
+    nan[3, 7, 1] = np.nan
+    np.savez(d / "nan.npz", positions=nan)
+    np.savez(d / "oneframe.npz", positions=x[:1])
+    np.savez(d / "metres.npz", positions=x / 1000.0)
+    (d / "garbage.npz").write_bytes(b"not a zip archive at all")
+    import pyvista as pv
+
+    (d / "vtus").mkdir()
+    for k, n in enumerate([50, 50, 51, 50, 50, 50, 50]):  # the third frame has one more
+        points = x[0, :1].repeat(n, axis=0) + np.arange(n, dtype=np.float32)[:, None]
+        grid = pv.PolyData(points).cast_to_unstructured_grid()
+        grid.save(d / "vtus" / f"frame_{k:03d}.vtu")
+    write_wave_store(d / "noframes.zarr", seed=3, side=6, frames=8)
+    import shutil
+
+    shutil.rmtree(d / "noframes.zarr" / "frames" / "positions")
+    write_wave_store(d / "half.zarr", seed=4, side=6, frames=8)
+    (d / "half.zarr" / "zarr.json").unlink()
+    tiny = Mech2epModel(ModelConfig(network=network_config("tiny"), voxel_size=2.0))
+    save_checkpoint(d / "tiny.pt", tiny)
+    data = (d / "tiny.pt").read_bytes()
+    (d / "truncated.pt").write_bytes(data[: len(data) // 2])
+    (d / "corrupt.pt").write_bytes(np.random.default_rng(1).bytes(4096))
+    payload = torch.load(d / "tiny.pt", weights_only=True)
+    payload["model"] = Mech2epModel(
+        ModelConfig(network=network_config("small"), voxel_size=2.0)
+    ).state_dict()
+    torch.save(payload, d / "mismatch.pt")
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, object]]:
+    d = tmp_path_factory.mktemp("bad")
+    _inputs(d)
+    commands = [[a.replace("{d}", str(d)) for a in case.args] for case in CASES]
+    done = mech2ep_all(commands, parallel=4, timeout=120.0)
+    return d, {case.name: r for case, r in zip(CASES, done, strict=True)}
+
+
+def test_the_table_is_large_enough() -> None:
+    assert len({c.name for c in CASES}) == len(CASES) >= 30
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
+def test_bad_input_is_one_line_and_writes_nothing(results, case: Case) -> None:
+    d, by_name = results
+    result = by_name[case.name]
+    lines = [line for line in result.stderr.splitlines() if line.strip()]  # type: ignore[attr-defined]
+    shown = json.dumps({"rc": result.returncode, "stderr": result.stderr[-600:]})  # type: ignore[attr-defined]
+    assert result.returncode == 1, shown  # type: ignore[attr-defined]
+    assert len(lines) == 1 and lines[0].startswith("error: "), shown
+    assert "Traceback" not in result.stderr + result.stdout, shown  # type: ignore[attr-defined]
+    for word in case.says:
+        assert word in lines[0], (word, lines[0])
+    if case.output is not None:
+        assert not (d / case.output).exists(), f"{case.output} was written"
