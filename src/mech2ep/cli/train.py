@@ -7,7 +7,7 @@ from typing import Any
 
 import typer
 
-from mech2ep.errors import Mech2epError, first_problem
+from mech2ep.config import validate
 
 
 def train(
@@ -49,8 +49,6 @@ def train(
 
     Multi-GPU: torchrun --nproc-per-node G -m mech2ep train ... (batch size per GPU).
     """
-    from pydantic import ValidationError
-
     from mech2ep.cli.progress import TrainingDisplay
     from mech2ep.nn.training import TrainConfig, load_config
     from mech2ep.nn.training import train as run_training
@@ -77,12 +75,10 @@ def train(
     if config is not None:
         settings = load_config(config, **flags)
     else:
-        try:
-            settings = TrainConfig.model_validate({k: v for k, v in flags.items() if v is not None})
-        except ValidationError as exc:
-            where, message = first_problem(exc)
-            flag = "--" + where.split(".")[0].replace("_", "-")
-            raise Mech2epError(f"{flag}: {message}") from None
+        given = {k: v for k, v in flags.items() if v is not None}
+        names = {key: "--" + key.replace("_", "-") for key in flags}
+        names["augment"] = "--no-augment"
+        settings = validate(TrainConfig, given, flags=names)
     display = TrainingDisplay(settings.epochs)
     try:
         history = run_training(
