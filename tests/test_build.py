@@ -1,4 +1,4 @@
-"""Dataset builds on Dask: tiny simulations (dp 6 mm, 20 ms), resumable, failures recorded."""
+"""Dataset builds on Dask: tiny simulations (dp 6 mm, 40 ms), resumable, failures recorded."""
 
 from __future__ import annotations
 
@@ -20,11 +20,11 @@ from mech2ep.data.spec import DatasetSpec, parse_spec, spec_to_yaml
 from mech2ep.data.store import open_store
 from mech2ep.errors import Mech2epError
 
-TINY = {"dp": 6.0, "duration": 20.0}
+TINY = {"dp": 6.0, "duration": 40.0}
 
 
 def tiny_spec(n: int, **changes: object) -> DatasetSpec:
-    """The Table 3 spec with n simulations (the tests pass --dp 6 --duration 20)."""
+    """The Table 3 spec with n simulations (the tests pass --dp 6 --duration 40: at least two frames for any drawn Δt_save)."""
     return parse_spec({"n": n, **changes})
 
 
@@ -202,7 +202,7 @@ def test_resume_after_sigkill_of_the_client(tmp_path):
     spec.write_text(spec_to_yaml(tiny_spec(3)))
     out = tmp_path / "ds"
     command = [sys.executable, "-m", "mech2ep", "dataset", "build", "--spec", str(spec)]
-    command += ["--out", str(out), "--dp", "6", "--duration", "20", "--workers", "2"]
+    command += ["--out", str(out), "--dp", "6", "--duration", "40", "--workers", "2"]
     proc = subprocess.Popen(
         command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
     )
@@ -247,7 +247,7 @@ def test_sigterm_of_the_client_leaves_only_complete_stores(tmp_path):
     """SIGTERM: futures cancelled, cluster closed, temporary stores removed, exit 130."""
     out = tmp_path / "ds"
     command = [sys.executable, "-m", "mech2ep", "dataset", "build", "--out", str(out)]
-    command += ["--n", "4", "--dp", "6", "--duration", "20", "--workers", "2"]
+    command += ["--n", "4", "--dp", "6", "--duration", "40", "--workers", "2"]
     proc = subprocess.Popen(
         command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True
     )

@@ -20,7 +20,7 @@ from mech2ep.data.store import open_store
 from mech2ep.errors import Mech2epError
 from stores import write_store
 
-TINY = {"dp": 6.0, "duration": 20.0}  # as tests/test_build.py
+TINY = {"dp": 6.0, "duration": 40.0}  # as tests/test_build.py
 
 
 @pytest.fixture
