@@ -13,9 +13,9 @@ from pathlib import Path
 from mech2ep.errors import Mech2epError
 
 #: Name → checkpoint file of this package.
-MODELS = {"cpu-tiny": "cpu-tiny.pt"}
+MODELS = {"cpu-tiny": "cpu-tiny.pt", "cpu-tiny-2": "cpu-tiny-2.pt"}
 #: The model used when none is named; ``"pretrained"`` is an alias of it.
-DEFAULT = "cpu-tiny"
+DEFAULT = "cpu-tiny-2"
 
 
 def model_path(name: str = DEFAULT) -> Path:
