@@ -43,14 +43,14 @@ def test_yaml_round_trip(tmp_path):
 def test_parsing_normalises_names_and_scalars(tmp_path):
     path = tmp_path / "spec.yaml"
     path.write_text(
-        "n: 8\nduration: {s1: 20, S1-S2: 30}\n"
+        "n: 8\nduration: {s1: 60, S1-S2: 90}\n"
         "electrophysiology: {models: [ap, bocf], d_iso: {S1: [0.2, 0.3], s1s2: 0.1}}\n"
         "mechanics: {materials: [Wang]}\n"
     )
     s = load_spec(path)
     assert s.electrophysiology.models == ("AP", "BOCF")
     assert s.electrophysiology.d_iso["S1S2"] == (0.1, 0.1)
-    assert s.duration == {"S1": 20, "S1S2": 30}
+    assert s.duration == {"S1": 60, "S1S2": 90}
     assert s.mechanics.materials == ("wang",)
 
 

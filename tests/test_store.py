@@ -111,7 +111,7 @@ def test_simulate_no_mechanics_writes_a_store(tmp_path) -> None:
     ],
 )
 def test_simulate_bad_input_is_one_line_error(tmp_path, args, message) -> None:
-    result = mech2ep("simulate", "--dp", "6", "--duration", "10", *args, cwd=tmp_path)
+    result = mech2ep("simulate", "--dp", "6", "--duration", "40", *args, cwd=tmp_path)
     assert result.returncode == 1
     lines = [line for line in result.stderr.strip().splitlines() if "CUDA" not in line]
     assert len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0], result.stderr
@@ -133,7 +133,7 @@ def test_simulate_refuses_a_heart_without_fibres(tmp_path, heart3) -> None:
         "--heart",
         str(path),
         "--duration",
-        "10",
+        "40",
         "--out",
         str(tmp_path / "s.zarr"),
     )
