@@ -15,8 +15,9 @@ from mech2ep.nn.checkpoint import read_checkpoint
 from mech2ep.nn.model import ModelConfig
 from mech2ep.pretrained import DEFAULT, MODELS, model_path
 
-#: The held-out MAE must be at most this fraction of the mean predictor's (measured 0.26 on
-#: the test's own simulation: MAE 0.107 against 0.412; docs/model-card.md has the test set).
+#: The held-out MAE must be at most this fraction of the mean predictor's (measured on the
+#: test's own simulation: cpu-tiny-2, the default, 0.29 (MAE 0.117 against 0.410); cpu-tiny
+#: 0.26 (0.104 against 0.409); docs/model-card.md has the test set).
 MARGIN = 0.5
 
 
