@@ -256,7 +256,7 @@ class EPSimulation:
             self.stop_cause = cause
             return True
         if protocol.kind == "S1S2" and not protocol.pending() and voltage.max() < CEASED:
-            self.stop_cause = f"S1S2: excitation ceased before {self.config.duration:g} ms"
+            self.stop_cause = ceased_cause(self.config.duration)
             return True
         return False
 
@@ -281,6 +281,11 @@ class EPSimulation:
         first = u + self.dt * self.operator.apply(u)
         second = first + self.dt * self.operator.apply(first)
         state[0] = 0.5 * (u + second)
+
+
+def ceased_cause(duration: float) -> str:
+    """The stop cause of an S1S2 attempt whose excitation ceased (both EP paths)."""
+    return f"S1S2: excitation ceased before {duration:g} ms"
 
 
 def capture_failure(

@@ -45,7 +45,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mech2ep.sim.coupled import CEASED, RunResult
-from mech2ep.sim.ep import EPConfig, EPSimulation, Observer, capture_failure, frame_observer
+from mech2ep.sim.ep import (
+    EPConfig,
+    EPSimulation,
+    Observer,
+    capture_failure,
+    ceased_cause,
+    frame_observer,
+)
 from mech2ep.sim.protocols import Protocol
 
 if TYPE_CHECKING:
@@ -210,9 +217,7 @@ class WarpEPSimulation:
             return False
         flags = self._flags.numpy()[: self._checks]
         if np.any(flags == 0):  # excitation ceased at a step since the last frame
-            self.reference.stop_cause = (
-                f"S1S2: excitation ceased before {self.config.duration:g} ms"
-            )
+            self.reference.stop_cause = ceased_cause(self.config.duration)
             return True
         self._flags.zero_()
         self._checks = 0
@@ -236,7 +241,7 @@ class WarpEPSimulation:
             return False
         if frame:
             if voltage.max() < CEASED:
-                ref.stop_cause = f"S1S2: excitation ceased before {self.config.duration:g} ms"
+                ref.stop_cause = ceased_cause(self.config.duration)
                 return True
             return False
         from mech2ep.sim._warp import warp
