@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Final
+from typing import TYPE_CHECKING, Final
 
 import numpy as np
 
 from mech2ep._atomic import atomic_path
-from mech2ep.data.samples import SampleDataset
 from mech2ep.errors import Mech2epError
+
+if TYPE_CHECKING:  # the samples are torch's; the figure itself needs no torch import
+    from mech2ep.data.samples import SampleDataset
 
 __all__ = ["render_samples"]
 

@@ -16,7 +16,7 @@ from mech2ep.cli.predict import predict
 from mech2ep.cli.simulate import simulate
 from mech2ep.cli.train import train
 from mech2ep.cli.verify import verify_app
-from mech2ep.errors import Mech2epError
+from mech2ep.errors import Mech2epError, missing_extra
 
 app = typer.Typer(
     name="mech2ep",
@@ -52,12 +52,32 @@ def main(
     """mech2ep: electrical waves from cardiac motion."""
 
 
+def _command_path(args: list[str]) -> str:
+    """The command that ``args`` name, e.g. "mech2ep train" or "mech2ep model summary"."""
+    command = typer.main.get_command(app)
+    path = ["mech2ep"]
+    for word in args:
+        sub = getattr(command, "commands", {}).get(word)  # a group's subcommands
+        if sub is None:
+            break
+        path.append(word)
+        command = sub
+    return " ".join(path)
+
+
 def run() -> None:
-    """Console-script entry: user errors become one line on stderr and exit status 1."""
+    """Console-script entry: user errors become one line on stderr and exit status 1, and so
+    does a command that needs an extra that is not installed (``mech2ep[nn]``)."""
     try:
         app(standalone_mode=True)
     except Mech2epError as exc:
         typer.echo(f"error: {exc}", err=True)
+        sys.exit(1)
+    except ImportError as exc:
+        line = missing_extra(exc, _command_path(sys.argv[1:]))
+        if line is None:
+            raise
+        typer.echo(f"error: {line}", err=True)
         sys.exit(1)
     except KeyboardInterrupt:
         typer.echo("interrupted", err=True)
