@@ -3,8 +3,20 @@
 #               reentrant episode in hearts of templates no model saw, predict their voltage
 #               from their motion with the shipped model, and score it (all into demo-output/)
 #   make test   set up .venv, then run the whole default test suite
+#   make test PYTHON=python3.12   the same with another Python (3.11-3.13), in its own .venv-3.12
 PYTHON ?= python3.11
-VENV := .venv
+# The interpreter's path and version. pyenv's shim runs python3.12 only where a 3.12 is the
+# active version, so where the name alone does not run, the newest installed version that has it.
+PYTHON_INFO := $(shell for v in "$${PYENV_VERSION:-}" $$(pyenv whence $(PYTHON) 2>/dev/null | tail -n 1); do \
+	PYENV_VERSION=$$v $(PYTHON) -c 'import sys; print(sys.executable, "%d.%d" % sys.version_info[:2])' \
+	2>/dev/null && break; done)
+PYTHON_EXE := $(word 1,$(PYTHON_INFO))
+PYTHON_VERSION := $(word 2,$(PYTHON_INFO))
+ifeq ($(PYTHON_VERSION),)
+$(error $(PYTHON): no such Python interpreter (PYTHON=python3.12 or a path))
+endif
+# 3.11 (CI's) uses .venv; any other version its own, so that they never share one.
+VENV ?= $(if $(filter-out 3.11,$(PYTHON_VERSION)),.venv-$(PYTHON_VERSION),.venv)
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
@@ -14,9 +26,9 @@ install: $(STAMP)
 
 # Reinstalls only when the pins change; a second `make install` is a no-op.
 $(STAMP): pyproject.toml constraints.txt
-	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	@test -x $(BIN)/python || $(PYTHON_EXE) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade "pip==25.3"
-	$(BIN)/python -m pip install --quiet -c constraints.txt -e ".[dev]"
+	$(BIN)/python -m pip install --quiet -c constraints.txt -e ".[all,dev]"
 	@touch $(STAMP)
 
 demo: install
