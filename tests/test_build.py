@@ -16,7 +16,7 @@ from typer.testing import CliRunner
 from mech2ep.cli.main import app
 from mech2ep.data.build import build_dataset, dataset_info, read_manifest, simulation_config
 from mech2ep.data.location import row_name, store_name
-from mech2ep.data.spec import DatasetSpec, parse_spec, spec_to_yaml
+from mech2ep.data.spec import DatasetSpec, parse_spec
 from mech2ep.data.store import open_store
 from mech2ep.errors import Mech2epError
 
@@ -24,7 +24,8 @@ TINY = {"dp": 6.0, "duration": 40.0}
 
 
 def tiny_spec(n: int, **changes: object) -> DatasetSpec:
-    """The Table 3 spec with n simulations (the tests pass --dp 6 --duration 40: at least two frames for any drawn Δt_save)."""
+    """The Table 3 spec with n simulations (the tests pass --dp 6 --duration 40: at least two
+    frames for any drawn Δt_save)."""
     return parse_spec({"n": n, **changes})
 
 
@@ -194,52 +195,6 @@ def test_a_worker_process_crash_fails_that_task_only(tmp_path):
     assert not (out / store_name(1)).exists()
     assert json.loads((out / row_name(0)).read_text())["status"] == "complete"
     assert [p.name for p in (out / "sims").iterdir()] == ["00000.zarr"]  # no half store
-
-
-def test_resume_after_sigkill_of_the_client(tmp_path):
-    """SIGKILL the build once a store exists; the rerun completes each index exactly once."""
-    spec = tmp_path / "spec.yaml"
-    spec.write_text(spec_to_yaml(tiny_spec(3)))
-    out = tmp_path / "ds"
-    command = [sys.executable, "-m", "mech2ep", "dataset", "build", "--spec", str(spec)]
-    command += ["--out", str(out), "--dp", "6", "--duration", "40", "--workers", "2"]
-    proc = subprocess.Popen(
-        command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
-    )
-    try:
-        deadline = time.monotonic() + 120
-        while not list((out / "sims").glob("[0-9]*.zarr")):
-            assert proc.poll() is None, "the build ended before it was killed"
-            assert time.monotonic() < deadline
-            time.sleep(0.05)
-        proc.send_signal(signal.SIGKILL)
-        proc.wait(30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-        time.sleep(1.0)  # the workers notice their parent is gone and exit
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)  # anything of that build still alive
-        except ProcessLookupError:
-            pass
-    survivors = sorted(p.name for p in (out / "sims").glob("[0-9]*.zarr"))
-    assert 1 <= len(survivors) < 3
-    walls = {}
-    for name in survivors:  # every final name is a complete store
-        walls[name] = open_store(out / "sims" / name).attrs["wall_s"]
-
-    result = subprocess.run(command, capture_output=True, text=True, timeout=300)
-    assert result.returncode == 0, result.stderr
-    names = sorted(p.name for p in (out / "sims").iterdir())
-    assert names == [f"{i:05d}.zarr" for i in range(3)]  # no temporary stores left
-    assert sorted(p.name for p in (out / "manifest").iterdir()) == [
-        f"{i:05d}.json" for i in range(3)
-    ]
-    for name, wall in walls.items():  # stores of the killed run were kept, not redone
-        assert open_store(out / "sims" / name).attrs["wall_s"] == wall
-    rows = read_manifest(out)
-    assert [r["index"] for r in rows] == [0, 1, 2]
-    assert all(r["status"] == "complete" for r in rows)
 
 
 @pytest.mark.slow

@@ -36,11 +36,13 @@ from mech2ep.data.location import (
     RECORD,
     SPEC,
     DatasetLocation,
+    LocalDir,
     dataset_dir,
     read_spec,
     row_name,
     store_name,
 )
+from mech2ep.data.lock import build_lock
 from mech2ep.data.remote import is_url
 from mech2ep.data.spec import DatasetSpec, draw, spec_hash, spec_to_yaml
 from mech2ep.errors import Mech2epError
@@ -302,6 +304,16 @@ def _put_json(out: DatasetLocation, rel: str, data: dict[str, Any]) -> None:
 
 
 @contextmanager
+def _locked(target: DatasetLocation) -> Iterator[None]:
+    """The build lock of a local dataset directory; a URL dataset has none (docs/reliability.md)."""
+    if isinstance(target, LocalDir):
+        with build_lock(target.path):
+            yield
+    else:
+        yield
+
+
+@contextmanager
 def _sigterm_as_interrupt() -> Iterator[None]:
     """SIGTERM raises KeyboardInterrupt in the main thread, so the build cleans up alike."""
     if threading.current_thread() is not threading.main_thread():
@@ -366,64 +378,65 @@ def build_dataset(
     target = dataset_dir(out)
     out = str(out) if is_url(out) else Path(out)
     target.prepare()
-    spec, n, seed, overrides = _resolve(target, spec, n, seed, dp, duration)
-    target.remove_leftovers()
-    target.make_folders()
+    with _locked(target):
+        spec, n, seed, overrides = _resolve(target, spec, n, seed, dp, duration)
+        target.remove_leftovers()
+        target.make_folders()
 
-    todo: list[int] = []
-    skipped = 0
-    candidates = target.store_candidates(n)  # a URL: one listing instead of n requests
-    for index in range(n):
-        row = _row_from_store(index, target.store_ref(index)) if index in candidates else None
-        if row is None:
-            if index in candidates:
-                target.discard_store(index)  # a URL: a partial upload (no root zarr.json)
-            todo.append(index)
-            continue
-        skipped += 1
-        mrel = row_name(index)
-        try:
-            recorded = json.loads(target.read_text(mrel))
-        except (OSError, json.JSONDecodeError):
-            recorded = None
-        if recorded is None or recorded.get("status") != "complete":
-            _put_json(target, mrel, row)  # the client died between the store and the row
-
-    done = failed = 0
-    if progress is not None:
-        progress(0, 0, len(todo))
-    if todo:
-        configs: dict[int, dict[str, Any]] = {
-            i: simulation_config(
-                spec,
-                seed,
-                i,
-                dp=overrides.get("dp"),
-                duration=overrides.get("duration"),
-                device=device,
-            ).model_dump(mode="json")
-            for i in todo
-        }
-        with _sigterm_as_interrupt():
+        todo: list[int] = []
+        skipped = 0
+        candidates = target.store_candidates(n)  # a URL: one listing instead of n requests
+        for index in range(n):
+            row = _row_from_store(index, target.store_ref(index)) if index in candidates else None
+            if row is None:
+                if index in candidates:
+                    target.discard_store(index)  # a URL: a partial upload (no root zarr.json)
+                todo.append(index)
+                continue
+            skipped += 1
+            mrel = row_name(index)
             try:
-                with dask_client(scheduler, workers) as client:
-                    done, failed = _run_tasks(client, target, configs, progress)
-            except BaseException:
-                if scheduler is None:  # our workers are gone: their temporary stores are garbage
-                    target.remove_leftovers()
-                    target.discard_partial(todo)
-                raise
-    rows = [r for r in read_manifest(target) if r.get("index", n) < n]
-    return BuildSummary(
-        out=out,
-        n=n,
-        skipped=skipped,
-        ran=len(todo),
-        completed=done,
-        failed=failed,
-        wall_s=round(time.perf_counter() - started, 3),
-        rows=rows,
-    )
+                recorded = json.loads(target.read_text(mrel))
+            except (OSError, json.JSONDecodeError):
+                recorded = None
+            if recorded is None or recorded.get("status") != "complete":
+                _put_json(target, mrel, row)  # the client died between the store and the row
+
+        done = failed = 0
+        if progress is not None:
+            progress(0, 0, len(todo))
+        if todo:
+            configs: dict[int, dict[str, Any]] = {
+                i: simulation_config(
+                    spec,
+                    seed,
+                    i,
+                    dp=overrides.get("dp"),
+                    duration=overrides.get("duration"),
+                    device=device,
+                ).model_dump(mode="json")
+                for i in todo
+            }
+            with _sigterm_as_interrupt():
+                try:
+                    with dask_client(scheduler, workers) as client:
+                        done, failed = _run_tasks(client, target, configs, progress)
+                except BaseException:
+                    if scheduler is None:  # our workers are gone: their temporary stores too
+                        target.remove_leftovers()
+                        target.discard_partial(todo)
+                    raise
+        rows = [r for r in read_manifest(target) if r.get("index", n) < n]
+        return BuildSummary(
+            out=out,
+            n=n,
+            skipped=skipped,
+            ran=len(todo),
+            completed=done,
+            failed=failed,
+            wall_s=round(time.perf_counter() - started, 3),
+            rows=rows,
+        )
 
 
 def _run_tasks(
