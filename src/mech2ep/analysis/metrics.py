@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mech2ep.analysis.dynamics import excited_regions, neighbour_pairs, temporal_change
+from mech2ep.errors import Mech2epError
 
 #: A frame shows a wave when at least this fraction of the tissue is above 0.5.
 WAVE_FRACTION = 0.05
@@ -166,6 +167,10 @@ class SimulationScore:
     regions_difference : mean |regions_pred − regions_truth| over the wave frames
     temporal_ratio : the prediction's mean frame-to-frame change over the truth's
         (:func:`~mech2ep.analysis.dynamics.temporal_change`; 1: as lively as the truth)
+    filaments_truth, filaments_pred : mean number of scroll-wave filaments per frame
+        (:func:`~mech2ep.analysis.filaments.filaments`, over the predicted frames that have a
+        phase); NaN if the points are not on a lattice or too few frames are predicted
+    filaments_difference : mean |filaments_pred − filaments_truth| over those frames
     activated_truth, activated_both : fractions of the points ever activated (first
         upstroke) in the truth, and in both
     per_frame_mae : MAE of each predicted frame
@@ -185,6 +190,9 @@ class SimulationScore:
     regions_pred: float
     regions_difference: float
     temporal_ratio: float
+    filaments_truth: float
+    filaments_pred: float
+    filaments_difference: float
     activated_truth: float
     activated_both: float
     per_frame_mae: tuple[float, ...]
@@ -244,6 +252,7 @@ def score_simulation(
     regions_p = excited_regions(p_p[wave], pairs, threshold).astype(np.float64)
     change_y = temporal_change(y_p)
     corr, rms, distance = (_finite_mean([c[k] for c in scored]) for k in range(3))
+    filaments_y, filaments_p = _filament_counts(y_p, p_p, t[predicted], x)
     return SimulationScore(
         mae=float(per_frame.mean()),
         mae_mean=float(base_frame.mean()),
@@ -260,6 +269,9 @@ def score_simulation(
         if wave.any()
         else float("nan"),
         temporal_ratio=temporal_change(p_p) / change_y if change_y > 0 else float("nan"),
+        filaments_truth=_finite_mean(list(filaments_y)),
+        filaments_pred=_finite_mean(list(filaments_p)),
+        filaments_difference=_finite_mean(list(np.abs(filaments_p - filaments_y))),
         activated_truth=float(np.isfinite(act_y).mean()),
         activated_both=float(both.mean()),
         origin_distance_mm=distance,
@@ -298,6 +310,28 @@ def focal_origin(activation: NDArray[np.float64], positions: NDArray[np.float64]
     return np.asarray(np.median(positions[earliest], axis=0))
 
 
+def _filament_counts(
+    truth: NDArray[np.float64],
+    prediction: NDArray[np.float64],
+    time: NDArray[np.float64],
+    positions: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Filaments per frame of truth and prediction (consecutive predicted frames); empty
+    arrays where they cannot be counted (points off a lattice, too few frames)."""
+    from mech2ep.analysis.filaments import filaments
+
+    empty = np.zeros(0)
+    if len(time) < 3:
+        return empty, empty
+    dt = float(np.median(np.diff(time)))
+    try:
+        _, counts_y, _ = filaments(positions, truth, dt)
+        _, counts_p, _ = filaments(positions, prediction, dt)
+    except Mech2epError:
+        return empty, empty
+    return counts_y.astype(np.float64), counts_p.astype(np.float64)
+
+
 def aggregate(rows: list[dict[str, Any]], keys: tuple[str, ...]) -> list[dict[str, Any]]:
     """Mean scores per group of ``keys`` (e.g. model, protocol, scar), each with its count.
 
@@ -315,6 +349,9 @@ def aggregate(rows: list[dict[str, Any]], keys: tuple[str, ...]) -> list[dict[st
         "regions_pred",
         "regions_difference",
         "temporal_ratio",
+        "filaments_truth",
+        "filaments_pred",
+        "filaments_difference",
     )
     groups: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
     for row in rows:

@@ -47,6 +47,8 @@ PER_SIMULATION = (
     ("regions_truth", "excited regions, truth", 1),
     ("regions_pred", "excited regions, predicted", 1),
     ("temporal_ratio", "frame-to-frame change / truth's", 2),
+    ("filaments_truth", "filaments, truth", 1),
+    ("filaments_pred", "filaments, predicted", 1),
 )
 
 
