@@ -37,3 +37,32 @@ def mech2ep_all(
             stdout, stderr = process.communicate(timeout=timeout)
             results.append(subprocess.CompletedProcess(args, process.returncode, stdout, stderr))
     return results
+
+
+def mech2ep_in_process(*args: str) -> subprocess.CompletedProcess[str]:
+    """``mech2ep ARGS`` through the console entry point (:func:`mech2ep.cli.main.run`) in this
+    process: the same error handling as a subprocess without its ~4 s interpreter and PyTorch
+    start-up. An exception that escapes the entry point (a traceback in a real run) comes back
+    as exit status 1 with the traceback on stderr."""
+    import contextlib
+    import io
+    import traceback
+
+    from mech2ep.cli.main import run
+
+    out, err = io.StringIO(), io.StringIO()
+    saved = sys.argv
+    sys.argv = ["mech2ep", *args]
+    code: int = 0
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                run()
+            except SystemExit as exc:
+                code = exc.code if isinstance(exc.code, int) else int(exc.code is not None)
+            except BaseException:
+                traceback.print_exc()
+                code = 1
+    finally:
+        sys.argv = saved
+    return subprocess.CompletedProcess(["mech2ep", *args], code, out.getvalue(), err.getvalue())

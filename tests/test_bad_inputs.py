@@ -2,7 +2,9 @@
 """Bad input, systematically (issue 15.4): every case exits 1 with one line on stderr that names
 the file or parameter and the problem, no traceback, and nothing written under the output name.
 
-All commands run at once in subprocesses (each imports torch), from inputs built once.
+Every case runs through the console entry point in this process (`cli_run.mech2ep_in_process`:
+the same error handling, without a ~4 s interpreter start per case); a few run as real
+subprocesses too, so the console path itself is covered.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cli_run import mech2ep_all
+from cli_run import mech2ep_all, mech2ep_in_process
 from waves import write_wave_store
 
 
@@ -141,8 +143,12 @@ def results(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, o
     d = tmp_path_factory.mktemp("bad")
     _inputs(d)
     commands = [[a.replace("{d}", str(d)) for a in case.args] for case in CASES]
-    done = mech2ep_all(commands, parallel=4, timeout=120.0)
+    done = [mech2ep_in_process(*command) for command in commands]
     return d, {case.name: r for case, r in zip(CASES, done, strict=True)}
+
+
+#: Cases also run as real subprocesses (one per kind of input).
+IN_A_SUBPROCESS = ("yaml-unknown-key", "npz-nan")
 
 
 def test_the_table_is_large_enough() -> None:
@@ -152,7 +158,19 @@ def test_the_table_is_large_enough() -> None:
 @pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
 def test_bad_input_is_one_line_and_writes_nothing(results, case: Case) -> None:
     d, by_name = results
-    result = by_name[case.name]
+    _check(case, by_name[case.name], d)
+
+
+def test_the_console_script_path_gives_the_same_lines(results) -> None:
+    d, by_name = results
+    cases = [c for c in CASES if c.name in IN_A_SUBPROCESS]
+    commands = [[a.replace("{d}", str(d)) for a in case.args] for case in cases]
+    for case, result in zip(cases, mech2ep_all(commands), strict=True):
+        _check(case, result, d)
+        assert result.stderr.strip() == by_name[case.name].stderr.strip()
+
+
+def _check(case: Case, result: object, d: Path) -> None:
     lines = [line for line in result.stderr.splitlines() if line.strip()]  # type: ignore[attr-defined]
     shown = json.dumps({"rc": result.returncode, "stderr": result.stderr[-600:]})  # type: ignore[attr-defined]
     assert result.returncode == 1, shown  # type: ignore[attr-defined]

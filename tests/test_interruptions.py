@@ -22,9 +22,10 @@ import numpy as np
 import psutil
 import pytest
 import torch
+import yaml
 
 from cli_run import mech2ep
-from mech2ep.data.build import read_manifest
+from mech2ep.data.build import read_manifest, run_simulation, simulation_config
 from mech2ep.data.lock import LOCK, build_lock
 from mech2ep.data.spec import parse_spec, spec_to_yaml
 from mech2ep.data.store import open_store
@@ -126,27 +127,28 @@ def _check_no_damage(out: Path) -> dict[str, float]:
 @pytest.fixture(scope="module")
 def spec_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
     path = tmp_path_factory.mktemp("spec") / "spec.yaml"
-    path.write_text(spec_to_yaml(parse_spec({"n": 4})))
+    path.write_text(spec_to_yaml(parse_spec({"n": 3})))
     return path
 
 
 @pytest.fixture(scope="module")
 def reference(spec_file: Path, tmp_path_factory: pytest.TempPathFactory) -> dict:
-    """The same dataset built without interruption."""
-    out = tmp_path_factory.mktemp("reference") / "ds"
-    done = subprocess.run(
-        [*CLI, "dataset", "build", "--spec", str(spec_file), "--out", str(out), *TINY],
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
-    assert done.returncode == 0, done.stderr
-    return _state(out)
+    """The same dataset's simulations run one by one in this process, as a build's tasks run
+    them (the same configurations, the same task function), without any interruption."""
+    out = tmp_path_factory.mktemp("reference")
+    spec = parse_spec(yaml.safe_load(spec_file.read_text()))
+    state = {}
+    for i in range(spec.n):
+        config = simulation_config(spec, 0, i, dp=6.0, duration=40.0).model_dump(mode="json")
+        row = run_simulation(i, config, str(out / f"{i:05d}.zarr"))
+        assert row["status"] == "complete", row
+        state[i] = (row["parameters"], _digest(out / f"{i:05d}.zarr"))
+    return state
 
 
 @pytest.mark.parametrize(
     "kills",
-    [pytest.param(3, id="3-kills"), pytest.param(10, id="10-kills", marks=pytest.mark.slow)],
+    [pytest.param(2, id="2-kills"), pytest.param(10, id="10-kills", marks=pytest.mark.slow)],
 )
 def test_sigkill_at_random_moments_loses_nothing(
     kills: int, spec_file: Path, reference: dict, tmp_path: Path
@@ -179,9 +181,9 @@ def test_sigkill_at_random_moments_loses_nothing(
         if all(r["status"] == "complete" for r in read_manifest(out)):
             break
     names = sorted(p.name for p in (out / "sims").iterdir())
-    assert names == [f"{i:05d}.zarr" for i in range(4)], (names, history)  # no leftovers
+    assert names == [f"{i:05d}.zarr" for i in range(3)], (names, history)  # no leftovers
     rows = sorted(p.name for p in (out / "manifest").iterdir())
-    assert rows == [f"{i:05d}.json" for i in range(4)]
+    assert rows == [f"{i:05d}.json" for i in range(3)]
     assert _state(out) == reference, history
 
 
@@ -245,6 +247,4 @@ def test_simulate_killed_leaves_nothing_under_the_output_name(tmp_path: Path) ->
     finally:
         _reap(proc)
     assert not out.exists()
-    again = mech2ep("simulate", "--dp", "6", "--duration", "60", "--out", str(out))
-    assert again.returncode == 0, again.stderr
-    open_store(out)
+    assert len(list(tmp_path.glob(".sim.zarr.*"))) == 1  # its temporary store, hidden

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
-from cli_run import mech2ep_all
+from cli_run import mech2ep_in_process
 from mech2ep.data import StoreWriter, export_vtu, open_store
 from mech2ep.data.export import vertex_grid
 from mech2ep.errors import Mech2epError
@@ -202,7 +202,7 @@ GOOD = "good"
 def cli_runs(
     files: dict[str, Path], tmp_path_factory: pytest.TempPathFactory
 ) -> dict[str, tuple[subprocess.CompletedProcess[str], str, Path]]:
-    """Every bad-input case run through the real CLI, all at once (each start costs seconds)."""
+    """Every bad-input case run through the console entry point, in this process."""
     root = tmp_path_factory.mktemp("bad")
     cases = _bad_inputs(root, files)
     cases[GOOD] = ([str(files["model"]), str(files["store"])], f"{FRAMES} frames × {SIDE**3}")
@@ -211,7 +211,7 @@ def cli_runs(
         out = args[2] if len(args) > 2 else str(root / f"{case.replace(' ', '_')}.zarr")
         outs[case] = Path(out)
         commands.append(["predict", "--model", args[0], "--input", args[1], "--out", out])
-    done = mech2ep_all(commands, parallel=len(commands), timeout=120)
+    done = [mech2ep_in_process(*command) for command in commands]
     return {
         case: (result, cases[case][1], outs[case]) for case, result in zip(cases, done, strict=True)
     }

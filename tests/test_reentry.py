@@ -385,30 +385,45 @@ def test_a_repeated_s2_site_fires_once_per_window_and_not_on_its_own_pulse() -> 
         make_protocol("S1S2", thin_slab(10, 10, 3), np.random.default_rng(0), 1.0, s2_repeats=0)
 
 
-def test_repeating_the_s2_makes_several_scroll_waves_in_a_slab() -> None:
-    """MS slab 80 × 80 × 3 mm (the sustained-reentry case): one S2 pulse leaves one rotor (one
-    phase singularity in the middle layer through the last 500 ms of 2 s); the same site firing
-    in three windows leaves more than one on average (docs/electrophysiology.md)."""
+def _repeated_s2_run(repeats: int, duration: float) -> tuple[float, list[float], float]:
+    """MS slab 80 × 80 × 3 mm with the S2 site firing in ``repeats`` windows: (mean phase
+    singularities in the middle layer over the last 500 ms, S2 firing times, last excitation)."""
     side, s2_radius, seed, _ = REENTRY_CASES["MS"]
     x = thin_slab(side, side, 3)
     nx = round(side / DP)
     mid = np.flatnonzero(np.isclose(x[:, 2], 1.5))
+    sim = slab_sim(x, model="MS", duration=duration, dt_save=2.0, seed=seed, max_restarts=0)
+    sim.fixed_protocol = make_protocol(
+        "S1S2", x, np.random.default_rng(seed), sim.pulse_ms, s2_radius=s2_radius,
+        n_s2=1, model="MS", s2_repeats=repeats,
+    )  # fmt: skip
+    obs = Activations(len(x), plane=mid)
+    result = sim.run([obs])
+    layers = np.stack(obs.layers).reshape(-1, nx, nx)
+    late = range(len(layers) - 250, len(layers))
+    tips = float(np.mean([phase_singularities(layers[k], layers[k - 20]) for k in late]))
+    fired = [v for key, v in result.protocol.items() if key.startswith("S2#1")]
+    return tips, fired, obs.last_excited
+
+
+def test_a_repeated_s2_fires_once_in_each_of_its_windows() -> None:
+    """Three windows (docs/electrophysiology.md: 487.6, 1123.2, 1274.8 ms in this slab): three
+    firings more than 100 ms apart, none from the pulse's own bump; the tissue still excited."""
+    _, fired, last = _repeated_s2_run(3, duration=1400.0)
+    assert len(fired) == 3 and np.all(np.diff(fired) > 100.0), fired
+    assert last >= 1300.0
+
+
+@pytest.mark.slow
+def test_repeating_the_s2_makes_several_scroll_waves_in_a_slab() -> None:
+    """MS slab 80 × 80 × 3 mm (the sustained-reentry case): one S2 pulse leaves one rotor (one
+    phase singularity in the middle layer through the last 500 ms of 2 s); the same site firing
+    in three windows leaves more than one on average (docs/electrophysiology.md)."""
     tips, fired = {}, {}
     for repeats in (1, 3):
-        sim = slab_sim(x, model="MS", duration=2000.0, dt_save=2.0, seed=seed, max_restarts=0)
-        sim.fixed_protocol = make_protocol(
-            "S1S2", x, np.random.default_rng(seed), sim.pulse_ms, s2_radius=s2_radius,
-            n_s2=1, model="MS", s2_repeats=repeats,
-        )  # fmt: skip
-        obs = Activations(len(x), plane=mid)
-        result = sim.run([obs])
-        assert obs.last_excited >= 1800.0  # alive either way
-        layers = np.stack(obs.layers).reshape(-1, nx, nx)
-        late = range(len(layers) - 250, len(layers))
-        tips[repeats] = np.mean([phase_singularities(layers[k], layers[k - 20]) for k in late])
-        fired[repeats] = [v for key, v in result.protocol.items() if key.startswith("S2#1")]
+        tips[repeats], fired[repeats], last = _repeated_s2_run(repeats, duration=2000.0)
+        assert last >= 1800.0  # alive either way
     assert len(fired[1]) == 1 and len(fired[3]) == 3, fired
-    assert np.all(np.diff(fired[3]) > 100.0)  # one window each, not the pulse's own bump
     assert tips[1] == pytest.approx(1.0, abs=0.2) and tips[3] > 1.5, tips
 
 

@@ -12,7 +12,7 @@ from typing import Any
 import pytest
 import torch
 
-from cli_run import mech2ep, mech2ep_all
+from cli_run import mech2ep, mech2ep_in_process
 from mech2ep.data.samples import SampleDataset
 from mech2ep.errors import Mech2epError
 from mech2ep.nn import training
@@ -202,7 +202,8 @@ def test_cli_trains_resumes_and_refuses_bad_runs(wave_data: Path, tmp_path: Path
         "typo.yaml: epochz: Extra inputs are not permitted": [*from_yaml, "--config",
                                                               str(bad_yaml)],
     }  # fmt: skip
-    *outs, configured = mech2ep_all([*bad.values(), [*from_yaml, "--config", str(good_yaml)]])
+    commands = [*bad.values(), [*from_yaml, "--config", str(good_yaml)]]
+    *outs, configured = [mech2ep_in_process(*args) for args in commands]
     assert configured.returncode == 0, configured.stderr
     saved = read_checkpoint(tmp_path / "yaml" / "last.pt")["train_config"]
     assert (saved["seed"], saved["scheduler"], saved["epochs"]) == (5, "cosine", 1)
