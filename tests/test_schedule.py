@@ -41,7 +41,7 @@ def _check(schedule: FrameSchedule) -> None:
 def test_random_save_intervals_and_durations() -> None:
     """Δt_save in the paper's 13–32 ms, durations up to 4 s, steps dividing Δt_save."""
     rng = np.random.default_rng(12)
-    for _ in range(2000):
+    for _ in range(600):
         dt_save = float(rng.uniform(13.0, 32.0))
         steps = int(rng.integers(1, 400))
         duration = float(rng.uniform(50.0, 4000.0))

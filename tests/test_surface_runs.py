@@ -78,7 +78,9 @@ def run_on_surface(heart: Heart, model: str, seed: int, duration: float) -> tupl
     return float(ever.mean()), result.restarts
 
 
-@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize(
+    "model", [pytest.param(m, marks=() if m in ("AP", "MS") else pytest.mark.slow) for m in MODELS]
+)
 def test_paced_runs_on_the_surface_capture_and_hold(surface_heart: Heart, model: str) -> None:
     """One seed per model, 300 ms with mechanics: the wave leaves its site (≥ 20 % of the
     heart excited) and the solid never inverts (a MechanicsFailure would raise)."""

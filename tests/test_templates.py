@@ -11,7 +11,11 @@ from mech2ep.geometry import TEMPLATES, SurfaceLabel, make_heart
 from mech2ep.geometry.surface import self_intersections, topology_problems
 from mech2ep.geometry.templates import template_surface
 
-NUMBERS = range(1, len(TEMPLATES) + 1)
+#: Every template: three of them in the default suite, the rest with ``-m slow``.
+NUMBERS = [
+    pytest.param(n, marks=() if n in (1, 6, 10) else pytest.mark.slow)
+    for n in range(1, len(TEMPLATES) + 1)
+]
 
 
 def test_at_least_ten_distinct_templates() -> None:
