@@ -15,7 +15,7 @@ import pytest
 
 from mech2ep.cli.verify import print_report
 from mech2ep.verify import Check, EPReport, Section
-from mech2ep.verify.ep import analytic_speed, extrapolate, single_cell
+from mech2ep.verify.ep import analytic_speed, asymptotic_range, extrapolate, single_cell
 from mech2ep.verify.results import (
     ExtrapolatedCV,
     ModelEP,
@@ -82,6 +82,35 @@ def test_extrapolation_recovers_a_known_limit() -> None:
     assert abs(v0 - 2.0) < 1e-12 and abs(order - 2.0) < 1e-9
     v0, order = extrapolate(dps[:2], 2.0 - 0.3 * dps[:2] ** 2)
     assert abs(v0 - 2.0) < 1e-12 and order == 2.0
+
+
+def test_asymptotic_range_tells_converged_spacings_from_unresolved_ones() -> None:
+    """Second-order errors are in range; the issue's BOCF cross-fibre speeds (0.270, 0.507,
+    0.655 mm/ms at dp 1, 0.5, 0.25: observed order 0.68) and a non-monotone set are not; two
+    spacings cannot be tested."""
+    dps = np.array([1.0, 0.5, 0.25])
+    assert asymptotic_range(dps, 2.0 - 0.3 * dps**2) is True
+    assert asymptotic_range(dps, 2.0 - 0.3 * dps**1.2) is True
+    assert asymptotic_range(dps, np.array([0.270, 0.507, 0.655])) is False
+    assert asymptotic_range(dps, np.array([0.5, 0.6, 0.55])) is False
+    assert asymptotic_range(dps[:2], np.array([0.5, 0.6])) is None
+
+
+def test_an_unconverged_speed_is_reported_at_the_finest_spacing_not_extrapolated() -> None:
+    rows = tuple(
+        PlanarCV("BOCF", dp, 0.1, 3.0, along, across)
+        for dp, along, across in ((1.0, 0.9, 0.270), (0.5, 1.0, 0.507), (0.25, 1.03, 0.655))
+    )
+    cell = SingleCell(rest_u=0.0, peak=1.0, apd90_ms=280.0, dt_ms=0.1)
+    ext = ExtrapolatedCV(1.04, 0.895, 2.0, 0.68, converged_along=True, converged_across=False)
+    section = ModelEP("BOCF", cell, rows, ext, ReferenceCV(1.02, 0.757)).section()
+    names = {c.name: c for c in section.checks}
+    assert names["CV along, dp → 0 vs 1-D cable"].value == 1.04
+    across = names["CV across, dp 0.25 (not converged) vs 1-D cable"]
+    assert across.value == 0.655 and across.error == pytest.approx(0.655 / 0.757 - 1)
+    assert section.tables[0].rows[-1] == ("→ 0", 1.04, "not converged")
+    doc = ModelEP("BOCF", cell, rows, ext, ReferenceCV(1.02, 0.757)).as_dict()
+    assert doc["cv_extrapolated"]["converged_across"] is False  # the JSON tells them apart
 
 
 def test_analytic_speed_is_known_for_ap_and_ms_only() -> None:

@@ -288,6 +288,28 @@ def sustained_reentry(model: str, duration: float = 2000.0, seed: int = 0) -> Re
     )
 
 
+#: The scheme's formal order in dp (the moment-corrected SPH Laplacian on a lattice).
+FORMAL_ORDER = 2.0
+#: Observed orders within this of the formal one count as the asymptotic range.
+ORDER_MARGIN = 1.0
+
+
+def asymptotic_range(dps: NDArray[np.float64], values: NDArray[np.float64]) -> bool | None:
+    """Whether the three finest of ``dps`` (mm) lie in the asymptotic range for ``values``:
+    successive differences of one sign whose ratio gives an observed order within
+    :data:`ORDER_MARGIN` of :data:`FORMAL_ORDER` (Roache's test before trusting a Richardson
+    extrapolation). None with fewer than three spacings (nothing to test)."""
+    order = np.argsort(dps)
+    h, v = np.asarray(dps, float)[order][:3], np.asarray(values, float)[order][:3]
+    if len(h) < 3:
+        return None
+    fine, coarse = v[1] - v[0], v[2] - v[1]
+    if fine == 0 or coarse / fine <= 0:
+        return False
+    observed = math.log(coarse / fine) / math.log(h[1] / h[0])
+    return abs(observed - FORMAL_ORDER) <= ORDER_MARGIN
+
+
 def verify_ep(
     quick: bool = False,
     models: tuple[str, ...] = ("AP", "FK", "MS", "BOCF"),
@@ -316,10 +338,14 @@ def verify_ep(
         along = np.array([r.along_mm_per_ms for r in rows])
         across = np.array([r.across_mm_per_ms for r in rows])
         along_0, order_along = extrapolate(np.array(dps), along)
+        across_0, order_across = extrapolate(np.array(dps), across)
         extrapolated = ExtrapolatedCV(
             along_mm_per_ms=along_0,
-            across_mm_per_ms=extrapolate(np.array(dps), across)[0],
+            across_mm_per_ms=across_0,
             order_along=order_along,
+            order_across=order_across,
+            converged_along=asymptotic_range(np.array(dps), along),
+            converged_across=asymptotic_range(np.array(dps), across),
         )
         if progress:
             progress(f"{name}: 1-D cable reference")

@@ -206,11 +206,16 @@ class PlanarCV:
 
 @dataclass(frozen=True)
 class ExtrapolatedCV(Record):
-    """Planar speeds (mm/ms) extrapolated to dp → 0, and the order used along the fibres."""
+    """Planar speeds (mm/ms) extrapolated to dp → 0, the orders used, and whether the
+    spacings were in the asymptotic range (:func:`mech2ep.verify.ep.asymptotic_range`:
+    None with two spacings, where second order is assumed, not tested)."""
 
     along_mm_per_ms: float
     across_mm_per_ms: float
     order_along: float
+    order_across: float = 2.0
+    converged_along: bool | None = None
+    converged_across: bool | None = None
 
 
 @dataclass(frozen=True)
@@ -266,40 +271,38 @@ class ModelEP:
         """Single cell, planar waves by spacing, and their comparisons with the references."""
         ext, ref = self.cv_extrapolated, self.reference_cv
         speed = "mm/ms"
-        checks = [
-            Check.reported(
-                "CV along, dp → 0 vs 1-D cable",
-                ext.along_mm_per_ms,
-                ref.cable_along_mm_per_ms,
-                self.along_vs_cable_percent / 100,
-                speed,
-            ),
-            Check.reported(
-                "CV across, dp → 0 vs 1-D cable",
-                ext.across_mm_per_ms,
-                ref.cable_across_mm_per_ms,
-                self.across_vs_cable_percent / 100,
-                speed,
-            ),
-        ]
-        for direction, exact, value in (
-            ("along", ref.analytic_along_mm_per_ms, ext.along_mm_per_ms),
-            ("across", ref.analytic_across_mm_per_ms, ext.across_mm_per_ms),
-        ):
-            if exact is not None:
-                checks.append(
-                    Check.reported(
-                        f"CV {direction}, dp → 0 vs analytic",
-                        value,
-                        exact,
-                        value / exact - 1,
-                        speed,
+        finest = min(self.cv, key=lambda r: r.dp_mm)
+        checks = []
+        for direction, limit, at_finest, converged, cable, exact in (
+            ("along", ext.along_mm_per_ms, finest.along_mm_per_ms, ext.converged_along,
+             ref.cable_along_mm_per_ms, ref.analytic_along_mm_per_ms),
+            ("across", ext.across_mm_per_ms, finest.across_mm_per_ms, ext.converged_across,
+             ref.cable_across_mm_per_ms, ref.analytic_across_mm_per_ms),
+        ):  # fmt: skip
+            # not in the asymptotic range: no extrapolated number, the finest spacing's speed
+            value = at_finest if converged is False else limit
+            where = f"dp {finest.dp_mm:g} (not converged)" if converged is False else "dp → 0"
+            for name, reference in (("1-D cable", cable), ("analytic", exact)):
+                if reference is not None:
+                    checks.append(
+                        Check.reported(
+                            f"CV {direction}, {where} vs {name}",
+                            value,
+                            reference,
+                            value / reference - 1,
+                            speed,
+                        )
                     )
-                )
         rows: list[tuple[Cell, ...]] = [
             (r.dp_mm, r.along_mm_per_ms, r.across_mm_per_ms) for r in self.cv
         ]
-        rows.append(("→ 0", ext.along_mm_per_ms, ext.across_mm_per_ms))
+        rows.append(
+            (
+                "→ 0",
+                ext.along_mm_per_ms if ext.converged_along is not False else "not converged",
+                ext.across_mm_per_ms if ext.converged_across is not False else "not converged",
+            )
+        )
         cell = self.single_cell
         return Section(
             self.model,
@@ -307,7 +310,7 @@ class ModelEP:
             tuple(checks),
             (
                 Table(
-                    f"{self.model}: planar waves (extrapolated at order {ext.order_along:g})",
+                    f"{self.model}: planar waves ({_orders(ext)})",
                     ("dp mm", "CV along mm/ms", "CV across mm/ms"),
                     tuple(rows),
                 ),
@@ -317,6 +320,16 @@ class ModelEP:
                 f"APD90 {cell.apd90_ms:.1f} ms (dt {cell.dt_ms:g} ms)",
             ),
         )
+
+
+def _orders(ext: ExtrapolatedCV) -> str:
+    """How the dp → 0 row was obtained, in words."""
+    if ext.converged_along is None and ext.converged_across is None:
+        return "extrapolated at an assumed order 2; two spacings cannot test convergence"
+    return (
+        f"fitted order along {ext.order_along:.2g}, across {ext.order_across:.2g}; "
+        "converged where the observed order is within 1 of the scheme's 2"
+    )
 
 
 @dataclass(frozen=True)
