@@ -312,7 +312,8 @@ class UrlDir:
                 entries = self.fs.ls(path, detail=False)
             except FileNotFoundError:
                 return []
-        return sorted({str(e).rstrip("/").rsplit("/", 1)[-1] for e in entries})
+        names = {str(e).rstrip("/").rsplit("/", 1)[-1] for e in entries}
+        return sorted(names - {"", ".", ".."})  # a listed ".." must never reach rm
 
     def remove_leftovers(self) -> None:
         """Dot-named leftovers (``file://`` temporary files); lists ``sims/`` for the scan."""

@@ -253,4 +253,27 @@ def open_store(path: str | Path) -> SimulationStore:
         raise Mech2epError(
             f"{path}: the store is incomplete (status {group.attrs.get('status')!r})"
         )
+    _check_numeric(group, path)
     return SimulationStore(group, str(path))
+
+
+#: The dtype kinds a store's arrays may have: bool, signed and unsigned integers, floats.
+NUMERIC_KINDS = "biuf"
+
+
+def _check_numeric(group: Any, path: str | Path) -> None:
+    """Refuse a store holding arrays of strings, objects or other non-numeric dtypes (a
+    store written elsewhere: object arrays would need a codec that unpickles)."""
+    for folder in ("reference", "frames"):
+        if folder not in group:
+            continue
+        for name, array in group[folder].arrays():
+            try:
+                kind = np.dtype(array.dtype).kind
+            except TypeError:
+                kind = "?"
+            if kind not in NUMERIC_KINDS:
+                raise Mech2epError(
+                    f"{path}: array {folder}/{name} has dtype {array.dtype}; "
+                    "a simulation store holds only numbers and booleans"
+                )
