@@ -58,38 +58,54 @@ def slab(dp: float, length: float = SLAB_LENGTH, width: float = SLAB_WIDTH) -> N
 
 
 def planar_wave_speed(
-    model: str, dp: float, d_iso: float, d_ratio: float, fibre: tuple[float, float, float]
+    model: str,
+    dp: float,
+    d_iso: float,
+    d_ratio: float,
+    fibre: tuple[float, float, float],
+    *,
+    length: float = SLAB_LENGTH,
+    window: tuple[float, float] = FIT_WINDOW,
+    dt_max: float | None = PLANAR_DT,
+    dt_save: float = 0.25,
+    duration: float | None = None,
 ) -> float:
     """Speed (mm/ms) of a plane wave started at x = 0 and travelling along +x.
 
-    The slab's fibres point along ``fibre``; the speed is the slope of position against
-    activation time (voltage rising through ½) over the middle of the slab. NaN where the wave
-    does not cross the fit window.
+    The slab (``length`` mm along x) has its fibres along ``fibre``; the speed is the slope of
+    position against activation time (voltage rising through ½, interpolated between frames
+    ``dt_save`` ms apart) over ``window`` (mm). The step is capped at ``dt_max`` ms (None: the
+    simulator's own step, as datasets run). ``duration`` (ms) defaults to the time a wave of
+    the analytic speed (or 0.6 mm/ms) needs to cross the window, with margin. NaN where the
+    wave does not cross the window.
     """
-    x = slab(dp)
+    x = slab(dp, length=length)
     n = len(x)
-    expected = analytic_speed(model, d_iso * (d_ratio if fibre[0] else 1.0)) or 0.6
-    duration = 1.3 * FIT_WINDOW[1] / max(expected, 0.05) + 20.0
+    if duration is None:
+        expected = analytic_speed(model, d_iso * (d_ratio if fibre[0] else 1.0)) or 0.6
+        duration = 1.3 * window[1] / max(expected, 0.05) + 20.0
     config = _ep_config(
         model=model,
         protocol="S1",
         d_iso=d_iso,
         d_ratio=d_ratio,
         duration=duration,
-        dt_save=0.25,
+        dt_save=dt_save,
         seed=0,
-        dt_max=PLANAR_DT,
+        dt_max=dt_max,
     )
-    plane = Site("S1", np.flatnonzero(x[:, 0] < 1.0), start=0.0)
+    # the first millimetre; two layers at coarser spacings, where one drains into the next
+    stimulated = 1.0 if dp <= 1.0 else 2.0 * dp
+    plane = Site("S1", np.flatnonzero(x[:, 0] < stimulated), start=0.0)
     fibres = np.tile(np.asarray(fibre, float), (n, 1))
     sim = EPSimulation(x, np.full(n, dp**3), fibres, dp, config)
     sim.fixed_protocol = Protocol("S1", sim.pulse_ms, [plane])
     times = ActivationTimes(n)
     sim.run([times])
-    window = (x[:, 0] > FIT_WINDOW[0]) & (x[:, 0] < FIT_WINDOW[1]) & np.isfinite(times.times)
-    if window.sum() < 5:
+    fit = (x[:, 0] > window[0]) & (x[:, 0] < window[1]) & np.isfinite(times.times)
+    if fit.sum() < 5:
         return float("nan")  # the wave did not propagate through the window
-    return float(np.polyfit(times.times[window], x[window, 0], 1)[0])
+    return float(np.polyfit(times.times[fit], x[fit, 0], 1)[0])
 
 
 def analytic_speed(model: str, diffusivity: float) -> float | None:
