@@ -123,3 +123,12 @@ def test_an_extra_that_is_installed_but_broken_is_one_line_too() -> None:
         "libcudnn.so.9: cannot open shared object file"
     )
     assert missing_extra(ModuleNotFoundError("x", name="yaml"), "mech2ep train") is None
+
+
+def test_importing_the_network_without_torch_names_the_extra() -> None:
+    """From Python, not only the CLI: ``import mech2ep.nn`` says which extra is missing."""
+    code = without_nn("import mech2ep.nn")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 1
+    last = out.stderr.strip().splitlines()[-1]
+    assert last == 'ModuleNotFoundError: mech2ep.nn needs PyTorch: pip install "mech2ep[nn]"'

@@ -8,12 +8,20 @@ Python API mirroring the CLI::
     voltage = model.predict(positions)   # (T, N, 3) mm → (T, N), NaN before the 6th frame
 """
 
-from mech2ep.nn.checkpoint import load, save_checkpoint
-from mech2ep.nn.model import Mech2epModel, ModelConfig
-from mech2ep.nn.network import SIZES, NetworkConfig, ResUNet, network_config
-from mech2ep.nn.predict import predict_to_store
-from mech2ep.nn.training import TrainConfig, train
-from mech2ep.nn.voxel import Voxels, voxelise
+try:
+    from mech2ep.nn.checkpoint import load, save_checkpoint
+    from mech2ep.nn.model import Mech2epModel, ModelConfig
+    from mech2ep.nn.network import SIZES, NetworkConfig, ResUNet, network_config
+    from mech2ep.nn.predict import predict_to_store
+    from mech2ep.nn.training import TrainConfig, train
+    from mech2ep.nn.voxel import Voxels, voxelise
+except ModuleNotFoundError as _missing:  # PyTorch, ocnn, ...: say which extra to install
+    from mech2ep.errors import missing_extra as _missing_extra
+
+    _line = _missing_extra(_missing, "mech2ep.nn")
+    if _line is None:
+        raise
+    raise ModuleNotFoundError(_line, name=_missing.name) from _missing
 
 __all__ = [
     "SIZES",
