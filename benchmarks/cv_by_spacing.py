@@ -19,7 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from mech2ep.verify.ep import cable_speed, planar_wave_speed, single_cell
+from mech2ep.sim.conduction import cable_speed, planar_wave_speed
+from mech2ep.verify.ep import single_cell
 
 LENGTH, WINDOW = 60.0, (20.0, 45.0)
 

@@ -43,6 +43,12 @@ def simulate(
     d_ratio: float | None = _opt(
         "Fibre/cross-fibre diffusivity ratio (paper: 2-4) [3].", "--d-ratio"
     ),
+    calibrate_cv: bool = typer.Option(
+        False,
+        "--calibrate-cv",
+        help="Scale the diffusivities so that waves at this --dp run at the model's continuum "
+        "speed along and across the fibres (computed once per model, dp and D, then cached).",
+    ),
     material: str | None = _opt(
         "Passive law: holzapfel, goktepe, wang, eriksson [goktepe].", "--material"
     ),
@@ -93,6 +99,9 @@ def simulate(
     typed = {key: pair for key, pair in given.items() if pair[1] is not None}
     overrides: dict[str, Any] = {key: value for key, (_, value) in typed.items()}
     flags = {key: flag for key, (flag, _) in typed.items()}
+    if calibrate_cv:
+        overrides["electrophysiology.calibrate_cv"] = True
+        flags["electrophysiology.calibrate_cv"] = "--calibrate-cv"
     if no_mechanics:
         overrides["mechanics.enabled"] = False
         flags["mechanics.enabled"] = "--no-mechanics"

@@ -77,6 +77,11 @@ def simulate_to_store(
         "dp_mm": heart.dp,
         "heterogeneity": ep.het.provenance(),
         "dt_ms": ep.dt,
+        "diffusivity": {  # as simulated: the config's, or calibrated (config calibrate_cv)
+            "d_iso": ep.diffusivity[0],
+            "d_ratio": ep.diffusivity[1],
+            "calibrated": config.electrophysiology.calibrate_cv,
+        },
         "backend": {
             "ep": sim.ep_backend,
             "mechanics": sim.mechanics_backend if with_positions else None,

@@ -78,6 +78,11 @@ class EPParams(Strict):
         description="fresh draws allowed when a stimulus does not capture or (S1S2) all "
         "excitation ceases early",
     )
+    calibrate_cv: bool = Field(
+        default=False,
+        description="scale D_iso and D_ratio so that plane waves at this dp run at the "
+        "continuum model's speed along and across the fibres (sim.calibration; cached)",
+    )
     stimulus_scale: Finite = Field(
         default=3.0,
         gt=0,
@@ -189,7 +194,14 @@ class EPSimulation:
             positions, config.xi_h, config.p_scar, self.rng, volume=volume
         )
         self.excitable = ~self.het.scar
-        tensors = diffusion_tensors(fiber, config.d_iso, config.d_ratio, self.het.diffusion_scale)
+        self.diffusivity = (config.d_iso, config.d_ratio)  # as simulated: (mm²/ms, ratio)
+        if config.calibrate_cv:
+            from mech2ep.sim.calibration import calibrated_diffusivity
+
+            self.diffusivity = calibrated_diffusivity(
+                config.model, dp, config.d_iso, config.d_ratio
+            )
+        tensors = diffusion_tensors(fiber, *self.diffusivity, self.het.diffusion_scale)
         self.operator = DiffusionOperator.build(positions, volume, dp, tensors, self.excitable)
         self.positions = positions
         cap = float("inf") if config.dt_max is None else config.dt_max

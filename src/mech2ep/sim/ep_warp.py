@@ -148,6 +148,11 @@ class WarpEPSimulation:
         return self.reference.model
 
     @property
+    def diffusivity(self) -> tuple[float, float]:
+        """(D_iso mm²/ms, D_ratio) as simulated (calibrated when ``calibrate_cv``)."""
+        return self.reference.diffusivity
+
+    @property
     def het(self) -> Heterogeneity:
         """The heterogeneity fields and scar of the run."""
         return self.reference.het

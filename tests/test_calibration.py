@@ -1,0 +1,86 @@
+"""Speed calibration (issue 14.2): after it, plane waves at dp = 3 mm run within 5 % of the
+continuum model's speed (a fine 1-D cable) along and across the fibres, where uncalibrated
+they run at 8-74 % of it or block (docs/electrophysiology.md)."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mech2ep.errors import Mech2epError
+from mech2ep.sim import calibration
+from mech2ep.sim.calibration import cache_path, calibrated_diffusivity, speed_factor
+from mech2ep.sim.conduction import cable_speed, planar_wave_speed, slab
+from mech2ep.sim.ep import EPConfig, EPSimulation
+
+DP, D_ISO, D_RATIO = 3.0, 0.1, 3.0  # Table 3's reentry diffusivity, where AP blocks across
+
+
+@pytest.fixture(scope="module", autouse=True)
+def private_cache(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
+    """One cache for the module (its factors are reused across tests), never the user's."""
+    folder = tmp_path_factory.mktemp("cache")
+    saved = os.environ.get("MECH2EP_CACHE")
+    os.environ["MECH2EP_CACHE"] = str(folder)
+    yield folder
+    if saved is None:
+        del os.environ["MECH2EP_CACHE"]
+    else:
+        os.environ["MECH2EP_CACHE"] = saved
+
+
+def _measured(model: str, d_iso: float, d_ratio: float) -> tuple[float, float]:
+    """(along, across) plane-wave speeds at DP, as the calibration measures them."""
+    speeds = [
+        planar_wave_speed(
+            model, DP, d_iso, d_ratio, fibre, length=calibration.LENGTH,
+            window=calibration.WINDOW, dt_max=None, dt_save=1.0, duration=1200.0,
+        )
+        for fibre in ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0))
+    ]  # fmt: skip
+    return speeds[0], speeds[1]
+
+
+@pytest.mark.parametrize(
+    "model", ["AP", *(pytest.param(m, marks=pytest.mark.slow) for m in ("FK", "MS", "BOCF"))]
+)
+def test_calibrated_waves_run_at_the_continuum_speed(model: str) -> None:
+    raw_along, raw_across = _measured(model, D_ISO, D_RATIO)
+    d_iso, d_ratio = calibrated_diffusivity(model, DP, D_ISO, D_RATIO)
+    along, across = _measured(model, d_iso, d_ratio)
+    target_along, target_across = cable_speed(model, D_ISO * D_RATIO), cable_speed(model, D_ISO)
+    assert along == pytest.approx(target_along, rel=0.05), (raw_along, along, target_along)
+    assert across == pytest.approx(target_across, rel=0.05), (raw_across, across, target_across)
+    assert not raw_across > 0.95 * target_across  # it needed calibrating (AP: blocks)
+
+
+def test_the_solver_uses_the_calibrated_values_and_the_cache(
+    private_cache: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    calibrated = calibrated_diffusivity("AP", DP, D_ISO, D_RATIO)
+    assert cache_path().parent == private_cache and cache_path().exists()
+
+    def no_runs(*args: object) -> float:
+        raise AssertionError("a cached factor was measured again")
+
+    monkeypatch.setattr(calibration, "_slab_speed", no_runs)
+    assert calibrated_diffusivity("AP", DP, D_ISO, D_RATIO) == calibrated
+    x = slab(DP, length=30.0)
+    n = len(x)
+    config = EPConfig(model="AP", protocol="S1", d_iso=D_ISO, d_ratio=D_RATIO, duration=10.0,
+                      dt_save=5.0, calibrate_cv=True)  # fmt: skip
+    sim = EPSimulation(x, np.full(n, DP**3), np.tile([1.0, 0.0, 0.0], (n, 1)), DP, config)
+    assert sim.diffusivity == calibrated
+    plain = EPSimulation(x, np.full(n, DP**3), np.tile([1.0, 0.0, 0.0], (n, 1)), DP,
+                         config.model_copy(update={"calibrate_cv": False}))  # fmt: skip
+    assert plain.diffusivity == (D_ISO, D_RATIO)
+
+
+def test_a_speed_no_factor_reaches_is_a_one_line_error(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(calibration, "_slab_speed", lambda model, dp, d: 0.0)  # always blocks
+    with pytest.raises(Mech2epError, match="speed calibration of AP at dp 3 mm"):
+        speed_factor("AP", DP, 0.123)
