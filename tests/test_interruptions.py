@@ -213,18 +213,21 @@ def test_a_second_client_is_refused_and_a_killed_one_leaves_no_lock(tmp_path: Pa
 def test_train_killed_mid_epoch_resumes_bit_identical(tmp_path: Path) -> None:
     data = tmp_path / "waves"
     for i in range(2):
-        write_wave_store(data / "sims" / f"{i:05d}.zarr", seed=i, side=6, frames=8)
+        write_wave_store(data / "sims" / f"{i:05d}.zarr", seed=i, side=6, frames=30)
     common = ["--data", str(data), "--epochs", "2", "--batch-size", "2", "--seed", "3",
-              "--samples-per-epoch", "120", "--no-augment"]  # fmt: skip
+              "--samples-per-epoch", "400", "--no-augment"]  # fmt: skip
     settings = {"data": [str(data)], "epochs": 2, "batch_size": 2, "seed": 3,
-                "samples_per_epoch": 120, "augment": False}  # fmt: skip
+                "samples_per_epoch": 400, "augment": False}  # fmt: skip
     train(TrainConfig.model_validate({**settings, "out": str(tmp_path / "whole")}))
 
     run = tmp_path / "killed"
     proc = _launch(["train", *common, "--out", str(run)])
     try:
         _wait_for(lambda: (run / "last.pt").exists(), proc, "the first epoch's checkpoint")
-        time.sleep(random.Random(0).uniform(0.05, 0.3))
+        # epoch 2 trains as many samples as epoch 1 did (about 50, a few seconds): a seeded
+        # fraction of epoch 1's time lands mid-epoch on a fast machine and a loaded one alike
+        first_epoch_s = read_checkpoint(run / "last.pt")["history"][0]["wall_s"]
+        time.sleep(random.Random(0).uniform(0.15, 0.4) * first_epoch_s)
         assert proc.poll() is None, "training ended before it was killed"
         proc.kill()
     finally:
