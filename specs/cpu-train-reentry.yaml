@@ -1,8 +1,9 @@
 # The CPU training recipe (issue 18), reentrant part: S1-S2 for the models whose reentry takes
 # in dp = 3 mm hearts (MS, FK; AP and BOCF failed 21 attempts each in the test set, issue 14),
-# at most 3 restarts, templates 1-8 (n 4 in the first run; the same seed extends it).
+# at most 3 restarts, templates 1-8 (n 4 in the first run, 12 in the second, 24 in the third;
+# the same seed extends it: raising n only simulates the new indices).
 # Build: mech2ep dataset build --spec specs/cpu-train-reentry.yaml --out data/cpu-train-reentry --seed 11
-n: 12
+n: 24
 scar: false
 dp: 3.0
 dt_save: [13.0, 32.0]
