@@ -53,6 +53,7 @@ VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
         _only(noise_positions_mm=0.1, noise_displacements_mm=0.02),
     ),
     "first": ("displacements relative to the window's first frame", {"displacement": "first"}),
+    "rate": ("displacements ÷ frame interval × 20 ms (Δt_save-normalised)", {"rate": True}),
     "voxel-2mm": ("voxel 2 mm (finer than dp 3)", {"voxel_size": 2.0}),
     "voxel-4.5mm": ("voxel 4.5 mm (coarser than dp 3)", {"voxel_size": 4.5}),
     "small": ("the small network", {"size": "small"}),

@@ -33,8 +33,10 @@ def voltage(k: int) -> NDArray[np.float64]:
     return np.clip(x[:, 0] / (DP * SIDE) + 0.25 * k - 0.3, 0.0, 1.0)
 
 
-def write_store(path: Path, *, with_positions: bool = True, frames: int = FRAMES) -> Path:
-    """Write the synthetic store (frame k at time k·DT ms) and return its path."""
+def write_store(
+    path: Path, *, with_positions: bool = True, frames: int = FRAMES, dt: float = DT
+) -> Path:
+    """Write the synthetic store (frame k at time k·dt ms) and return its path."""
     x = lattice()
     n = len(x)
     reference = {
@@ -48,5 +50,5 @@ def write_store(path: Path, *, with_positions: bool = True, frames: int = FRAMES
     with StoreWriter(path, reference, frames, attrs, with_positions=with_positions) as writer:
         for k in range(frames):
             positions = x + displacement(k) if with_positions else None
-            writer.frame(k, DT * k, voltage(k), positions)
+            writer.frame(k, dt * k, voltage(k), positions)
     return path

@@ -342,3 +342,26 @@ def test_activation_maps_figure(predictions: dict[str, Path], tmp_path: Path) ->
     assert picture.ndim == 3 and picture.std() > 0
     with pytest.raises(Mech2epError, match="no true voltage"):
         render_activation_maps(predictions["npz"], tmp_path / "b.png")
+
+
+def test_a_rate_model_divides_by_the_frame_interval(files: dict[str, Path], tmp_path: Path) -> None:
+    # rates × 20 ms over a scale s equal plain displacements over the scale s·DT/20: same output
+    rated = Mech2epModel(ModelConfig(network=SIZES["tiny"], voxel_size=3.0, rate=True))
+    plain = Mech2epModel(
+        ModelConfig(network=SIZES["tiny"], voxel_size=3.0, feature_scale=DT / 20.0)
+    )
+    plain.load_state_dict(rated.state_dict())
+    times = DT * np.arange(FRAMES)
+    np.testing.assert_allclose(
+        rated.predict(motion(), time=times), plain.predict(motion()), atol=1e-6
+    )
+    with pytest.raises(ValueError, match="give the frame times"):
+        rated.predict(motion())
+    checkpoint = save_checkpoint(tmp_path / "rate.pt", rated)
+    out = predict_to_store(checkpoint, files["store"], tmp_path / "p.zarr")
+    np.testing.assert_allclose(
+        open_store(out).frames_array("voltage_pred"), rated.predict(motion(), time=times),
+        atol=1e-6,
+    )  # fmt: skip
+    with pytest.raises(Mech2epError, match=r"no frame times.*displacement rates"):
+        predict_to_store(checkpoint, files["vtu"], tmp_path / "q.zarr")

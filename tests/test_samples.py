@@ -10,7 +10,14 @@ import torch
 from torch.utils.data import DataLoader
 
 from mech2ep.data.augment import Augmentation
-from mech2ep.data.samples import Sample, SampleDataset, collate, split_by_simulation
+from mech2ep.data.samples import (
+    REFERENCE_DT_MS,
+    Sample,
+    SampleDataset,
+    collate,
+    split_by_simulation,
+    window_displacements,
+)
 from mech2ep.errors import Mech2epError
 from stores import displacement, lattice, voltage, write_store
 
@@ -40,6 +47,29 @@ def test_relative_to_first_displacements_grow_linearly(store: Path) -> None:
     expected = np.concatenate([k * step for k in range(1, 6)], axis=1)
     for k in range(len(ds)):
         np.testing.assert_allclose(ds[k].features.numpy(), expected, atol=2e-5)
+
+
+@pytest.mark.parametrize("dt", [13.0, 31.7])
+def test_rates_are_the_step_per_reference_interval(tmp_path: Path, dt: float) -> None:
+    # the same step saved every dt ms is a velocity step/dt: × 20 ms whatever dt is
+    path = write_store(tmp_path / "sim.zarr", frames=7, dt=dt)
+    expected = np.tile(displacement(1) * (REFERENCE_DT_MS / dt), 5)
+    for displacement_kind in ("frame", "first"):
+        ds = SampleDataset([path], rate=True, displacement=displacement_kind)
+        plain = SampleDataset([path], displacement=displacement_kind)
+        for k in range(len(ds)):
+            np.testing.assert_allclose(
+                ds[k].features.numpy(), plain[k].features.numpy() * (REFERENCE_DT_MS / dt),
+                rtol=1e-6, atol=1e-7,
+            )  # fmt: skip
+        if displacement_kind == "frame":
+            np.testing.assert_allclose(ds[0].features.numpy(), expected, atol=2e-5)
+
+
+def test_rates_need_increasing_times() -> None:
+    x = np.zeros((6, 4, 3))
+    with pytest.raises(Mech2epError, match="do not increase"):
+        window_displacements(x, "frame", np.zeros(6))
 
 
 def test_points_and_target_come_from_the_last_frame(store: Path) -> None:

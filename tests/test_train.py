@@ -9,11 +9,13 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 import torch
 
 from cli_run import mech2ep, mech2ep_in_process
 from mech2ep.data.samples import SampleDataset
+from mech2ep.data.store import open_store
 from mech2ep.errors import Mech2epError
 from mech2ep.nn import training
 from mech2ep.nn.checkpoint import load, read_checkpoint
@@ -134,12 +136,26 @@ def test_init_starts_from_a_checkpoints_weights(wave_data: Path, tmp_path: Path)
         ({"size": "small"}, "network 8-16-32/64 x1 (15 in) (this run: 32-64-128/256"),
         ({"window": 5}, "window 6 (this run: 5)"),
         ({"voxel_size": 7.0}, "voxel size"),
+        ({"rate": True}, "displacement rates False (this run: True)"),
     ]:
         config = _config(wave_data, tmp_path / "bad", init=str(first / "last.pt"), **change)
         with pytest.raises(Mech2epError, match=r"--init .*a different model") as caught:
             train(config)
         assert named in str(caught.value) and "\n" not in str(caught.value)
         assert not (tmp_path / "bad").exists()
+
+
+def test_a_rate_run_records_rates_and_scales_them(wave_data: Path, tmp_path: Path) -> None:
+    """rate=True: the checkpoint says so and its feature scale is the RMS of the rates, which
+    for frames DT apart is the plain run's scale × 20/DT."""
+    plain, rated = tmp_path / "plain", tmp_path / "rated"
+    train(_config(wave_data, plain, epochs=1, samples_per_epoch=4))
+    train(_config(wave_data, rated, epochs=1, samples_per_epoch=4, rate=True))
+    a = read_checkpoint(plain / "last.pt")["model_config"]
+    b = read_checkpoint(rated / "last.pt")["model_config"]
+    dt = float(np.diff(open_store(next((wave_data / "sims").iterdir())).time).mean())
+    assert a["rate"] is False and b["rate"] is True
+    assert b["feature_scale"] == pytest.approx(a["feature_scale"] * 20.0 / dt, rel=1e-6)
 
 
 def test_a_yaml_list_is_a_one_line_error(tmp_path: Path) -> None:

@@ -72,7 +72,7 @@ def evaluate(
     for done, path in enumerate(stores, start=1):
         store = open_store(path)
         truth = store.voltage().astype(np.float32)
-        prediction = model.predict(store.positions(), batch_size=batch_size)
+        prediction = model.predict(store.positions(), time=store.time, batch_size=batch_size)
         score = score_simulation(
             truth, prediction, store.time, store.reference("positions"), mean_value
         )

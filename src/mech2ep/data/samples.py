@@ -6,6 +6,10 @@ default, or x(f_k) − x(f₀) relative to the window's first frame, k = 1…5 �
 predict time, and no undeformed reference configuration is needed (as in the paper). The points
 are the deformed positions at the target frame; the target is the normalised voltage per point
 at that frame (the window's last by default). Windows overlap with a configurable stride.
+
+With ``rate=True`` each displacement is divided by the window's frame interval Δt (ms) and
+multiplied by ``REFERENCE_DT_MS`` (20 ms): a velocity in mm per 20 ms, so that the same motion
+gives the same features whether it was saved every 13 or every 32 ms.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from mech2ep.data.store import SimulationStore, open_store
 from mech2ep.errors import Mech2epError
 
 __all__ = [
+    "REFERENCE_DT_MS",
     "Batch",
     "Sample",
     "SampleDataset",
@@ -35,6 +40,9 @@ __all__ = [
 ]
 
 StoreLike = str | Path | SimulationStore
+
+#: ms; displacement rates are expressed per this interval (the middle of Table 3's Δt_save range)
+REFERENCE_DT_MS = 20.0
 
 
 @dataclass(frozen=True)
@@ -89,13 +97,24 @@ class Batch:
 
 
 def window_displacements(
-    positions: NDArray[np.floating], displacement: Literal["frame", "first"]
+    positions: NDArray[np.floating],
+    displacement: Literal["frame", "first"],
+    times: NDArray[np.floating] | None = None,
 ) -> NDArray[np.float64]:
     """Positions of one window (W, N, 3), mm → displacements (N, W−1, 3), mm: x(f_k) − x(f_{k−1})
     for ``"frame"``, x(f_k) − x(f₀) for ``"first"``, k = 1…W−1 (the one convention of training
-    and prediction)."""
+    and prediction). Given the window's frame ``times`` (W,), ms, they become rates: divided by
+    the mean frame interval and multiplied by ``REFERENCE_DT_MS`` (mm per 20 ms)."""
     x = np.asarray(positions, dtype=np.float64)
     d = np.diff(x, axis=0) if displacement == "frame" else x[1:] - x[:1]
+    if times is not None:
+        t = np.asarray(times, dtype=np.float64)
+        if t.shape != (len(x),):
+            raise ValueError(f"times of shape {t.shape} for a window of {len(x)} frames")
+        dt = (t[-1] - t[0]) / (len(t) - 1)
+        if not dt > 0:
+            raise Mech2epError(f"frame times {t[0]:g}..{t[-1]:g} ms do not increase")
+        d = d * (REFERENCE_DT_MS / dt)
     return np.ascontiguousarray(d.transpose(1, 0, 2))
 
 
@@ -132,6 +151,7 @@ class SampleDataset(Dataset[Sample]):
     stride : frames between the first frames of consecutive windows (1: maximal overlap;
         ``window``: no overlap)
     displacement : ``"frame"`` (x(f_k) − x(f_{k−1})) or ``"first"`` (x(f_k) − x(f₀))
+    rate : divide the displacements by the window's frame interval, × ``REFERENCE_DT_MS``
     target_frame : ``"last"`` or the frame 0…window−1 within the window whose voltage (and
         positions) form the target
     augment : transforms applied per sample (``None``: none)
@@ -150,6 +170,7 @@ class SampleDataset(Dataset[Sample]):
         window: int = 6,
         stride: int = 1,
         displacement: Literal["frame", "first"] = "frame",
+        rate: bool = False,
         target_frame: Literal["last"] | int = "last",
         augment: Augmentation | None = None,
         seed: int = 0,
@@ -167,6 +188,7 @@ class SampleDataset(Dataset[Sample]):
         else:
             raise Mech2epError(f"target_frame {target_frame!r}: use 'last' or 0..{window - 1}")
         self.window, self.stride, self.displacement = window, stride, displacement
+        self.rate = bool(rate)
         self.target_frame = target
         self.augment = augment
         self.seed = seed
@@ -174,6 +196,7 @@ class SampleDataset(Dataset[Sample]):
         self.wheres = [_where(s) for s in stores]
         self._open: dict[int, SimulationStore] = {}
         index: list[tuple[int, int]] = []
+        self.times: list[NDArray[np.float64]] = []
         for i, given in enumerate(stores):
             store = given if isinstance(given, SimulationStore) else open_store(given)
             if not store.has_positions:
@@ -182,6 +205,7 @@ class SampleDataset(Dataset[Sample]):
                     "mechanics) and cannot give samples"
                 )
             self._open[i] = store
+            self.times.append(np.asarray(store.time, dtype=np.float64))
             frames = len(store.time)
             index.extend((i, t0) for t0 in range(0, frames - window + 1, stride))
         self.index = np.asarray(index, dtype=np.int64).reshape(-1, 2)
@@ -213,7 +237,8 @@ class SampleDataset(Dataset[Sample]):
         x = store.positions(slice(t0, t0 + self.window)).astype(np.float64)
         points = x[self.target_frame]
         target = store.voltage(t0 + self.target_frame).astype(np.float32)
-        return points, window_displacements(x, self.displacement), target
+        times = self.times[s][t0 : t0 + self.window] if self.rate else None
+        return points, window_displacements(x, self.displacement, times), target
 
     def __getitem__(self, k: int) -> Sample:
         if not -len(self) <= k < len(self):

@@ -36,6 +36,10 @@ class ModelConfig(BaseModel):
         default=6, ge=2, description="frames per window (window − 1 displacement fields)"
     )
     displacement: Literal["frame", "first"] = "frame"
+    rate: bool = Field(
+        default=False,
+        description="displacements divided by the frame interval, × 20 ms (needs frame times)",
+    )
     feature_scale: float = Field(
         default=1.0,
         gt=0,
@@ -44,11 +48,14 @@ class ModelConfig(BaseModel):
 
 
 def window_features(
-    positions: NDArray[np.floating], displacement: Literal["frame", "first"]
+    positions: NDArray[np.floating],
+    displacement: Literal["frame", "first"],
+    times: NDArray[np.floating] | None = None,
 ) -> NDArray[np.float32]:
     """Positions of one window (W, N, 3), mm → displacement features (N, 3·(W−1)), mm, ordered
-    [d₁x, d₁y, d₁z, d₂x, …]: ``SampleDataset``'s samples (``window_displacements``)."""
-    d = window_displacements(positions, displacement)
+    [d₁x, d₁y, d₁z, d₂x, …]: ``SampleDataset``'s samples (``window_displacements``); rates
+    (mm per 20 ms) when the window's frame ``times`` (W,), ms, are given."""
+    d = window_displacements(positions, displacement, times)
     return np.ascontiguousarray(d.reshape(len(d), -1), dtype=np.float32)
 
 
@@ -87,6 +94,7 @@ class Mech2epModel(torch.nn.Module):
         self,
         positions: NDArray[np.floating],
         *,
+        time: NDArray[np.floating] | None = None,
         batch_size: int = 4,
         progress: Progress | None = None,
     ) -> NDArray[np.float32]:
@@ -95,6 +103,7 @@ class Mech2epModel(torch.nn.Module):
         Parameters
         ----------
         positions : (T, N, 3) positions of the same N points in T frames, mm
+        time : (T,) frame times, ms; needed by a model trained on displacement rates
         batch_size : windows per network call
         progress : ``progress(done, total)``: ``done`` of the ``total`` frames to predict
             (T − window + 1) are predicted; called with 0 before the first network call and
@@ -110,6 +119,13 @@ class Mech2epModel(torch.nn.Module):
             raise ValueError(f"positions of shape {x.shape}: need (T, N, 3)")
         w = self.config.window
         frames, n = x.shape[0], x.shape[1]
+        times = None
+        if self.config.rate:
+            if time is None:
+                raise ValueError("this model takes displacement rates: give the frame times")
+            times = np.asarray(time, dtype=np.float64)
+            if times.shape != (frames,):
+                raise ValueError(f"time of shape {times.shape} for {frames} frames")
         out = np.full((frames, n), np.nan, dtype=np.float32)
         targets = list(range(w - 1, frames))
         was_training = self.training
@@ -123,7 +139,14 @@ class Mech2epModel(torch.nn.Module):
             for chunk in chunks:
                 pts = np.concatenate([x[t] for t in chunk]).astype(np.float32)
                 feats = np.concatenate(
-                    [window_features(x[t - w + 1 : t + 1], self.config.displacement) for t in chunk]
+                    [
+                        window_features(
+                            x[t - w + 1 : t + 1],
+                            self.config.displacement,
+                            None if times is None else times[t - w + 1 : t + 1],
+                        )
+                        for t in chunk
+                    ]
                 )
                 batch = np.repeat(np.arange(len(chunk)), n)
                 v = self(

@@ -163,7 +163,14 @@ def predict(
     window = model.config.window
     check_frames(motion, input_path, window)
 
-    voltage_pred = model.predict(motion.positions, batch_size=batch_size, progress=progress)
+    if model.config.rate and motion.time is None:
+        raise Mech2epError(
+            f"{input_path}: no frame times, and {model_path} takes displacement rates; give "
+            "motion with times (a store, an .npz with time (T,) ms, or a .pvd)"
+        )
+    voltage_pred = model.predict(
+        motion.positions, time=motion.time, batch_size=batch_size, progress=progress
+    )
 
     n_frames, n = motion.n_frames, motion.n_points
     voltage = (

@@ -77,6 +77,10 @@ class TrainConfig(BaseModel):
         default=None, gt=0, description="mm; default the stores' dp_mm"
     )
     displacement: Literal["frame", "first"] = "frame"
+    rate: bool = Field(
+        default=False,
+        description="displacements divided by each window's frame interval, × 20 ms",
+    )
     window: int = Field(default=6, ge=2)
     stride: int = Field(default=1, ge=1, description="frames between consecutive windows")
     epochs: int = Field(default=64, ge=1)
@@ -223,6 +227,7 @@ def _check_init(payload: dict[str, Any], config: TrainConfig, stores: list[str])
         ("voxel size", saved.voxel_size, voxel),
         ("window", saved.window, config.window),
         ("displacement", saved.displacement, config.displacement),
+        ("displacement rates", saved.rate, config.rate),
     ]
     differ = [f"{name} {old} (this run: {new})" for name, old, new in pairs if old != new]
     if differ:
@@ -250,6 +255,7 @@ def _model_and_data(
         "window": config.window,
         "stride": config.stride,
         "displacement": config.displacement,
+        "rate": config.rate,
     }
     train_set = SampleDataset(
         stores, augment=config.augmentation_object(), seed=config.seed, **common
@@ -265,6 +271,7 @@ def _model_and_data(
         voxel_size=voxel,
         window=config.window,
         displacement=config.displacement,
+        rate=config.rate,
         feature_scale=_feature_scale(train_set),
     )
     return model_config, train_set, val_set
