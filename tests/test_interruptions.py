@@ -24,7 +24,7 @@ import pytest
 import torch
 import yaml
 
-from cli_run import mech2ep
+from cli_run import mech2ep, mech2ep_in_process
 from mech2ep.data.build import read_manifest, run_simulation, simulation_config
 from mech2ep.data.lock import LOCK, build_lock
 from mech2ep.data.spec import parse_spec, spec_to_yaml
@@ -251,3 +251,45 @@ def test_simulate_killed_leaves_nothing_under_the_output_name(tmp_path: Path) ->
         _reap(proc)
     assert not out.exists()
     assert len(list(tmp_path.glob(".sim.zarr.*"))) == 1  # its temporary store, hidden
+
+
+def test_a_full_disk_while_writing_leaves_the_old_store_and_no_partial_one(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Every zarr write after the first few fails with ENOSPC, as on a full disk (after 3:
+    while the arrays are created; after 25: among the frames): one line naming the store,
+    exit 1, the store already under --out intact, no temporary left."""
+    import errno
+
+    from zarr.storage import LocalStore
+
+    out = tmp_path / "sim.zarr"
+    args = ["simulate", "--no-mechanics", "--dp", "6", "--duration", "100", "--out", str(out)]
+    assert mech2ep_in_process(*args).returncode == 0
+    before = _digest(out)
+    real_set = LocalStore.set
+    for after_writes in (3, 25):
+        writes = [0]
+
+        async def full_disk_set(
+            self: LocalStore,
+            key: str,
+            value: object,
+            writes: list[int] = writes,
+            limit: int = after_writes,
+        ) -> None:
+            writes[0] += 1
+            if writes[0] > limit:
+                raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(self.root / key))
+            await real_set(self, key, value)
+
+        monkeypatch.setattr(LocalStore, "set", full_disk_set)
+        result = mech2ep_in_process(*args, "--overwrite", "--seed", "5")
+        monkeypatch.undo()
+        assert writes[0] > after_writes  # the failure happened
+        assert result.returncode == 1
+        lines = result.stderr.strip().splitlines()
+        assert len(lines) == 1 and "Traceback" not in result.stderr, result.stderr
+        assert str(out) in lines[0] and "No space left on device" in lines[0]
+        assert _digest(out) == before
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["sim.zarr"]

@@ -18,10 +18,12 @@ the new one is complete.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -82,6 +84,37 @@ class StoreWriter:
         self.started = time.perf_counter()
         self.attrs = dict(attrs)
         n = len(reference["positions"])
+        with self._disk_errors():
+            self._create(zarr, reference, n_frames, n, with_positions)
+        self.n_frames = n_frames
+        self.written = 0
+        self.finished: Path | None = None
+
+    @contextlib.contextmanager
+    def _disk_errors(self) -> Iterator[None]:
+        """An OSError while writing (a full disk, a quota, a vanished folder) → one line; the
+        temporary store is removed and an older store under the final name is left as it was."""
+        try:
+            yield
+        except OSError as exc:
+            self._remove_temp()
+            raise Mech2epError(
+                f"{self.path}: the store could not be written ({exc.strerror or exc}); "
+                "no partial store is left"
+            ) from None
+
+    def _remove_temp(self, settle_s: float = 5.0) -> None:
+        """Remove the temporary store until it stays gone: zarr writes chunks concurrently, and
+        writes in flight when one of them failed can land after a first removal."""
+        deadline, absent = time.monotonic() + settle_s, 0
+        while absent < 3 and time.monotonic() < deadline:
+            shutil.rmtree(self.temp, ignore_errors=True)
+            time.sleep(0.02)
+            absent = 0 if self.temp.exists() else absent + 1
+
+    def _create(
+        self, zarr: Any, reference: dict[str, NDArray[Any]], n_frames: int, n: int, positions: bool
+    ) -> None:
         self.group = zarr.open_group(self.temp, mode="w")
         for name in REFERENCE_ARRAYS:
             data = np.asarray(reference[name]).astype(_DTYPES[name])
@@ -105,12 +138,9 @@ class StoreWriter:
                 dtype="f4",
                 compressors=_compressor(),
             )
-            if with_positions
+            if positions
             else None
         )
-        self.n_frames = n_frames
-        self.written = 0
-        self.finished: Path | None = None
 
     def frame(
         self, index: int, t: float, voltage: NDArray[Any], positions: NDArray[Any] | None = None
@@ -118,12 +148,13 @@ class StoreWriter:
         """Write frame ``index`` at time t (ms)."""
         if not 0 <= index < self.n_frames:
             raise IndexError(f"frame {index} outside 0..{self.n_frames - 1}")
-        self.time[index] = t
-        self.voltage[index] = np.asarray(voltage, dtype=np.float16)
-        if self.positions is not None:
-            if positions is None:
-                raise ValueError("this store records positions in every frame")
-            self.positions[index] = np.asarray(positions, dtype=np.float32)
+        if self.positions is not None and positions is None:
+            raise ValueError("this store records positions in every frame")
+        with self._disk_errors():
+            self.time[index] = t
+            self.voltage[index] = np.asarray(voltage, dtype=np.float16)
+            if self.positions is not None:
+                self.positions[index] = np.asarray(positions, dtype=np.float32)
         self.written = max(self.written, index + 1)
 
     def extra_frames(self, name: str, data: NDArray[Any]) -> None:
@@ -137,14 +168,15 @@ class StoreWriter:
         values = np.asarray(data)
         if values.ndim < 1 or values.shape[0] != self.n_frames:
             raise ValueError(f"frames/{name} of shape {values.shape}: need {self.n_frames} frames")
-        arr = self.group.create_array(
-            f"frames/{name}",
-            shape=values.shape,
-            chunks=(1, *values.shape[1:]),
-            dtype=values.dtype,
-            compressors=_compressor(),
-        )
-        arr[...] = values
+        with self._disk_errors():
+            arr = self.group.create_array(
+                f"frames/{name}",
+                shape=values.shape,
+                chunks=(1, *values.shape[1:]),
+                dtype=values.dtype,
+                compressors=_compressor(),
+            )
+            arr[...] = values
 
     def __enter__(self) -> StoreWriter:
         return self
@@ -171,14 +203,15 @@ class StoreWriter:
             raise Mech2epError(
                 f"{self.path}: only {self.written} of {self.n_frames} frames written"
             )
-        self.group.attrs.update(
-            {
-                **self.attrs,
-                **extra,
-                "status": "complete",
-                "wall_s": round(time.perf_counter() - self.started, 3),
-            }
-        )
+        with self._disk_errors():
+            self.group.attrs.update(
+                {
+                    **self.attrs,
+                    **extra,
+                    "status": "complete",
+                    "wall_s": round(time.perf_counter() - self.started, 3),
+                }
+            )
         old = None
         if self.path.exists():
             old = self.path.with_name(f".{self.path.name}.old-{os.getpid()}")
