@@ -63,7 +63,13 @@ def test_evaluate_cli_writes_the_report(trained, tmp_path: Path) -> None:
     page = (tmp_path / "r" / "index.html").read_text()
     sources = re.findall(r"src='([^']+)'", page)
     assert len(sources) == 3 and all((tmp_path / "r" / s).stat().st_size > 1000 for s in sources)
-    assert "http" not in page and "<script" not in page  # offline, static
+    assert "http" not in page and "<script src" not in page  # offline, one file + data
+    assert "mech2epViewer" in page and "value='sim001'" in page
+    assert (
+        (tmp_path / "r" / "viewer" / "sim001.js")
+        .read_text()
+        .startswith('mech2epViewer.register("sim001", {')
+    )
     row = report["simulations"][0]
     for value in (row["mae"], row["mae_mean"], 1 - row["mae"]):  # MAE, baseline, accuracy
         assert f"{value:.3f}" in page

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from mech2ep.analysis.metrics import aggregate, score_simulation
 from mech2ep.errors import Mech2epError
@@ -56,11 +57,15 @@ def evaluate(
     *,
     batch_size: int = 4,
     progress: Callable[[int, int], None] | None = None,
+    viewer_folder: str | Path | None = None,
+    viewer_count: int = 8,
 ) -> list[dict[str, Any]]:
     """Score ``model_path`` on every store; one row per store (parameters and scores).
 
     ``mean_value``: the training data's mean voltage (the mean predictor's constant).
-    ``progress(done, total)`` after each store.
+    ``progress(done, total)`` after each store. With ``viewer_folder``, the first
+    ``viewer_count`` stores' truth and prediction are written for the report's 3-D viewer
+    (``viewer_folder/viewer/simNNN.js``; the row's ``viewer`` names it).
     """
     from mech2ep.data.store import open_store
     from mech2ep.nn.checkpoint import load
@@ -76,10 +81,30 @@ def evaluate(
         score = score_simulation(
             truth, prediction, store.time, store.reference("positions"), mean_value
         )
-        rows.append({"store": str(path), **store_parameters(store.attrs), **score.as_dict()})
+        row = {"store": str(path), **store_parameters(store.attrs), **score.as_dict()}
+        if viewer_folder is not None and done <= viewer_count:
+            row["viewer"] = _write_viewer(viewer_folder, f"sim{done:03d}", store, row, prediction)
+        rows.append(row)
         if progress is not None:
             progress(done, len(stores))
     return rows
+
+
+def _write_viewer(
+    folder: str | Path, name: str, store: Any, row: dict[str, Any], prediction: NDArray[Any]
+) -> str:
+    from mech2ep.analysis.frames import particle_spacing
+    from mech2ep.analysis.viewer import viewer_data, write_viewer_data
+
+    reference = store.reference("positions")
+    spacing = float(store.attrs.get("dp_mm") or particle_spacing(reference))
+    scar = "scar" if row.get("scar") else "no scar"
+    label = f"{row.get('model', '?')} {row.get('protocol', '?')}, {scar}: {row['store']}"
+    data = viewer_data(
+        store.positions(), store.voltage(), prediction, store.time, label=label, spacing=spacing
+    )
+    write_viewer_data(folder, name, data)
+    return name
 
 
 CATEGORIES = (("model", "protocol", "scar"), ("model",), ("protocol",), ("scar",), ())

@@ -14,6 +14,7 @@ from typing import Any
 
 from mech2ep import __version__
 from mech2ep._atomic import atomic_path
+from mech2ep.analysis.viewer import viewer_section
 
 STYLE = """
 body { font-family: sans-serif; margin: 2em; max-width: 80em; color: #222; }
@@ -114,6 +115,16 @@ def write_index(
         _table(_with_accuracy(by["model+protocol+scar"]), ("model", "protocol", "scar"), SUMMARY),
         "<h2>All simulations together</h2>",
         _table(_with_accuracy(by["all"]), (), SUMMARY),
+        viewer_section(
+            [
+                (
+                    str(r["viewer"]),
+                    f"{r['simulation']}: {r.get('model', '?')} {r.get('protocol', '?')}",
+                )
+                for r in simulations
+                if r.get("viewer")
+            ]
+        ),
         "<h2>Figures</h2>",
         *(f"<img src='{html.escape(p.name)}' alt='{html.escape(p.stem)}'>" for p in figures),
         "<h2>Every simulation</h2>",

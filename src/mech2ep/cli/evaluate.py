@@ -23,6 +23,9 @@ def evaluate(
         help="The mean predictor's voltage (default: the training mean the checkpoint holds).",
     ),
     batch_size: int = typer.Option(4, "--batch-size", help="Windows per network call."),
+    viewer: int = typer.Option(
+        8, "--viewer", min=0, help="Simulations shown in the page's 3-D viewer (0: none) [8]."
+    ),
 ) -> None:
     """Predict every simulation from its motion and score it: MAE (all frames and frames with a
     wave) beside the mean predictor's, activation-map correlation, focal-origin distance."""
@@ -49,7 +52,15 @@ def evaluate(
     except OSError as exc:
         raise Mech2epError(f"--out {out}: cannot write the report there ({exc.strerror})") from None
     with count_bar("evaluating") as report:
-        rows = run_evaluation(model, stores, mean, batch_size=batch_size, progress=report)
+        rows = run_evaluation(
+            model,
+            stores,
+            mean,
+            batch_size=batch_size,
+            progress=report,
+            viewer_folder=out,
+            viewer_count=viewer,
+        )
     context = {"model": model, "data": ", ".join(data), "mean predictor": f"{mean:.4f}"}
     folder = write_report(rows, out, context)
     typer.echo(
