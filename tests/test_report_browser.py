@@ -22,7 +22,7 @@ from waves import write_wave_store
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 playwright = pytest.importorskip(
     "playwright.sync_api",
-    reason="Playwright's Python package is not installed (pip install playwright)",
+    reason="no Playwright (pip install playwright)",
 )
 pytestmark = pytest.mark.skipif(
     CHROMIUM is None, reason="no chromium on PATH (Debian: apt-get install chromium)"

@@ -1,4 +1,4 @@
-"""The report's 3-D viewer data: quantisation bounds, frame and point subsampling, no-value marks."""
+"""The report's 3-D viewer data: quantisation bounds, frame and point subsampling, no values."""
 
 from __future__ import annotations
 
