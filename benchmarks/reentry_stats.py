@@ -35,8 +35,15 @@ from mech2ep.data.store import open_store
 BREAKUP_FILAMENTS = 4  #: median filaments over the run's second half at which it counts as breakup
 
 
-def spec_for(model: str, variant: str, n: int, dp: float) -> Any:
-    """The S1–S2, EP-only dataset spec of one model and variant."""
+def spec_for(model: str, variant: str, n: int, dp: float, s2_radius: float | None = None) -> Any:
+    """The S1–S2, EP-only dataset spec of one model and variant (``s2_radius`` mm: the S2
+    sites' radius; None: the simulator's default)."""
+    fixed: dict[str, Any] = {
+        "electrophysiology.max_restarts": 3,
+        "electrophysiology.calibrate_cv": variant == "calibrated",
+    }
+    if s2_radius is not None:
+        fixed["electrophysiology.s2_radius"] = s2_radius
     return parse_spec(
         {
             "n": n,
@@ -47,10 +54,7 @@ def spec_for(model: str, variant: str, n: int, dp: float) -> Any:
             "geometry": {"templates": list(range(1, 11))},
             "electrophysiology": {"models": [model], "protocols": ["S1S2"]},
             "mechanics": {"enabled": False},
-            "fixed": {
-                "electrophysiology.max_restarts": 3,
-                "electrophysiology.calibrate_cv": variant == "calibrated",
-            },
+            "fixed": fixed,
         },
         source=f"{model}-{variant}",
     )
@@ -130,24 +134,29 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=40)
     parser.add_argument("--dp", type=float, default=3.0)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--s2-radius", type=float, default=None, help="S2 site radius, mm")
     parser.add_argument("--json", type=Path, default=Path("docs/results/reentry_stats.json"))
     args = parser.parse_args()
 
-    rows = []
+    # rows of earlier runs (other models, variants or S2 radii) are kept in the JSON
+    old = json.loads(args.json.read_text())["rows"] if args.json.exists() else []
+    rows: list[dict[str, Any]] = []
     header = f"{'model':5} {'variant':10} {'alive':>7} {'restarts':>8} {'wall s':>7} "
     print(header + f"{'macro':>5} {'breakup':>7} {'fil.':>5} {'build s':>7}", flush=True)
     for model in args.models:
         for variant in args.variants:
-            folder = args.out / f"{model}-{variant}"
+            radius = "" if args.s2_radius is None else f"-s2r{args.s2_radius:g}"
+            folder = args.out / f"{model}-{variant}{radius}"
             started = time.perf_counter()
             build_dataset(
-                spec_for(model, variant, args.n, args.dp),
+                spec_for(model, variant, args.n, args.dp, args.s2_radius),
                 folder,
                 seed=args.seed,
                 workers=args.workers,
             )
             row = summarise(model, variant, folder)
             row["build_wall_s"] = round(time.perf_counter() - started, 1)
+            row["s2_radius"] = args.s2_radius
             rows.append(row)
             rps = row["restarts_per_success"]
             print(
@@ -159,7 +168,10 @@ def main() -> None:
                 flush=True,
             )
             args.json.parent.mkdir(parents=True, exist_ok=True)
-            args.json.write_text(json.dumps({"args": _args(args), "rows": rows}, indent=1) + "\n")
+            done = {(r["model"], r["variant"], r.get("s2_radius")) for r in rows}
+            kept = [r for r in old if (r["model"], r["variant"], r.get("s2_radius")) not in done]
+            text = json.dumps({"args": _args(args), "rows": kept + rows}, indent=1)
+            args.json.write_text(text + "\n")
 
 
 def _args(args: argparse.Namespace) -> dict[str, Any]:
