@@ -455,3 +455,46 @@ def test_s1s2_sustains_reentry_in_a_coarse_heart(tmp_path) -> None:
     upstrokes = (v[1:] > 0.5) & (v[:-1] <= 0.5)
     after = upstrokes[t[1:] > last_stimulus + 50.0].sum(axis=0)
     assert np.mean(after >= 3) > 0.9 and np.median(after) >= 4, np.median(after)
+
+
+@pytest.mark.slow
+def test_ap_reentry_takes_in_a_heart_with_calibration_and_40_mm_s2_sites(tmp_path, monkeypatch):
+    """A Table 3 S1–S2 draw of AP at dp 3 mm (dataset seed 40, draw 7: template 2, 4,056
+    particles), electrophysiology only, 3,900 ms, at most 3 restarts: alive at the end with the
+    reentry specs' settings (calibrated diffusivity, 40 mm S2 sites; 10 of 10 such draws were,
+    docs/electrophysiology.md), and never with the raw diffusivity (0 of 10)."""
+    from mech2ep.data.build import simulation_config
+    from mech2ep.data.simulation import build_heart
+    from mech2ep.data.spec import parse_spec
+
+    monkeypatch.setenv("MECH2EP_CACHE", str(tmp_path))
+    outcomes = {}
+    for calibrate in (True, False):
+        spec = parse_spec(
+            {
+                "n": 8,
+                "scar": False,
+                "dp": 3.0,
+                "dt_save": [13.0, 32.0],
+                "duration": {"S1": 2600.0, "S1S2": 3900.0},
+                "geometry": {"templates": list(range(1, 11))},
+                "electrophysiology": {"models": ["AP"], "protocols": ["S1S2"]},
+                "mechanics": {"enabled": False},
+                "fixed": {
+                    "electrophysiology.max_restarts": 3,
+                    "electrophysiology.calibrate_cv": calibrate,
+                    "electrophysiology.s2_radius": 40.0,
+                },
+            },
+            source="test",
+        )
+        config = simulation_config(spec, 40, 7)
+        heart = build_heart(config)
+        sim = EPSimulation(heart.positions, heart.volume, heart.fiber, 3.0, config.ep_config())
+        try:
+            sim.run()
+            outcomes[calibrate] = "alive"
+        except Mech2epError as exc:
+            outcomes[calibrate] = str(exc)
+    assert outcomes[True] == "alive", outcomes
+    assert "excitation ceased" in outcomes[False], outcomes
