@@ -89,6 +89,23 @@ def summarise(name: str, rows: list[dict[str, str]]) -> dict[str, Any]:
     }
 
 
+def markdown(rows: list[dict[str, Any]]) -> str:
+    """The rows as a Markdown table (docs/learning.md)."""
+    lines = [
+        "| variant | change | val MAE by epoch | best (epoch) | mean predictor | ratio | "
+        "samples/s |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        epochs = ", ".join(f"{v:.3f}" for v in r["val_mae_by_epoch"])
+        lines.append(
+            f"| {r['variant']} | {r['change']} | {epochs} | **{r['best_val_mae']:.3f}** "
+            f"({r['best_epoch']}) | {r['val_mae_mean']:.3f} | {r['ratio']:.2f} | "
+            f"{r['samples_per_s']:.1f} |"
+        )
+    return "\n".join(lines)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--split", type=Path, required=True, help="split_by_template.py JSON")
@@ -98,7 +115,13 @@ def main() -> None:
     parser.add_argument("--samples-per-epoch", type=int, default=1000)
     parser.add_argument("--batch-size", type=int, default=8)
     parser.add_argument("--json", type=Path, default=Path("docs/results/ablations.json"))
+    parser.add_argument(
+        "--markdown", action="store_true", help="print the JSON's table as Markdown and stop"
+    )
     args = parser.parse_args()
+    if args.markdown:
+        print(markdown(json.loads(args.json.read_text())["rows"]))
+        return
 
     from mech2ep.nn.training import TrainConfig, train
 
