@@ -77,13 +77,17 @@ def evaluate(
     for done, path in enumerate(stores, start=1):
         store = open_store(path)
         truth = store.voltage().astype(np.float32)
-        prediction = model.predict(store.positions(), time=store.time, batch_size=batch_size)
+        positions = store.positions()
+        prediction = model.predict(positions, time=store.time, batch_size=batch_size)
         score = score_simulation(
             truth, prediction, store.time, store.reference("positions"), mean_value
         )
         row = {"store": str(path), **store_parameters(store.attrs), **score.as_dict()}
         if viewer_folder is not None and done <= viewer_count:
-            row["viewer"] = _write_viewer(viewer_folder, f"sim{done:03d}", store, row, prediction)
+            name = f"sim{done:03d}"
+            row["viewer"] = _write_viewer(
+                viewer_folder, name, store, row, positions, truth, prediction
+            )
         rows.append(row)
         if progress is not None:
             progress(done, len(stores))
@@ -91,8 +95,15 @@ def evaluate(
 
 
 def _write_viewer(
-    folder: str | Path, name: str, store: Any, row: dict[str, Any], prediction: NDArray[Any]
+    folder: str | Path,
+    name: str,
+    store: Any,
+    row: dict[str, Any],
+    positions: NDArray[Any],
+    truth: NDArray[Any],
+    prediction: NDArray[Any],
 ) -> str:
+    """The viewer's data of one evaluated store (its motion and voltages as already read)."""
     from mech2ep.analysis.frames import particle_spacing
     from mech2ep.analysis.viewer import viewer_data, write_viewer_data
 
@@ -100,9 +111,7 @@ def _write_viewer(
     spacing = float(store.attrs.get("dp_mm") or particle_spacing(reference))
     scar = "scar" if row.get("scar") else "no scar"
     label = f"{row.get('model', '?')} {row.get('protocol', '?')}, {scar}: {row['store']}"
-    data = viewer_data(
-        store.positions(), store.voltage(), prediction, store.time, label=label, spacing=spacing
-    )
+    data = viewer_data(positions, truth, prediction, store.time, label=label, spacing=spacing)
     write_viewer_data(folder, name, data)
     return name
 
