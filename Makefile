@@ -47,8 +47,11 @@ demo: install
 	$(BIN)/mech2ep evaluate --data demo-output/focal.zarr --data demo-output/reentry.zarr \
 		--out demo-output/report
 
+# One test process per core (pytest-xdist); a module's tests share one process, so its
+# module-scoped fixtures are built once. TEST_WORKERS=0 runs everything in this process.
+TEST_WORKERS ?= auto
 test: install
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n $(TEST_WORKERS) --dist loadscope
 
 lint: install
 	$(BIN)/ruff check src tests benchmarks

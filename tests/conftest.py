@@ -8,6 +8,11 @@ from pathlib import Path
 import pytest
 
 os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+# Under pytest-xdist (make test: one process per core) each process computes on one thread, so
+# that PyTorch's and BLAS's thread pools do not oversubscribe the cores; subprocesses inherit it.
+if "PYTEST_XDIST_WORKER" in os.environ:
+    for name in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+        os.environ.setdefault(name, "1")
 # Compiled Warp kernels stay inside the checkout (tests write nowhere else).
 os.environ.setdefault(
     "WARP_CACHE_PATH", str(Path(__file__).resolve().parents[1] / ".cache" / "warp")
