@@ -41,6 +41,7 @@ CASES = (
     Case("yaml-list", (*SIM, "--config", "{d}/list.yaml", "--out", "{d}/s.zarr"), ("list.yaml", "mapping"), "s.zarr"),
     Case("yaml-wrong-type", (*SIM, "--config", "{d}/wrongtype.yaml", "--out", "{d}/s.zarr"), ("electrophysiology.d_iso",), "s.zarr"),
     Case("yaml-unknown-key", (*SIM, "--config", "{d}/unknown.yaml", "--out", "{d}/s.zarr"), ("electrophysiology.speed",), "s.zarr"),
+    Case("yaml-key-not-a-name", (*SIM, "--config", "{d}/numberkey.yaml", "--out", "{d}/s.zarr"), ("numberkey.yaml", "key 1 under electrophysiology"), "s.zarr"),
     Case("yaml-missing-file", (*SIM, "--config", "{d}/nowhere.yaml", "--out", "{d}/s.zarr"), ("nowhere.yaml",), "s.zarr"),
     # simulate flags
     Case("dp-negative", (*SIM, "--dp", "-1", "--out", "{d}/s.zarr"), ("--dp",), "s.zarr"),
@@ -97,6 +98,7 @@ def _inputs(d: Path) -> None:
     (d / "list.yaml").write_text("- 1\n- 2\n")
     (d / "wrongtype.yaml").write_text("electrophysiology:\n  d_iso: fast\n")
     (d / "unknown.yaml").write_text("electrophysiology:\n  speed: 1\n")
+    (d / "numberkey.yaml").write_text("electrophysiology:\n  1: 2\n")
     (d / "inverted.yaml").write_text("n: 4\nelectrophysiology:\n  d_iso: {S1: [0.4, 0.2]}\n")
     (d / "spec_unknown.yaml").write_text("n: 4\ncolour: red\n")
     (d / "afile.txt").write_text("not a directory\n")

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import pytest
 import yaml
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
@@ -137,6 +137,7 @@ def check_simulation_yaml(document: Any) -> None:
     in_temp("sim.yaml", _yaml_text(document), SimulationConfig.from_sources)
 
 
+@example(content=b"?")  # a key that is not a name (None) raised TypeError in the 1,000 run
 def check_yaml_bytes(content: bytes) -> None:
     in_temp("sim.yaml", content, SimulationConfig.from_sources)
 

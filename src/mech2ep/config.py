@@ -65,7 +65,22 @@ def parse_yaml(text: str, source: str) -> dict[str, Any]:
     if not isinstance(data, dict):
         kind = type(data).__name__
         raise Mech2epError(f"{source}: must be a mapping of keys to values, not a {kind}")
+    _check_keys(data, source, "")
     return data
+
+
+def _check_keys(data: Any, source: str, where: str) -> None:
+    """Every mapping key in the document is a string (YAML also allows ``1:``, ``null:`` or a
+    bare ``?``, which no configuration key can be)."""
+    if isinstance(data, dict):
+        for key, value in data.items():
+            if not isinstance(key, str):
+                under = f" under {where}" if where else ""
+                raise Mech2epError(f"{source}: key {key!r}{under} is not a name")
+            _check_keys(value, source, f"{where}.{key}" if where else key)
+    elif isinstance(data, list):
+        for k, item in enumerate(data):
+            _check_keys(item, source, f"{where}[{k}]")
 
 
 def read_yaml(path: str | Path) -> dict[str, Any]:
@@ -105,6 +120,7 @@ def validate(
     flags: Mapping[str, str] | None = None,
 ) -> Model:
     """``cls`` from a mapping; a bad key is a one-line error ``source: key: problem``."""
+    _check_keys(dict(data), source or cls.__name__, "")
     token = _DEPTH.set(1)
     try:
         return cls.model_validate(dict(data))
