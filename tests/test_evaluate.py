@@ -62,7 +62,9 @@ def test_evaluate_cli_writes_the_report(trained, tmp_path: Path) -> None:
     assert (tmp_path / "r" / "metrics.csv").read_text().startswith("store,")
     page = (tmp_path / "r" / "index.html").read_text()
     sources = re.findall(r"src='([^']+)'", page)
-    assert len(sources) == 3 and all((tmp_path / "r" / s).stat().st_size > 1000 for s in sources)
+    # three aggregate figures and the held-out store's truth | prediction | difference
+    assert len(sources) == 4 and all((tmp_path / "r" / s).stat().st_size > 1000 for s in sources)
+    assert "sim001_voltage.png" in sources
     assert "http" not in page and "<script src" not in page  # offline, one file + data
     assert "mech2epViewer" in page and "value='sim001'" in page
     assert (

@@ -171,3 +171,22 @@ def test_cli_bad_input_is_one_line_error(
         assert [p.name for p in out.iterdir()] == ["keep.txt"]
     else:
         assert not out.exists()
+
+
+def test_cli_png_draws_the_lit_surface_or_the_particles(store: Path, tmp_path: Path) -> None:
+    """--png draws the lit surface by default; --style particles keeps the particle picture
+    with motion arrows; another style is a one-line error that writes nothing."""
+    from PIL import Image
+
+    surface, particles = tmp_path / "surface.png", tmp_path / "particles.png"
+    result = mech2ep("export", str(store), "--png", str(surface))
+    assert result.returncode == 0, result.stderr
+    assert f"wrote {surface}" in result.stdout
+    result = mech2ep("export", str(store), "--png", str(particles), "--style", "particles")
+    assert result.returncode == 0, result.stderr
+    with Image.open(surface) as a, Image.open(particles) as b:
+        assert a.size != b.size  # three views and a colour bar beside each other, or one view
+    bad = mech2ep("export", str(store), "--png", str(tmp_path / "x.png"), "--style", "flat")
+    assert bad.returncode == 1
+    assert bad.stderr.strip().splitlines() == ["error: --style flat: choose surface or particles"]
+    assert not (tmp_path / "x.png").exists()

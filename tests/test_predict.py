@@ -293,7 +293,9 @@ def test_prediction_figure_with_and_without_ground_truth(
     )
     with_truth = iio.imread(render_prediction(store, tmp_path / "a.png", panels=2))
     without = iio.imread(render_prediction(predictions["npz"], tmp_path / "b.png", panels=2))
-    assert with_truth.shape[0] > 2 * without.shape[0]  # truth row and error plot added
+    # truth and |difference| columns beside the prediction, and the error plot below
+    assert with_truth.shape[1] > 2 * without.shape[1]
+    assert with_truth.shape[0] > without.shape[0]
     assert with_truth.std() > 0 and without.std() > 0
     with pytest.raises(Mech2epError, match="PNG"):
         render_prediction(store, tmp_path / "c.jpg")

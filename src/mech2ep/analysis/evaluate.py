@@ -59,13 +59,18 @@ def evaluate(
     progress: Callable[[int, int], None] | None = None,
     viewer_folder: str | Path | None = None,
     viewer_count: int = 8,
+    figure_folder: str | Path | None = None,
+    figure_count: int = 4,
 ) -> list[dict[str, Any]]:
     """Score ``model_path`` on every store; one row per store (parameters and scores).
 
     ``mean_value``: the training data's mean voltage (the mean predictor's constant).
     ``progress(done, total)`` after each store. With ``viewer_folder``, the first
     ``viewer_count`` stores' truth and prediction are written for the report's 3-D viewer
-    (``viewer_folder/viewer/simNNN.js``; the row's ``viewer`` names it).
+    (``viewer_folder/viewer/simNNN.js``; the row's ``viewer`` names it). With
+    ``figure_folder``, the first ``figure_count`` stores get a figure of truth | prediction |
+    |difference| on the lit deformed heart at a few frames and the MAE per frame
+    (``figure_folder/simNNN_voltage.png``; the row's ``figure`` names it).
     """
     from mech2ep.data.store import open_store
     from mech2ep.nn.checkpoint import load
@@ -87,6 +92,10 @@ def evaluate(
             name = f"sim{done:03d}"
             row["viewer"] = _write_viewer(
                 viewer_folder, name, store, row, positions, truth, prediction
+            )
+        if figure_folder is not None and done <= figure_count:
+            row["figure"] = _write_figure(
+                figure_folder, f"sim{done:03d}", store, row, positions, truth, prediction
             )
         rows.append(row)
         if progress is not None:
@@ -114,6 +123,37 @@ def _write_viewer(
     data = viewer_data(positions, truth, prediction, store.time, label=label, spacing=spacing)
     write_viewer_data(folder, name, data)
     return name
+
+
+def _write_figure(
+    folder: str | Path,
+    name: str,
+    store: Any,
+    row: dict[str, Any],
+    positions: NDArray[Any],
+    truth: NDArray[Any],
+    prediction: NDArray[Any],
+) -> str:
+    """The surface figure of one evaluated store (its motion and voltages as already read)."""
+    from mech2ep.analysis.heart_render import mesh_for_store, render_comparison
+
+    scar = "scar" if row.get("scar") else "no scar"
+    title = (
+        f"{name}: {row.get('model', '?')} {row.get('protocol', '?')}, {scar} "
+        f"({Path(str(row['store'])).name}), MAE {row['mae']:.3f}"
+    )
+    path = Path(folder) / f"{name}_voltage.png"
+    render_comparison(
+        store.reference("positions"),
+        positions,
+        store.time,
+        prediction,
+        path,
+        truth=truth,
+        mesh=mesh_for_store(store),
+        title=title,
+    )
+    return path.name
 
 
 CATEGORIES = (("model", "protocol", "scar"), ("model",), ("protocol",), ("scar",), ())

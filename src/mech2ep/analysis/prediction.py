@@ -1,32 +1,27 @@
-"""A figure of a prediction store: predicted against true voltage, frame by frame.
+"""Figures of a prediction store: predicted against true voltage, and activation maps.
 
-Top row: the true normalised voltage on the deformed heart at a few frames; middle row: the
-prediction at the same frames (the store's ``frames/voltage_pred``); bottom: the mean absolute
-error per frame. Without ground truth (foreign motion) the top row and the error are left out.
+:func:`render_prediction`: the deformed heart as a lit surface at a few predicted frames
+(rows), true | predicted (the store's ``frames/voltage_pred``) | |difference| (columns), each
+from two sides and cut along the long axis, and the mean absolute error per frame below
+(:mod:`mech2ep.analysis.heart_render`). Without ground truth (foreign motion) only the
+prediction is drawn. :func:`render_activation_maps`: the activation maps of truth and
+prediction (the paper's Fig. 4).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from mech2ep._atomic import atomic_path
+from mech2ep.analysis.heart_render import VIEW_SIZE, mesh_for_store, render_comparison
 from mech2ep.analysis.scene import check_png_path
 from mech2ep.data.store import SimulationStore, open_store
 from mech2ep.errors import Mech2epError
 
 __all__ = ["frame_errors", "render_activation_maps", "render_prediction"]
-
-
-def _greys() -> Any:
-    """Light grey (rest) to black (depolarised), as the paper's figures; white is background."""
-    from matplotlib import colormaps
-    from matplotlib.colors import ListedColormap
-
-    return ListedColormap(colormaps["Greys"](np.linspace(0.25, 1.0, 256)))
 
 
 def frame_errors(store: SimulationStore) -> NDArray[np.float64]:
@@ -38,77 +33,53 @@ def frame_errors(store: SimulationStore) -> NDArray[np.float64]:
         return np.asarray(np.mean(np.abs(pred - true), axis=1))
 
 
-def _panel(ax: Any, x: NDArray[np.float32], v: NDArray[np.float64], title: str, cmap: Any) -> Any:
-    ax.set_title(title, fontsize=9)
-    ax.set_axis_off()
-    ax.view_init(elev=15, azim=-60)
-    ax.set_box_aspect(np.ptp(x, axis=0))
-    return ax.scatter(
-        x[:, 0], x[:, 1], x[:, 2], c=v, cmap=cmap, vmin=0.0, vmax=1.0, s=2, linewidths=0
-    )
-
-
 def render_prediction(
-    store_or_path: str | Path | SimulationStore, png: str | Path, *, panels: int = 4
+    store_or_path: str | Path | SimulationStore,
+    png: str | Path,
+    *,
+    panels: int = 4,
+    view_size: tuple[int, int] = VIEW_SIZE,
 ) -> Path:
     """Write the figure of a prediction store (``mech2ep predict`` output) to ``png``.
+
+    Lit surface panels (:func:`~mech2ep.analysis.heart_render.render_comparison`): true |
+    predicted | |difference| with the MAE per frame below, or the prediction alone where the
+    store has no ground truth.
 
     Parameters
     ----------
     store_or_path : a store holding ``frames/voltage_pred``
     png : output file (``.png``), replaced atomically
     panels : frames shown, evenly spread over the predicted ones
+    view_size : (width, height) of one of a panel's three views, pixels
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     path = check_png_path(png)
     store = (
         store_or_path if isinstance(store_or_path, SimulationStore) else open_store(store_or_path)
     )
-    pred = store.frames_array("voltage_pred").astype(np.float64)
-    predicted = np.flatnonzero(np.isfinite(pred).all(axis=1))
-    if len(predicted) == 0:
+    pred = store.frames_array("voltage_pred").astype(np.float32)
+    if not np.isfinite(pred).all(axis=1).any():
         raise Mech2epError(f"{store.where}: no frame has a prediction")
     truth = bool(store.attrs.get("ground_truth", False))
-    shown = predicted[np.linspace(0, len(predicted) - 1, min(panels, len(predicted))).astype(int)]
-    rows = 3 if truth else 1
-    fig = plt.figure(figsize=(2.6 * len(shown), 2.6 * rows + (0.4 if truth else 0)))
-    time = store.time
-    grid = fig.add_gridspec(rows, len(shown), height_ratios=[1, 1, 0.6] if truth else [1])
-    image = None
-    cmap = _greys()
-    for j, t in enumerate(shown):
-        x = store.positions(int(t)) if store.has_positions else store.reference("positions")
-        label = f"{time[t]:.0f} ms"
-        if truth:
-            v = store.voltage(int(t)).astype(np.float64)
-            _panel(fig.add_subplot(grid[0, j], projection="3d"), x, v, f"true, {label}", cmap)
-        image = _panel(
-            fig.add_subplot(grid[1 if truth else 0, j], projection="3d"),
-            x,
-            pred[t],
-            f"predicted, {label}",
-            cmap,
-        )
-    if truth:
-        ax = fig.add_subplot(grid[2, :])
-        errors = frame_errors(store)
-        ax.plot(time, errors, color="k", lw=1)
-        ax.set_xlabel("time (ms)")
-        ax.set_ylabel("MAE")
-        ax.set_ylim(bottom=0)
-        ax.set_title(f"mean absolute error per frame (mean {np.nanmean(errors):.3f})", fontsize=9)
-    fig.subplots_adjust(left=0.04, right=0.88, top=0.95, bottom=0.08, wspace=0.02, hspace=0.15)
-    if image is not None:
-        bar = fig.add_axes((0.91, 0.45 if truth else 0.2, 0.015, 0.4 if truth else 0.6))
-        fig.colorbar(image, cax=bar, label="voltage (normalised)")
-    with atomic_path(path) as temp:
-        fig.savefig(temp, dpi=110, format="png")
-    plt.close(fig)
-    return path
+    reference = store.reference("positions")
+    positions = (
+        store.positions()
+        if store.has_positions
+        else np.broadcast_to(reference, (len(store.time), *reference.shape))
+    )
+    name = Path(str(store.where).rstrip("/")).name
+    return render_comparison(
+        reference,
+        positions,
+        store.time,
+        pred,
+        path,
+        truth=store.voltage() if truth else None,
+        panels=panels,
+        mesh=mesh_for_store(store),
+        title=f"{name}: voltage predicted from motion" + (" against the truth" if truth else ""),
+        view_size=view_size,
+    )
 
 
 def render_activation_maps(store_or_path: str | Path | SimulationStore, png: str | Path) -> Path:

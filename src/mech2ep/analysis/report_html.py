@@ -83,6 +83,24 @@ def _with_accuracy(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
+def _simulation_figures(simulations: Sequence[dict[str, Any]]) -> str:
+    """The per-simulation figures (truth | prediction | |difference| on the lit heart)."""
+    shown = [r for r in simulations if r.get("figure")]
+    if not shown:
+        return ""
+    parts = [
+        "<h2>Truth, prediction and error on the heart</h2>",
+        "<p class='note'>Per simulation, at a few predicted frames: the deformed heart as a lit "
+        "surface from −y and +y and cut along its long axis (the half y ≥ y₀ seen from −y), "
+        "coloured by the true and predicted voltage and their absolute difference; below, the "
+        "MAE of every frame.</p>",
+    ]
+    for row in shown:
+        name = html.escape(str(row["figure"]))
+        parts.append(f"<img src='{name}' alt='{html.escape(str(row['simulation']))}'>")
+    return "\n".join(parts)
+
+
 def write_index(
     summary: dict[str, Any],
     folder: str | Path,
@@ -127,6 +145,7 @@ def write_index(
         ),
         "<h2>Figures</h2>",
         *(f"<img src='{html.escape(p.name)}' alt='{html.escape(p.stem)}'>" for p in figures),
+        _simulation_figures(simulations),
         "<h2>Every simulation</h2>",
         _table(
             simulations,

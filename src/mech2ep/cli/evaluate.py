@@ -26,6 +26,12 @@ def evaluate(
     viewer: int = typer.Option(
         8, "--viewer", min=0, help="Simulations shown in the page's 3-D viewer (0: none) [8]."
     ),
+    figures: int = typer.Option(
+        4,
+        "--figures",
+        min=0,
+        help="Simulations drawn as truth | prediction | difference on the lit heart (0: none) [4].",
+    ),
 ) -> None:
     """Predict every simulation from its motion and score it: MAE (all frames and frames with a
     wave) beside the mean predictor's, activation-map correlation, focal-origin distance."""
@@ -60,6 +66,8 @@ def evaluate(
             progress=report,
             viewer_folder=out,
             viewer_count=viewer,
+            figure_folder=out,
+            figure_count=figures,
         )
     context = {"model": model, "data": ", ".join(data), "mean predictor": f"{mean:.4f}"}
     folder = write_report(rows, out, context)

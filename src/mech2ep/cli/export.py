@@ -16,9 +16,15 @@ def export(
     ),
     every: int = typer.Option(1, "--every", help="Write every K-th saved frame (from the first)."),
     png: Path | None = typer.Option(
-        None, "--png", help="Render one frame: voltage on the deformed heart, motion arrows."
+        None, "--png", help="Render one frame: voltage on the deformed heart (see --style)."
     ),
     frame: int = typer.Option(-1, "--frame", help="Frame for --png (negative: from the end)."),
+    style: str = typer.Option(
+        "surface",
+        "--style",
+        help="--png picture: surface (lit surface from two sides and a long-axis cut) or "
+        "particles (particles seen from one side with motion arrows, paper Fig. 2) [surface].",
+    ),
     mp4: Path | None = typer.Option(None, "--mp4", help="Render every frame into an MP4 video."),
     fps: int = typer.Option(10, "--fps", help="Frames per second of --mp4."),
     overwrite: bool = typer.Option(
@@ -33,15 +39,19 @@ def export(
         raise Mech2epError("nothing to write: give --vtu DIR, --png FILE and/or --mp4 FILE")
     if fps < 1:
         raise Mech2epError(f"--fps {fps}: must be ≥ 1")
+    if style not in ("surface", "particles"):
+        raise Mech2epError(f"--style {style}: choose surface or particles")
     opened = open_store(store)  # refuse a foreign or incomplete store before the progress bar
     if png is not None:
         from mech2ep.analysis.frames import render_frame
+        from mech2ep.analysis.heart_render import render_store_frame
         from mech2ep.analysis.scene import check_png_path
 
         n_frames = len(opened.time)
         if not -n_frames <= frame < n_frames:
             raise Mech2epError(f"--frame {frame}: the store has {n_frames} frames")
-        written = render_frame(opened, frame % n_frames, check_png_path(png))
+        draw = render_store_frame if style == "surface" else render_frame
+        written = draw(opened, frame % n_frames, check_png_path(png))
         typer.echo(f"wrote {written}: frame {frame % n_frames} at {opened.time[frame]:g} ms")
     if mp4 is not None:
         from mech2ep.analysis.frames import write_video

@@ -1,0 +1,615 @@
+"""Lit surface pictures of the deforming heart coloured by voltage: truth | prediction | error.
+
+Each panel shows one frame of one field on the particles' surface
+(:mod:`mech2ep.analysis.particle_mesh`) in three perspective views with the long axis (z, base
+up) upright: from −y and from +y (together both ventricles, the LV at −x and the RV at +x in
+the templates), and the half y ≥ y₀ seen from −y with the cut face of the long-axis plane
+y = y₀ through the middle of the reference heart, where the transmural and septal waves show.
+The cut follows the tissue: it is made in reference coordinates, so the same particles lie on
+it in every frame.
+
+:func:`render_heart_grid` draws a grid of panels, rows = frames, columns = truth | prediction
+| |difference| (the columns whose values are given), with the time (ms) and the frame's MAE
+beside each row, colour bars (voltage and |difference|, both 0..1) and, optionally, the MAE
+per frame below. The 3-D views render off screen in the scene of
+:mod:`mech2ep.analysis.scene`; matplotlib lays them out with the text.
+"""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Final
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from mech2ep.analysis.particle_mesh import ParticleMesh, build_particle_mesh
+from mech2ep.analysis.scene import (
+    check_png_path,
+    check_window_size,
+    make_plotter,
+    write_atomically,
+)
+from mech2ep.data.store import SimulationStore
+from mech2ep.errors import Mech2epError
+
+__all__ = [
+    "DIFFERENCE_CMAP",
+    "VIEWS",
+    "VOLTAGE_CMAP",
+    "SurfaceFrame",
+    "cut_heart",
+    "cut_plane",
+    "mesh_for_store",
+    "render_comparison",
+    "render_heart_grid",
+    "render_store_frame",
+    "render_views",
+    "spread_frames",
+]
+
+#: Voltage colours: matplotlib's perceptually uniform "inferno" from dark purple (rest, 0)
+#: through red to bright yellow (plateau, 1); its black end is left out so that the lit shape
+#: of resting tissue still shows.
+VOLTAGE_CMAP: Final = ("inferno", 0.12, 0.93)
+#: |difference| colours: "Reds" from pale (0) to dark red (1), unlike the voltage's.
+DIFFERENCE_CMAP: Final = ("Reds", 0.12, 1.0)
+#: Colour range of both, normalised voltage.
+CLIM: Final = (0.0, 1.0)
+#: Camera elevation above the horizontal towards the base, degrees: the views look slightly
+#: down into the ventricles' openings.
+ELEVATION_DEG: Final = 15.0
+#: (label, azimuthal direction from the heart to the camera, cut) of the three views.
+VIEWS: Final = (
+    ("from −y", (0.0, -1.0), False),
+    ("from +y", (0.0, 1.0), False),
+    ("cut y = y₀, from −y", (0.0, -1.0), True),
+)
+#: Vertical view angle of the perspective camera, degrees.
+VIEW_ANGLE_DEG: Final = 25.0
+#: Empty space around the heart, as a factor on its half extent.
+MARGIN: Final = 1.06
+#: Colour of missing values (never drawn: values are checked finite) and of the cut's rim.
+NAN_COLOUR: Final = "#bdbdbd"
+OUTLINE_COLOUR: Final = "#3a3a3a"
+#: Default size of one 3-D view, pixels (width, height).
+VIEW_SIZE: Final = (220, 230)
+#: Dots per inch of the matplotlib layout (one dot per rendered pixel).
+DPI: Final = 100
+
+
+@dataclass(frozen=True)
+class SurfaceFrame:
+    """One row of the grid: a frame's positions and the fields drawn on them.
+
+    Attributes
+    ----------
+    time : ms
+    positions : (N, 3) particle positions of the frame, mm
+    truth : (N,) true normalised voltage, or None
+    prediction : (N,) predicted normalised voltage, or None
+    """
+
+    time: float
+    positions: NDArray[np.float32]
+    truth: NDArray[np.float32] | None = None
+    prediction: NDArray[np.float32] | None = None
+
+    @property
+    def mae(self) -> float | None:
+        """Mean absolute error of the prediction against the truth (None without both)."""
+        if self.truth is None or self.prediction is None:
+            return None
+        diff = np.abs(self.prediction.astype(np.float64) - self.truth.astype(np.float64))
+        return float(diff.mean())
+
+
+def _colormap(spec: tuple[str, float, float]) -> Any:
+    from matplotlib import colormaps
+    from matplotlib.colors import ListedColormap
+
+    name, low, high = spec
+    return ListedColormap(colormaps[name](np.linspace(low, high, 256)), name=f"{name}_cut")
+
+
+def _checked(
+    values: ArrayLike | None, n: int, what: str, time: float
+) -> NDArray[np.float32] | None:
+    """(N,) finite float32 values, or a one-line error; None stays None."""
+    if values is None:
+        return None
+    v = np.asarray(values, dtype=np.float32)
+    if v.shape != (n,):
+        raise Mech2epError(
+            f"{what} at {time:g} ms has shape {v.shape}: give one value per particle ({n},)"
+        )
+    if not np.isfinite(v).all():
+        bad = int((~np.isfinite(v)).sum())
+        raise Mech2epError(
+            f"{what} at {time:g} ms holds {bad} NaN or infinite values: draw only frames with "
+            "a value at every particle"
+        )
+    return v
+
+
+def _check_frames(mesh: ParticleMesh, frames: Sequence[SurfaceFrame]) -> list[SurfaceFrame]:
+    if not frames:
+        raise Mech2epError("no frames to draw")
+    checked = []
+    for frame in frames:
+        x = mesh.check_positions(frame.positions)
+        truth = _checked(frame.truth, mesh.n_points, "the true voltage", frame.time)
+        pred = _checked(frame.prediction, mesh.n_points, "the predicted voltage", frame.time)
+        checked.append(SurfaceFrame(float(frame.time), x, truth, pred))
+    kinds = {(f.truth is not None, f.prediction is not None) for f in checked}
+    if len(kinds) != 1 or kinds == {(False, False)}:
+        raise Mech2epError(
+            "every frame needs the same fields: truth, prediction or both, in each frame"
+        )
+    return checked
+
+
+def _columns(frame: SurfaceFrame) -> list[tuple[str, str]]:
+    """(title, kind) of the grid's columns; kind: "truth", "prediction" or "difference"."""
+    if frame.truth is not None and frame.prediction is not None:
+        return [("true", "truth"), ("predicted", "prediction"), ("|difference|", "difference")]
+    if frame.prediction is not None:
+        return [("predicted", "prediction")]
+    return [("voltage", "truth")]
+
+
+def _values(frame: SurfaceFrame, kind: str) -> NDArray[np.float32]:
+    if kind == "difference":
+        assert frame.truth is not None and frame.prediction is not None
+        return np.abs(frame.prediction - frame.truth)
+    values = frame.truth if kind == "truth" else frame.prediction
+    assert values is not None
+    return values
+
+
+class _Cameras:
+    """Perspective cameras of the three views, fitted once to every frame drawn."""
+
+    def __init__(self, frames: Sequence[NDArray[np.float32]], aspect: float) -> None:
+        points = np.concatenate([np.asarray(x, dtype=np.float64) for x in frames])
+        self.lo, self.hi = points.min(axis=0), points.max(axis=0)
+        self.centre = 0.5 * (self.lo + self.hi)
+        self.aspect = aspect
+        self.extent = float(np.linalg.norm(self.hi - self.lo))
+
+    def set(self, plotter: Any, azimuth: tuple[float, float]) -> None:
+        """Point the active renderer's camera from the given horizontal direction."""
+        elevation = np.radians(ELEVATION_DEG)
+        horizontal = np.array([azimuth[0], azimuth[1], 0.0])
+        horizontal /= np.linalg.norm(horizontal)
+        back = np.cos(elevation) * horizontal + np.array([0.0, 0.0, np.sin(elevation)])
+        up = np.array([0.0, 0.0, 1.0]) - np.sin(elevation) * back
+        up /= np.linalg.norm(up)
+        right = np.cross(up, back)
+        corners = np.array(
+            [
+                [a, b, c]
+                for a in (self.lo[0], self.hi[0])
+                for b in (self.lo[1], self.hi[1])
+                for c in (self.lo[2], self.hi[2])
+            ]
+        )
+        offset = corners - self.centre
+        half_v = float(np.abs(offset @ up).max())
+        half_u = float(np.abs(offset @ right).max())
+        depth = float(np.abs(offset @ back).max())
+        tan = np.tan(np.radians(0.5 * VIEW_ANGLE_DEG))
+        distance = MARGIN * max(half_v, half_u / self.aspect) / tan + depth
+        camera = plotter.camera
+        camera.parallel_projection = False
+        camera.view_angle = VIEW_ANGLE_DEG
+        camera.focal_point = tuple(self.centre)
+        camera.position = tuple(self.centre + distance * back)
+        camera.up = tuple(up)
+        plotter.renderer.reset_camera_clipping_range()
+
+
+def cut_plane(reference: ArrayLike) -> float:
+    """y₀ of the long-axis cut, mm: the middle of the reference heart's extent along y."""
+    y = np.asarray(reference, dtype=np.float64)[:, 1]
+    return float(0.5 * (y.min() + y.max()))
+
+
+def cut_heart(
+    mesh: ParticleMesh,
+    positions: ArrayLike,
+    values: ArrayLike,
+    reference: ArrayLike,
+    y0: float | None = None,
+) -> tuple[Any, Any]:
+    """The half of the heart at reference y ≥ ``y0``: (its outer surface, the cut face).
+
+    The solid mesh at ``positions`` ((N, 3), mm) is clipped where the reference y coordinate
+    (``reference`` (N, 3), mm) equals ``y0`` (default :func:`cut_plane`), a plane that
+    contains the long axis (z): the same tissue lies on the cut in every frame. Both parts
+    are ``PolyData`` with the point array ``v`` (``values`` interpolated) and ``cut`` (the
+    reference y, mm); the cut face's points have ``cut == y0``.
+    """
+    ref = mesh.check_positions(reference)
+    reference_y = ref[:, 1]
+    plane = cut_plane(ref) if y0 is None else float(y0)
+    grid = mesh.grid(positions, {"v": values, "cut": reference_y})
+    half = grid.clip_scalar(scalars="cut", value=plane, invert=False)
+    surface = half.extract_surface(algorithm="dataset_surface").triangulate()
+    if surface.n_cells == 0:
+        return surface, surface
+    tolerance = 1e-4 * mesh.dp
+    on_plane = np.abs(np.asarray(surface.point_data["cut"]) - plane) <= tolerance
+    faces = surface.faces.reshape(-1, 4)[:, 1:]
+    flat = on_plane[faces].all(axis=1)
+    outer = surface.extract_cells(~flat).extract_surface(algorithm="dataset_surface")
+    face = surface.extract_cells(flat).extract_surface(algorithm="dataset_surface")
+    return outer, face
+
+
+def _add(plotter: Any, polydata: Any, cmap: Any, smooth: bool) -> None:
+    if polydata.n_cells == 0:
+        return
+    plotter.add_mesh(
+        polydata,
+        scalars="v",
+        cmap=cmap,
+        clim=CLIM,
+        smooth_shading=smooth,
+        ambient=0.38,
+        diffuse=0.68,
+        specular=0.1,
+        specular_power=20.0,
+        nan_color=NAN_COLOUR,
+        show_scalar_bar=False,
+        pickable=False,
+        reset_camera=False,
+    )
+
+
+def _add_outline(plotter: Any, face: Any) -> None:
+    """The rim of the cut face as a thin dark line, so the cut plane reads as one."""
+    if face.n_cells == 0:
+        return
+    rim = face.extract_feature_edges(
+        boundary_edges=True, feature_edges=False, manifold_edges=False, non_manifold_edges=False
+    )
+    if rim.n_cells:
+        plotter.add_mesh(
+            rim,
+            color=OUTLINE_COLOUR,
+            line_width=1.0,
+            lighting=False,
+            pickable=False,
+            reset_camera=False,
+        )
+
+
+def render_views(
+    mesh: ParticleMesh,
+    positions_per_panel: Sequence[NDArray[np.float32]],
+    values_per_panel: Sequence[tuple[NDArray[np.float32], bool]],
+    shape: tuple[int, int],
+    *,
+    reference: NDArray[np.float32],
+    view_size: tuple[int, int] = VIEW_SIZE,
+    fit: Sequence[NDArray[np.float32]] | None = None,
+) -> NDArray[np.uint8]:
+    """The 3-D views of a grid of panels as one (H, W, 3) RGB image.
+
+    Parameters
+    ----------
+    mesh : the particles' mesh
+    positions_per_panel : (N, 3) positions of each panel, mm, row by row
+    values_per_panel : (values (N,), is_difference) of each panel, in the same order
+    shape : (rows, columns) of panels; each panel holds the three :data:`VIEWS` side by side
+    reference : (N, 3) reference positions, mm: where the long-axis cut is made
+    view_size : (width, height) of one view, pixels
+    fit : positions the cameras fit (default: every panel's)
+    """
+    rows, columns = shape
+    width, height = check_window_size(view_size)
+    n_views = len(VIEWS)
+    cameras = _Cameras(fit if fit is not None else positions_per_panel, width / height)
+    y0 = cut_plane(reference)
+    voltage_cmap, difference_cmap = _colormap(VOLTAGE_CMAP), _colormap(DIFFERENCE_CMAP)
+    plotter = make_plotter(
+        (width * n_views * columns, height * rows), shape=(rows, n_views * columns), border=False
+    )
+    try:
+        for panel, (x, (values, is_difference)) in enumerate(
+            zip(positions_per_panel, values_per_panel, strict=True)
+        ):
+            row, column = divmod(panel, columns)
+            cmap = difference_cmap if is_difference else voltage_cmap
+            outer = mesh.surface(x, {"v": values})
+            cut = cut_heart(mesh, x, values, reference, y0)
+            for k, (_, azimuth, with_cut) in enumerate(VIEWS):
+                plotter.subplot(row, n_views * column + k)
+                if with_cut:
+                    _add(plotter, cut[0], cmap, smooth=True)
+                    _add(plotter, cut[1], cmap, smooth=False)
+                    _add_outline(plotter, cut[1])
+                else:
+                    _add(plotter, outer, cmap, smooth=True)
+                cameras.set(plotter, azimuth)
+        image = plotter.screenshot(return_img=True)
+    finally:
+        plotter.close()
+    return np.asarray(image, dtype=np.uint8)[..., :3]
+
+
+def render_heart_grid(
+    mesh: ParticleMesh,
+    frames: Sequence[SurfaceFrame],
+    png: str | Path,
+    *,
+    reference: ArrayLike,
+    view_size: tuple[int, int] = VIEW_SIZE,
+    title: str = "",
+    mae_curve: tuple[ArrayLike, ArrayLike] | None = None,
+) -> Path:
+    """Draw frames × (truth | prediction | |difference|) lit surface panels to a PNG.
+
+    Parameters
+    ----------
+    mesh : the particles' mesh (:func:`~mech2ep.analysis.particle_mesh.build_particle_mesh`)
+    frames : the rows; every frame gives the same fields: truth and prediction (three
+        columns), prediction only or truth only (one column); values must be finite
+    png : output file; must end in ``.png``; replaced atomically
+    reference : (N, 3) reference particle positions, mm (where the long-axis cut is made)
+    view_size : (width, height) of one of the three views of a panel, pixels
+    title : a line above the grid (e.g. the store and its ionic model)
+    mae_curve : (time (T,) ms, MAE (T,)) drawn below the grid (NaN: no prediction)
+
+    Returns
+    -------
+    Path
+        The path written.
+
+    Raises
+    ------
+    Mech2epError
+        For a name not ending in ``.png``, positions or values of another length than the
+        mesh's particles, NaN values, or frames with different fields.
+    """
+    path = check_png_path(png)
+    width, height = check_window_size(view_size)
+    ref = mesh.check_positions(reference)
+    shown = _check_frames(mesh, frames)
+    columns = _columns(shown[0])
+    positions, values = [], []
+    for frame in shown:
+        for _, kind in columns:
+            positions.append(frame.positions)
+            values.append((_values(frame, kind), kind == "difference"))
+    image = render_views(
+        mesh,
+        positions,
+        values,
+        (len(shown), len(columns)),
+        reference=ref,
+        view_size=(width, height),
+        fit=[f.positions for f in shown],
+    )
+    write_atomically(path, _layout(image, shown, columns, (width, height), title, mae_curve))
+    return path
+
+
+def _layout(
+    image: NDArray[np.uint8],
+    frames: Sequence[SurfaceFrame],
+    columns: Sequence[tuple[str, str]],
+    view_size: tuple[int, int],
+    title: str,
+    mae_curve: tuple[ArrayLike, ArrayLike] | None,
+) -> bytes:
+    """The rendered views with captions, colour bars and the MAE curve, as PNG bytes."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize
+
+    width, height = view_size
+    n_rows, n_cols = len(frames), len(columns)
+    panel_w, panel_h = width * len(VIEWS), height
+    # Fixed strips in pixels: row captions on the left, titles above, bars (and curve) below.
+    left, top = 120, (34 if title else 8) + 40
+    bars = 70
+    curve = 170 if mae_curve is not None else 0
+    fig_w = left + n_cols * panel_w + 10
+    fig_h = top + n_rows * panel_h + bars + curve
+    fig = plt.figure(figsize=(fig_w / DPI, fig_h / DPI), dpi=DPI)
+
+    def box(x: float, y: float, w: float, h: float) -> tuple[float, float, float, float]:
+        """Axes rectangle from pixels measured from the top left."""
+        return (x / fig_w, 1.0 - (y + h) / fig_h, w / fig_w, h / fig_h)
+
+    grid = fig.add_axes(box(left, top, n_cols * panel_w, n_rows * panel_h))
+    grid.imshow(image, interpolation="nearest")
+    grid.set_axis_off()
+    if title:
+        fig.text(0.5, 1.0 - 8 / fig_h, title, ha="center", va="top", fontsize=11)
+    for j, (name, _) in enumerate(columns):
+        x = (left + (j + 0.5) * panel_w) / fig_w
+        fig.text(
+            x, 1.0 - (top - 22) / fig_h, name, ha="center", va="bottom", fontsize=11, weight="bold"
+        )
+        for k, (label, _, _) in enumerate(VIEWS):
+            xv = (left + j * panel_w + (k + 0.5) * width) / fig_w
+            fig.text(
+                xv,
+                1.0 - (top - 4) / fig_h,
+                label,
+                ha="center",
+                va="bottom",
+                fontsize=8,
+                color="0.35",
+            )
+    for i, frame in enumerate(frames):
+        caption = f"t = {frame.time:g} ms"
+        if frame.mae is not None:
+            caption += f"\nMAE {frame.mae:.3f}"
+        y = 1.0 - (top + (i + 0.5) * panel_h) / fig_h
+        fig.text(8 / fig_w, y, caption, ha="left", va="center", fontsize=10)
+    bar_y = top + n_rows * panel_h + 30
+    kinds = {kind for _, kind in columns}
+    bar_specs = [("voltage (normalised): rest 0 … plateau 1", VOLTAGE_CMAP)]
+    if "difference" in kinds:
+        bar_specs.append(("|predicted − true| (normalised)", DIFFERENCE_CMAP))
+    span = n_cols * panel_w
+    bar_w = min(360.0, 0.8 * span / len(bar_specs))
+    for k, (label, spec) in enumerate(bar_specs):
+        centre = left + (k + 0.5) * span / len(bar_specs)
+        cax = fig.add_axes(box(centre - 0.5 * bar_w, bar_y - 16, bar_w, 12))
+        mappable = ScalarMappable(norm=Normalize(*CLIM), cmap=_colormap(spec))
+        bar = fig.colorbar(mappable, cax=cax, orientation="horizontal")
+        bar.set_ticks([0.0, 0.25, 0.5, 0.75, 1.0])
+        bar.ax.tick_params(labelsize=8)
+        cax.set_title(label, fontsize=9, pad=3)
+    if mae_curve is not None:
+        time, mae = (np.asarray(a, dtype=np.float64) for a in mae_curve)
+        ax = fig.add_axes(box(left + 50, top + n_rows * panel_h + bars + 20, span - 70, curve - 60))
+        ax.plot(time, mae, color="k", lw=1.2)
+        for frame in frames:
+            ax.axvline(frame.time, color="0.75", lw=0.8, zorder=0)
+        ax.set_xlabel("time (ms)", fontsize=9)
+        ax.set_ylabel("MAE", fontsize=9)
+        ax.set_ylim(bottom=0)
+        ax.tick_params(labelsize=8)
+        mean = np.nanmean(mae) if np.isfinite(mae).any() else float("nan")
+        ax.set_title(
+            f"mean absolute error per frame (mean {mean:.3f}; grey: frames shown)", fontsize=9
+        )
+    buffer = io.BytesIO()
+    fig.savefig(buffer, dpi=DPI, format="png")
+    plt.close(fig)
+    return buffer.getvalue()
+
+
+def mesh_for_store(store: SimulationStore) -> ParticleMesh:
+    """The particle mesh of a store's reference positions; dp from its attrs (``dp_mm`` or the
+    geometry's ``dp``), else the median nearest-neighbour distance."""
+    reference = store.reference("positions")
+    return build_particle_mesh(reference, _store_dp(store.attrs))
+
+
+def _store_dp(attrs: dict[str, Any]) -> float | None:
+    config = attrs.get("config")
+    geometry = config.get("geometry") if isinstance(config, dict) else None
+    for value in (attrs.get("dp_mm"), geometry.get("dp") if isinstance(geometry, dict) else None):
+        if isinstance(value, int | float) and value > 0:
+            return float(value)
+    return None
+
+
+def spread_frames(available: ArrayLike, panels: int) -> NDArray[np.int64]:
+    """At most ``panels`` frame numbers spread evenly over ``available`` (first and last)."""
+    frames = np.asarray(available, dtype=np.int64)
+    if isinstance(panels, bool) or not isinstance(panels, int | np.integer) or panels < 1:
+        raise Mech2epError(f"panels = {panels!r}: must be a whole number ≥ 1")
+    if len(frames) == 0:
+        return frames
+    picks = np.linspace(0, len(frames) - 1, min(int(panels), len(frames)))
+    return frames[np.unique(np.round(picks).astype(np.int64))]
+
+
+def render_store_frame(
+    store: SimulationStore,
+    frame: int,
+    png: str | Path,
+    *,
+    view_size: tuple[int, int] = (360, 360),
+) -> Path:
+    """One frame of a simulation store, true voltage on the lit surface, in the three views.
+
+    ``frame`` may count from the end (negative); unrecorded values are refused.
+    """
+    path = check_png_path(png)
+    n_frames = len(store.time)
+    if not -n_frames <= frame < n_frames:
+        raise Mech2epError(f"frame {frame}: the store has frames 0..{n_frames - 1}")
+    index = frame % n_frames
+    reference = store.reference("positions")
+    positions = store.positions(index) if store.has_positions else reference
+    shown = SurfaceFrame(
+        float(store.time[index]), positions, truth=np.asarray(store.voltage(index), np.float32)
+    )
+    return render_heart_grid(
+        mesh_for_store(store),
+        [shown],
+        path,
+        reference=reference,
+        view_size=view_size,
+        title=f"{Path(str(store.where)).name}: frame {index} of {n_frames}",
+    )
+
+
+def render_comparison(
+    reference: ArrayLike,
+    positions: ArrayLike,
+    time: ArrayLike,
+    prediction: ArrayLike,
+    png: str | Path,
+    *,
+    truth: ArrayLike | None = None,
+    panels: int = 4,
+    dp: float | None = None,
+    mesh: ParticleMesh | None = None,
+    title: str = "",
+    view_size: tuple[int, int] = VIEW_SIZE,
+) -> Path:
+    """Truth | prediction | |difference| at a few predicted frames, with the MAE per frame.
+
+    Parameters
+    ----------
+    reference : (N, 3) reference particle positions, mm
+    positions : (T, N, 3) positions of every frame, mm
+    time : (T,) ms
+    prediction : (T, N) predicted voltage; frames with NaN are not predicted and not drawn
+    png : output file (``.png``), replaced atomically
+    truth : (T, N) true voltage, or None (prediction only, no MAE)
+    panels : frames drawn, spread evenly over the predicted ones
+    dp : particle spacing, mm (default: measured); ignored with ``mesh``
+    mesh : the particles' mesh, if already built
+    title : a line above the figure
+    view_size : (width, height) of one view, pixels
+    """
+    path = check_png_path(png)
+    x = np.asarray(positions, dtype=np.float32)
+    t = np.asarray(time, dtype=np.float64)
+    pred = np.asarray(prediction, dtype=np.float32)
+    if x.ndim != 3 or pred.shape != x.shape[:2] or t.shape != x.shape[:1]:
+        raise Mech2epError(
+            f"positions {x.shape}, prediction {pred.shape}, time {t.shape}: give (T, N, 3) "
+            "mm, (T, N) and (T,) ms"
+        )
+    true = None if truth is None else np.asarray(truth, dtype=np.float32)
+    if true is not None and true.shape != pred.shape:
+        raise Mech2epError(f"truth {true.shape} and prediction {pred.shape} differ in shape")
+    predicted = np.flatnonzero(np.isfinite(pred).all(axis=1))
+    if len(predicted) == 0:
+        raise Mech2epError("no frame has a prediction at every particle")
+    mesh = mesh if mesh is not None else build_particle_mesh(reference, dp)
+    frames = [
+        SurfaceFrame(float(t[k]), x[k], None if true is None else true[k], pred[k])
+        for k in spread_frames(predicted, panels)
+    ]
+    curve = None
+    if true is not None:
+        with np.errstate(invalid="ignore"):
+            curve = (t, np.abs(pred.astype(np.float64) - true).mean(axis=1))
+    return render_heart_grid(
+        mesh,
+        frames,
+        path,
+        reference=reference,
+        view_size=view_size,
+        title=title,
+        mae_curve=curve,
+    )
