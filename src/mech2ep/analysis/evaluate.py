@@ -103,6 +103,12 @@ def evaluate(
     return rows
 
 
+def _kind(row: dict[str, Any]) -> str:
+    """ "MS S1S2, no scar": a row's ionic model, protocol and scar, for labels."""
+    scar = "scar" if row.get("scar") else "no scar"
+    return f"{row.get('model', '?')} {row.get('protocol', '?')}, {scar}"
+
+
 def _write_viewer(
     folder: str | Path,
     name: str,
@@ -113,14 +119,13 @@ def _write_viewer(
     prediction: NDArray[Any],
 ) -> str:
     """The viewer's data of one evaluated store (its motion and voltages as already read)."""
-    from mech2ep.analysis.frames import particle_spacing
+    from mech2ep.analysis.frames import store_spacing
     from mech2ep.analysis.viewer import viewer_data, write_viewer_data
 
-    reference = store.reference("positions")
-    spacing = float(store.attrs.get("dp_mm") or particle_spacing(reference))
-    scar = "scar" if row.get("scar") else "no scar"
-    label = f"{row.get('model', '?')} {row.get('protocol', '?')}, {scar}: {row['store']}"
-    data = viewer_data(positions, truth, prediction, store.time, label=label, spacing=spacing)
+    label = f"{_kind(row)}: {row['store']}"
+    data = viewer_data(
+        positions, truth, prediction, store.time, label=label, spacing=store_spacing(store)
+    )
     write_viewer_data(folder, name, data)
     return name
 
@@ -137,11 +142,7 @@ def _write_figure(
     """The surface figure of one evaluated store (its motion and voltages as already read)."""
     from mech2ep.analysis.heart_render import mesh_for_store, render_comparison
 
-    scar = "scar" if row.get("scar") else "no scar"
-    title = (
-        f"{name}: {row.get('model', '?')} {row.get('protocol', '?')}, {scar} "
-        f"({Path(str(row['store'])).name}), MAE {row['mae']:.3f}"
-    )
+    title = f"{name}: {_kind(row)} ({Path(str(row['store'])).name}), MAE {row['mae']:.3f}"
     path = Path(folder) / f"{name}_voltage.png"
     render_comparison(
         store.reference("positions"),

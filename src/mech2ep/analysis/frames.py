@@ -222,6 +222,18 @@ def write_video(
     return path
 
 
+def store_spacing(store: SimulationStore) -> float:
+    """A store's particle spacing, mm: its recorded ``dp_mm`` or its geometry's ``dp``, else
+    measured from the reference positions (:func:`particle_spacing`)."""
+    attrs = store.attrs
+    config = attrs.get("config")
+    geometry = config.get("geometry") if isinstance(config, dict) else None
+    for value in (attrs.get("dp_mm"), geometry.get("dp") if isinstance(geometry, dict) else None):
+        if isinstance(value, int | float) and value > 0:
+            return float(value)
+    return particle_spacing(store.reference("positions"))
+
+
 def particle_spacing(positions: NDArray[Any]) -> float:
     """Median distance from each particle to its nearest neighbour, mm (1 for < 2 particles)."""
     from scipy.spatial import cKDTree

@@ -493,19 +493,11 @@ def _layout(
 
 
 def mesh_for_store(store: SimulationStore) -> ParticleMesh:
-    """The particle mesh of a store's reference positions; dp from its attrs (``dp_mm`` or the
-    geometry's ``dp``), else the median nearest-neighbour distance."""
-    reference = store.reference("positions")
-    return build_particle_mesh(reference, _store_dp(store.attrs))
+    """The particle mesh of a store's reference positions, at its spacing
+    (:func:`~mech2ep.analysis.frames.store_spacing`)."""
+    from mech2ep.analysis.frames import store_spacing
 
-
-def _store_dp(attrs: dict[str, Any]) -> float | None:
-    config = attrs.get("config")
-    geometry = config.get("geometry") if isinstance(config, dict) else None
-    for value in (attrs.get("dp_mm"), geometry.get("dp") if isinstance(geometry, dict) else None):
-        if isinstance(value, int | float) and value > 0:
-            return float(value)
-    return None
+    return build_particle_mesh(store.reference("positions"), store_spacing(store))
 
 
 def spread_frames(available: ArrayLike, panels: int) -> NDArray[np.int64]:
