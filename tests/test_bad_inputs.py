@@ -33,6 +33,7 @@ class Case:
 
 
 SIM = ("simulate", "--no-mechanics", "--dp", "6", "--duration", "100")
+EVALUATE = ("evaluate", "--model", "{d}/tiny.pt", "--data", "{d}/waves", "--out", "{d}/report")
 PREDICT = ("predict", "--model", "{d}/tiny.pt", "--out", "{d}/pred.zarr", "--input")
 
 CASES = (
@@ -80,6 +81,9 @@ CASES = (
     Case("checkpoint-truncated", ("predict", "--model", "{d}/truncated.pt", "--input", "{d}/waves/00000.zarr", "--out", "{d}/pred.zarr"), ("truncated.pt",), "pred.zarr"),
     Case("checkpoint-weights-of-another-size", ("predict", "--model", "{d}/mismatch.pt", "--input", "{d}/waves/00000.zarr", "--out", "{d}/pred.zarr"), ("mismatch.pt",), "pred.zarr"),
     Case("evaluate-data-missing", ("evaluate", "--model", "{d}/tiny.pt", "--data", "{d}/nowhere", "--out", "{d}/report"), ("nowhere",), "report"),
+    Case("evaluate-figures-negative", (*EVALUATE, "--figures", "-1"), ("--figures -1", "≥ 0"), "report"),
+    Case("evaluate-viewer-negative", (*EVALUATE, "--viewer", "-3"), ("--viewer -3", "≥ 0"), "report"),
+    Case("evaluate-workers-zero", (*EVALUATE, "--workers", "0"), ("--workers 0", "≥ 1"), "report"),
     Case("export-input-missing", ("export", "{d}/nowhere.zarr", "--png", "{d}/x.png"), ("nowhere.zarr",), "x.png"),
     Case("geometry-template-unknown", ("geometry", "--template", "99", "--out", "{d}/h.vtu"), ("--template 99",), "h.vtu"),
     Case("model-ship-not-a-checkpoint", ("model", "ship", "{d}/afile.txt", "--out", "{d}/shipped.pt"), ("afile.txt",), "shipped.pt"),

@@ -110,3 +110,64 @@ def test_an_unwritable_report_directory_fails_before_predicting(trained, tmp_pat
     )
     assert result.returncode == 1 and "--out file/r: cannot write" in result.stderr
     assert "Traceback" not in result.stderr and len(result.stderr.strip().splitlines()) == 1
+
+
+def test_workers_give_the_serial_rows_in_order(trained, tmp_path: Path) -> None:
+    """Two worker processes: the same rows, in the input order, the same files numbered as
+    the serial loop numbers them, and the progress per simulation."""
+    model, train_dir, held = trained
+    stores = [held, *sorted(train_dir.glob("*.zarr"))]
+    serial = evaluate(model, stores, mean_value=0.4)
+    seen: list[tuple[int, int]] = []
+    parallel = evaluate(
+        model,
+        stores,
+        mean_value=0.4,
+        workers=2,
+        progress=lambda done, total: seen.append((done, total)),
+        viewer_folder=tmp_path,
+        viewer_count=2,
+        figure_folder=tmp_path,
+        figure_count=1,
+    )
+    assert [r["store"] for r in parallel] == [str(s) for s in stores]
+    for one, other in zip(serial, parallel, strict=True):
+        assert other["mae"] == pytest.approx(one["mae"], abs=1e-6)
+        assert other["mae_mean"] == pytest.approx(one["mae_mean"], abs=1e-6)
+    assert seen == [(1, 3), (2, 3), (3, 3)]
+    assert [r.get("viewer") for r in parallel] == ["sim001", "sim002", None]
+    assert [r.get("figure") for r in parallel] == ["sim001_voltage.png", None, None]
+    assert sorted(p.name for p in (tmp_path / "viewer").iterdir()) == ["sim001.js", "sim002.js"]
+    assert sorted(p.name for p in tmp_path.glob("*.png")) == ["sim001_voltage.png"]
+
+
+def test_a_bad_store_in_a_worker_is_the_serial_one_line_error(trained, tmp_path: Path) -> None:
+    from mech2ep.errors import Mech2epError
+
+    model, _, held = trained
+    stores = [held, tmp_path / "nothing.zarr", held]
+    with pytest.raises(Mech2epError) as serial:
+        evaluate(model, stores, mean_value=0.4)
+    with pytest.raises(Mech2epError) as parallel:
+        evaluate(model, stores, mean_value=0.4, workers=2)
+    assert str(parallel.value) == str(serial.value) and "nothing.zarr" in str(serial.value)
+    assert parallel.value.__cause__ is None  # no worker traceback chained to it
+    with pytest.raises(Mech2epError, match="workers = 0"):
+        evaluate(model, stores, mean_value=0.4, workers=0)
+
+
+@pytest.mark.parametrize(
+    ("option", "value"), [("--workers", "0"), ("--workers", "-2"), ("--figures", "-1")]
+)
+def test_bad_counts_are_one_line_errors(trained, tmp_path: Path, option: str, value: str) -> None:
+    from cli_run import mech2ep_in_process
+
+    model, _, held = trained
+    result = mech2ep_in_process(
+        "evaluate", "--data", str(held), "--model", str(model), "--out", str(tmp_path / "r"),
+        option, value,
+    )  # fmt: skip
+    lines = result.stderr.strip().splitlines()
+    assert result.returncode == 1 and len(lines) == 1, result.stderr
+    assert lines[0].startswith(f"error: {option} {value}: must be ≥")
+    assert not (tmp_path / "r").exists()

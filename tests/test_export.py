@@ -190,3 +190,25 @@ def test_cli_png_draws_the_lit_surface_or_the_particles(store: Path, tmp_path: P
     assert bad.returncode == 1
     assert bad.stderr.strip().splitlines() == ["error: --style flat: choose surface or particles"]
     assert not (tmp_path / "x.png").exists()
+
+
+def test_cli_mp4_draws_the_lit_surface_or_the_particles(store: Path, tmp_path: Path) -> None:
+    """--mp4 draws the lit surface by default, as --png does; --style particles keeps the
+    particle video. Both hold every frame and nothing else is left beside them."""
+    import imageio.v2 as imageio
+
+    surface, particles = tmp_path / "surface.mp4", tmp_path / "particles.mp4"
+    result = mech2ep("export", str(store), "--mp4", str(surface), "--fps", "4")
+    assert result.returncode == 0, result.stderr
+    assert f"wrote {surface}: {FRAMES} frames at 4 fps" in result.stdout
+    result = mech2ep("export", str(store), "--mp4", str(particles), "--style", "particles")
+    assert result.returncode == 0, result.stderr
+    shapes = []
+    for path in (surface, particles):
+        with imageio.get_reader(path) as reader:
+            video = [np.asarray(f) for f in reader]
+        assert len(video) == FRAMES
+        shapes.append(video[0].shape)
+    assert shapes[1] == (720, 960, 3)  # the particle video's default window
+    assert shapes[0] != shapes[1] and shapes[0][1] > 2 * shapes[0][0]  # three views abreast
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["particles.mp4", "surface.mp4"]

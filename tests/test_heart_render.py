@@ -17,6 +17,7 @@ from mech2ep.analysis.heart_render import (
     render_heart_grid,
     render_store_frame,
     render_views,
+    write_surface_video,
 )
 from mech2ep.analysis.particle_mesh import (
     ParticleMesh,
@@ -27,7 +28,7 @@ from mech2ep.analysis.particle_mesh import (
 from mech2ep.data.store import open_store
 from mech2ep.errors import Mech2epError
 from mech2ep.geometry.heart import Heart
-from stores import write_store
+from stores import FRAMES, write_store
 
 VIEW = (200, 200)  # one view, pixels: a panel is 600 × 200
 
@@ -160,6 +161,38 @@ def test_a_store_frame_renders_as_a_surface(tmp_path: Path) -> None:
     with Image.open(path) as opened:
         picture = np.asarray(opened.convert("RGB"))
     assert _heart_pixels(picture).mean() > 0.05
+
+
+def test_a_surface_video_has_every_frame(tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
+    """One video frame per saved frame, all the same size (padded to 16 pixels), brighter as
+    the wave depolarises the block, nothing else left beside it; quiet; bad names refused."""
+    import imageio.v2 as imageio
+
+    store = write_store(tmp_path / "sim.zarr")
+    target = tmp_path / "out" / "sim.mp4"
+    seen: list[tuple[int, int]] = []
+    written = write_surface_video(
+        store, target, fps=4, view_size=(96, 96), progress=lambda d, t: seen.append((d, t))
+    )
+    assert written == target
+    assert seen == [(k, FRAMES) for k in range(1, FRAMES + 1)]
+    out, err = capfd.readouterr()
+    assert out == "" and err == ""
+    with imageio.get_reader(target) as reader:
+        assert reader.get_meta_data()["codec"] == "h264"
+        video = [np.asarray(f) for f in reader]
+    assert len(video) == FRAMES
+    height, width = video[0].shape[:2]
+    assert {f.shape for f in video} == {(height, width, 3)} and height % 16 == width % 16 == 0
+    assert width > 3 * 96  # the three views and the caption beside them
+    brightness = [float(f.astype(np.float64).mean()) for f in video]
+    assert brightness == sorted(brightness) and brightness[-1] > brightness[0] + 5
+    assert [p.name for p in target.parent.iterdir()] == ["sim.mp4"]  # no temporary left
+    with pytest.raises(Mech2epError, match="mp4"):
+        write_surface_video(store, tmp_path / "sim.avi")
+    with pytest.raises(Mech2epError, match="fps"):
+        write_surface_video(store, tmp_path / "bad.mp4", fps=0)
+    assert not (tmp_path / "bad.mp4").exists()
 
 
 def _one_line(error: pytest.ExceptionInfo[Mech2epError]) -> str:

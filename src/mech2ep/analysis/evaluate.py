@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import json
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -61,6 +62,7 @@ def evaluate(
     viewer_count: int = 8,
     figure_folder: str | Path | None = None,
     figure_count: int = 4,
+    workers: int = 1,
 ) -> list[dict[str, Any]]:
     """Score ``model_path`` on every store; one row per store (parameters and scores).
 
@@ -70,37 +72,180 @@ def evaluate(
     (``viewer_folder/viewer/simNNN.js``; the row's ``viewer`` names it). With
     ``figure_folder``, the first ``figure_count`` stores get a figure of truth | prediction |
     |difference| on the lit deformed heart at a few frames and the MAE per frame
-    (``figure_folder/simNNN_voltage.png``; the row's ``figure`` names it).
+    (``figure_folder/simNNN_voltage.png``; the row's ``figure`` names it). ``workers`` > 1
+    predicts and scores the stores in that many processes (each loads the model once and
+    takes an equal share of the cores); the rows and files are the same, in the same order.
+    The workers are spawned and import the caller's main module: from a script, call this
+    under ``if __name__ == "__main__":``.
     """
-    from mech2ep.data.store import open_store
-    from mech2ep.nn.checkpoint import load
-
+    if isinstance(workers, bool) or not isinstance(workers, int | np.integer) or workers < 1:
+        raise Mech2epError(f"workers = {workers!r}: must be a whole number ≥ 1")
     if not stores:
         raise Mech2epError("no simulation stores to evaluate")
+    job = _Job(
+        mean_value,
+        batch_size,
+        None if viewer_folder is None else str(viewer_folder),
+        viewer_count,
+        None if figure_folder is None else str(figure_folder),
+        figure_count,
+    )
+    paths = [str(s) for s in stores]
+    n_workers = min(int(workers), len(paths))
+    if n_workers > 1:
+        return _evaluate_in_workers(model_path, paths, job, n_workers, progress)
+    from mech2ep.nn.checkpoint import load
+
     model = load(model_path)
     rows = []
-    for done, path in enumerate(stores, start=1):
-        store = open_store(path)
-        truth = store.voltage().astype(np.float32)
-        positions = store.positions()
-        prediction = model.predict(positions, time=store.time, batch_size=batch_size)
-        score = score_simulation(
-            truth, prediction, store.time, store.reference("positions"), mean_value
-        )
-        row = {"store": str(path), **store_parameters(store.attrs), **score.as_dict()}
-        if viewer_folder is not None and done <= viewer_count:
-            name = f"sim{done:03d}"
-            row["viewer"] = _write_viewer(
-                viewer_folder, name, store, row, positions, truth, prediction
-            )
-        if figure_folder is not None and done <= figure_count:
-            row["figure"] = _write_figure(
-                figure_folder, f"sim{done:03d}", store, row, positions, truth, prediction
-            )
-        rows.append(row)
+    for number, path in enumerate(paths, start=1):
+        rows.append(_evaluate_store(model, number, path, job))
         if progress is not None:
-            progress(done, len(stores))
+            progress(number, len(paths))
     return rows
+
+
+@dataclass(frozen=True)
+class _Job:
+    """What :func:`evaluate` does with each store besides scoring it (sent to the workers)."""
+
+    mean_value: float
+    batch_size: int
+    viewer_folder: str | None
+    viewer_count: int
+    figure_folder: str | None
+    figure_count: int
+
+
+def _evaluate_store(model: Any, number: int, path: str, job: _Job) -> dict[str, Any]:
+    """Predict, score and (for the first stores) draw the ``number``-th store (from 1)."""
+    from mech2ep.data.store import open_store
+
+    store = open_store(path)
+    truth = store.voltage().astype(np.float32)
+    positions = store.positions()
+    prediction = model.predict(positions, time=store.time, batch_size=job.batch_size)
+    score = score_simulation(
+        truth, prediction, store.time, store.reference("positions"), job.mean_value
+    )
+    row = {"store": path, **store_parameters(store.attrs), **score.as_dict()}
+    name = f"sim{number:03d}"
+    if job.viewer_folder is not None and number <= job.viewer_count:
+        row["viewer"] = _write_viewer(
+            job.viewer_folder, name, store, row, positions, truth, prediction
+        )
+    if job.figure_folder is not None and number <= job.figure_count:
+        row["figure"] = _write_figure(
+            job.figure_folder, name, store, row, positions, truth, prediction
+        )
+    return row
+
+
+#: The model of this worker process (loaded once by :func:`_start_worker`), or the error
+#: loading it raised, re-raised by each task so that it reaches the caller as it is.
+_WORKER: dict[str, Any] = {}
+
+
+def _start_worker(model_path: str | Path, threads: int) -> None:
+    """Initializer of an evaluation worker: its share of the cores and the model.
+
+    Ctrl-C is left to the parent, which ends the workers (no traceback from each).
+    """
+    import signal
+
+    import torch
+
+    from mech2ep.nn.checkpoint import load
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    torch.set_num_threads(threads)
+    try:
+        _WORKER["model"] = load(model_path)
+    except Exception as exc:  # an initializer's error would only break the pool
+        _WORKER["error"] = exc
+
+
+def _evaluate_in_worker(number: int, path: str, job: _Job) -> dict[str, Any]:
+    """One store in a worker process (:func:`_evaluate_store` with the worker's model)."""
+    if "error" in _WORKER:
+        raise _WORKER["error"]
+    return _evaluate_store(_WORKER["model"], number, path, job)
+
+
+def _evaluate_in_workers(
+    model_path: str | Path,
+    paths: list[str],
+    job: _Job,
+    workers: int,
+    progress: Callable[[int, int], None] | None,
+) -> list[dict[str, Any]]:
+    """:func:`evaluate` in ``workers`` spawned processes; rows in the order of ``paths``.
+
+    A failure raises the error of the first failing store in that order, as the serial loop
+    would (the stores before it were handed out earlier, so they are waited for); the stores
+    not started are dropped and those running finish, so no file is left half written.
+    """
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    pool = ProcessPoolExecutor(
+        workers,
+        mp_context=multiprocessing.get_context("spawn"),  # no fork of PyTorch's threads
+        initializer=_start_worker,
+        initargs=(model_path, max(1, _cores() // workers)),
+    )
+    try:
+        futures = [
+            pool.submit(_evaluate_in_worker, number, path, job)
+            for number, path in enumerate(paths, start=1)
+        ]
+        for done, future in enumerate(as_completed(futures), start=1):
+            if future.exception() is not None:
+                _raise_first_failure(futures, workers)
+            if progress is not None:
+                progress(done, len(paths))
+        rows = [future.result() for future in futures]
+    except KeyboardInterrupt:
+        _terminate(pool)
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+    return rows
+
+
+def _raise_first_failure(futures: Sequence[Any], workers: int) -> None:
+    """Raise the exception of the first future in order that failed (waiting for earlier
+    ones); a dead worker becomes a one-line :class:`Mech2epError`."""
+    from concurrent.futures.process import BrokenProcessPool
+
+    for future in futures:
+        failure = future.exception()
+        if failure is None:
+            continue
+        if isinstance(failure, BrokenProcessPool):
+            raise Mech2epError(
+                f"an evaluation worker process died (out of memory? try fewer workers than "
+                f"{workers}; from a script, call evaluate under if __name__ == '__main__')"
+            ) from None
+        if isinstance(failure, Mech2epError):  # one line, as from the serial loop
+            raise failure from None
+        raise failure  # chained to the worker's traceback
+
+
+def _terminate(pool: Any) -> None:
+    """End the workers of ``pool`` now (an interrupt: do not wait for their stores)."""
+    for process in list((getattr(pool, "_processes", None) or {}).values()):
+        process.terminate()
+
+
+def _cores() -> int:
+    """CPU cores this process may run on."""
+    import os
+
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
 
 
 def _kind(row: dict[str, Any]) -> str:

@@ -175,11 +175,7 @@ def write_video(
     Path
         The path written.
     """
-    path = Path(mp4)
-    if path.suffix.lower() != ".mp4":
-        raise Mech2epError(f"{path}: the video is written as MP4; use a .mp4 file name")
-    if isinstance(fps, bool) or not isinstance(fps, int | np.integer) or fps < 1:
-        raise Mech2epError(f"fps = {fps!r}: must be a whole number ≥ 1")
+    path = check_video_output(mp4, fps)
     size = check_window_size(window_size)
     store = _open(store_path_or_store)
     n_frames = len(store.time)
@@ -219,6 +215,17 @@ def write_video(
     finally:
         for scene in scenes:
             scene.close()
+    return path
+
+
+def check_video_output(mp4: str | Path, fps: int) -> Path:
+    """The video's path, or a one-line error for a name not ending in ``.mp4`` or an ``fps``
+    (frames per second) that is not a whole number ≥ 1."""
+    path = Path(mp4)
+    if path.suffix.lower() != ".mp4":
+        raise Mech2epError(f"{path}: the video is written as MP4; use a .mp4 file name")
+    if isinstance(fps, bool) or not isinstance(fps, int | np.integer) or fps < 1:
+        raise Mech2epError(f"fps = {fps!r}: must be a whole number ≥ 1")
     return path
 
 

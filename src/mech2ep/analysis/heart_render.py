@@ -35,6 +35,7 @@ from mech2ep.analysis.scene import (
 )
 from mech2ep.data.store import SimulationStore
 from mech2ep.errors import Mech2epError
+from mech2ep.progress import Progress
 
 __all__ = [
     "DIFFERENCE_CMAP",
@@ -49,6 +50,7 @@ __all__ = [
     "render_store_frame",
     "render_views",
     "spread_frames",
+    "write_surface_video",
 ]
 
 #: Voltage colours: matplotlib's perceptually uniform "inferno" from dark purple (rest, 0)
@@ -77,6 +79,8 @@ NAN_COLOUR: Final = "#bdbdbd"
 OUTLINE_COLOUR: Final = "#3a3a3a"
 #: Default size of one 3-D view, pixels (width, height).
 VIEW_SIZE: Final = (220, 230)
+#: Default size of one 3-D view of a surface video's frame, pixels (width, height).
+VIDEO_VIEW_SIZE: Final = (320, 320)
 #: Dots per inch of the matplotlib layout (one dot per rendered pixel).
 DPI: Final = 100
 
@@ -250,11 +254,13 @@ def cut_heart(
     return outer, face
 
 
-def _add(plotter: Any, polydata: Any, cmap: Any, smooth: bool) -> None:
+def _add(plotter: Any, polydata: Any, cmap: Any, smooth: bool, name: str) -> None:
+    """``polydata`` coloured by its ``v`` as the actor ``name`` of the active subplot."""
     if polydata.n_cells == 0:
         return
     plotter.add_mesh(
         polydata,
+        name=name,
         scalars="v",
         cmap=cmap,
         clim=CLIM,
@@ -270,8 +276,9 @@ def _add(plotter: Any, polydata: Any, cmap: Any, smooth: bool) -> None:
     )
 
 
-def _add_outline(plotter: Any, face: Any) -> None:
-    """The rim of the cut face as a thin dark line, so the cut plane reads as one."""
+def _add_outline(plotter: Any, face: Any, name: str) -> None:
+    """The rim of the cut face as a thin dark line (the actor ``name``), so the cut plane
+    reads as one."""
     if face.n_cells == 0:
         return
     rim = face.extract_feature_edges(
@@ -280,12 +287,42 @@ def _add_outline(plotter: Any, face: Any) -> None:
     if rim.n_cells:
         plotter.add_mesh(
             rim,
+            name=name,
             color=OUTLINE_COLOUR,
             line_width=1.0,
             lighting=False,
             pickable=False,
             reset_camera=False,
         )
+
+
+@dataclass(frozen=True)
+class _PanelView:
+    """How a panel is drawn: the mesh, where it is cut, the cameras and the colours."""
+
+    mesh: ParticleMesh
+    reference: NDArray[np.float32]
+    y0: float
+    cameras: _Cameras
+    cmap: Any
+
+    def draw(
+        self, plotter: Any, at: tuple[int, int], positions: ArrayLike, values: ArrayLike
+    ) -> None:
+        """The three views of one panel at (row, column) of panels. Its actors are named, so
+        drawing into the same panel again replaces them (a video's next frame)."""
+        row, column = at
+        outer = self.mesh.surface(positions, {"v": values})
+        cut = cut_heart(self.mesh, positions, values, self.reference, self.y0)
+        for k, (_, azimuth, with_cut) in enumerate(VIEWS):
+            plotter.subplot(row, len(VIEWS) * column + k)
+            if with_cut:
+                _add(plotter, cut[0], self.cmap, smooth=True, name="half")
+                _add(plotter, cut[1], self.cmap, smooth=False, name="face")
+                _add_outline(plotter, cut[1], name="rim")
+            else:
+                _add(plotter, outer, self.cmap, smooth=True, name="outer")
+            self.cameras.set(plotter, azimuth)
 
 
 def render_views(
@@ -323,19 +360,9 @@ def render_views(
         for panel, (x, (values, is_difference)) in enumerate(
             zip(positions_per_panel, values_per_panel, strict=True)
         ):
-            row, column = divmod(panel, columns)
             cmap = difference_cmap if is_difference else voltage_cmap
-            outer = mesh.surface(x, {"v": values})
-            cut = cut_heart(mesh, x, values, reference, y0)
-            for k, (_, azimuth, with_cut) in enumerate(VIEWS):
-                plotter.subplot(row, n_views * column + k)
-                if with_cut:
-                    _add(plotter, cut[0], cmap, smooth=True)
-                    _add(plotter, cut[1], cmap, smooth=False)
-                    _add_outline(plotter, cut[1])
-                else:
-                    _add(plotter, outer, cmap, smooth=True)
-                cameras.set(plotter, azimuth)
+            view = _PanelView(mesh, reference, y0, cameras, cmap)
+            view.draw(plotter, divmod(panel, columns), x, values)
         image = plotter.screenshot(return_img=True)
     finally:
         plotter.close()
@@ -408,6 +435,61 @@ def _layout(
     mae_curve: tuple[ArrayLike, ArrayLike] | None,
 ) -> bytes:
     """The rendered views with captions, colour bars and the MAE curve, as PNG bytes."""
+    import matplotlib.pyplot as plt
+
+    laid_out = _layout_figure(image, frames, columns, view_size, title, mae_curve)
+    buffer = io.BytesIO()
+    laid_out.figure.savefig(buffer, dpi=DPI, format="png")
+    plt.close(laid_out.figure)
+    return buffer.getvalue()
+
+
+@dataclass(frozen=True)
+class _Layout:
+    """A laid-out figure and the parts of it a video changes from frame to frame.
+
+    Attributes
+    ----------
+    figure : the matplotlib figure (Agg), one pixel per rendered pixel
+    views : the image artist of the rendered views
+    captions : the text beside each row (time, MAE)
+    title : the text above the grid (empty without a title)
+    """
+
+    figure: Any
+    views: Any
+    captions: list[Any]
+    title: Any
+
+    def show(
+        self, views: NDArray[np.uint8], frames: Sequence[SurfaceFrame], title: str
+    ) -> NDArray[np.uint8]:
+        """Put in new views, rows' captions and title; the figure drawn, (H, W, 3) RGB."""
+        self.views.set_data(views)
+        for text, frame in zip(self.captions, frames, strict=True):
+            text.set_text(_row_caption(frame))
+        self.title.set_text(title)
+        self.figure.canvas.draw()
+        return np.asarray(self.figure.canvas.buffer_rgba(), dtype=np.uint8)[..., :3].copy()
+
+
+def _row_caption(frame: SurfaceFrame) -> str:
+    """Time (ms) and, with truth and prediction, the MAE of a row."""
+    caption = f"t = {frame.time:g} ms"
+    if frame.mae is not None:
+        caption += f"\nMAE {frame.mae:.3f}"
+    return caption
+
+
+def _layout_figure(
+    image: NDArray[np.uint8],
+    frames: Sequence[SurfaceFrame],
+    columns: Sequence[tuple[str, str]],
+    view_size: tuple[int, int],
+    title: str,
+    mae_curve: tuple[ArrayLike, ArrayLike] | None,
+) -> _Layout:
+    """The rendered views with captions, colour bars and the MAE curve, laid out."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -431,10 +513,9 @@ def _layout(
         return (x / fig_w, 1.0 - (y + h) / fig_h, w / fig_w, h / fig_h)
 
     grid = fig.add_axes(box(left, top, n_cols * panel_w, n_rows * panel_h))
-    grid.imshow(image, interpolation="nearest")
+    views = grid.imshow(image, interpolation="nearest")
     grid.set_axis_off()
-    if title:
-        fig.text(0.5, 1.0 - 8 / fig_h, title, ha="center", va="top", fontsize=11)
+    heading = fig.text(0.5, 1.0 - 8 / fig_h, title, ha="center", va="top", fontsize=11)
     for j, (name, _) in enumerate(columns):
         x = (left + (j + 0.5) * panel_w) / fig_w
         fig.text(
@@ -451,12 +532,12 @@ def _layout(
                 fontsize=8,
                 color="0.35",
             )
+    captions = []
     for i, frame in enumerate(frames):
-        caption = f"t = {frame.time:g} ms"
-        if frame.mae is not None:
-            caption += f"\nMAE {frame.mae:.3f}"
         y = 1.0 - (top + (i + 0.5) * panel_h) / fig_h
-        fig.text(8 / fig_w, y, caption, ha="left", va="center", fontsize=10)
+        captions.append(
+            fig.text(8 / fig_w, y, _row_caption(frame), ha="left", va="center", fontsize=10)
+        )
     bar_y = top + n_rows * panel_h + 30
     kinds = {kind for _, kind in columns}
     bar_specs = [("voltage (normalised): rest 0 … plateau 1", VOLTAGE_CMAP)]
@@ -486,10 +567,7 @@ def _layout(
         ax.set_title(
             f"mean absolute error per frame (mean {mean:.3f}; grey: frames shown)", fontsize=9
         )
-    buffer = io.BytesIO()
-    fig.savefig(buffer, dpi=DPI, format="png")
-    plt.close(fig)
-    return buffer.getvalue()
+    return _Layout(fig, views, captions, heading)
 
 
 def mesh_for_store(store: SimulationStore) -> ParticleMesh:
@@ -540,6 +618,109 @@ def render_store_frame(
         view_size=view_size,
         title=f"{Path(str(store.where)).name}: frame {index} of {n_frames}",
     )
+
+
+def write_surface_video(
+    store: str | Path | SimulationStore,
+    mp4: str | Path,
+    *,
+    fps: int = 10,
+    view_size: tuple[int, int] = VIDEO_VIEW_SIZE,
+    progress: Progress | None = None,
+) -> Path:
+    """Every frame of a simulation store as an H.264 MP4: its voltage on the lit surface.
+
+    Each video frame is :func:`render_store_frame`'s picture: the three views, the time and
+    the colour bar. The mesh is built once (its vertices are the particles, so a frame only
+    moves them), the cameras fit the heart in every frame, and one render window and one
+    figure serve all frames. The particle video is
+    :func:`~mech2ep.analysis.frames.write_video`.
+
+    Parameters
+    ----------
+    store : a complete simulation store (path or fsspec URL), or an opened one
+    mp4 : output file; must end in ``.mp4``; written beside it and renamed when complete
+    fps : video frames per second (one saved frame each)
+    view_size : (width, height) of one of the three views, pixels; the video is padded to
+        multiples of 16 pixels
+    progress : ``progress(done, total)`` with the frames written so far; None: quiet
+
+    Returns
+    -------
+    Path
+        The path written.
+    """
+    from mech2ep._atomic import atomic_path
+    from mech2ep.analysis.frames import _open, _open_video_writer, _pad, check_video_output
+
+    path = check_video_output(mp4, fps)
+    size = check_window_size(view_size)
+    opened = _open(store)
+    n_frames = len(opened.time)
+    scene = _SurfaceVideoScene(opened, size)
+    try:
+        with atomic_path(path) as temp:
+            writer = _open_video_writer(temp, int(fps))
+            try:
+                for index in range(n_frames):
+                    writer.append_data(_pad(scene.image(index)))
+                    if progress is not None:
+                        progress(index + 1, n_frames)
+            finally:
+                writer.close()
+    finally:
+        scene.close()
+    return path
+
+
+class _SurfaceVideoScene:
+    """One store's frames as :func:`render_store_frame` draws them, from one particle mesh,
+    one render window and one figure, each reused for every frame."""
+
+    def __init__(self, store: SimulationStore, view_size: tuple[int, int]) -> None:
+        width, height = view_size
+        n_frames = len(store.time)
+        reference = store.reference("positions").astype(np.float32)
+        self.store = store
+        self.view_size = view_size
+        self.motion = (
+            store.positions().astype(np.float32)
+            if store.has_positions
+            else np.broadcast_to(reference, (n_frames, *reference.shape))
+        )
+        self.view = _PanelView(
+            mesh_for_store(store),
+            reference,
+            cut_plane(reference),
+            _Cameras([self.motion.reshape(-1, 3)], width / height),  # fits every frame
+            _colormap(VOLTAGE_CMAP),
+        )
+        self.plotter = make_plotter(
+            (width * len(VIEWS), height), shape=(1, len(VIEWS)), border=False
+        )
+        self.layout: _Layout | None = None
+
+    def image(self, index: int) -> NDArray[np.uint8]:
+        """Frame ``index`` drawn: the three views, its time and the colour bar, (H, W, 3)."""
+        time, positions = float(self.store.time[index]), self.motion[index]
+        values = _checked(self.store.voltage(index), len(positions), "the voltage", time)
+        shown = SurfaceFrame(time, positions, truth=values)
+        self.view.draw(self.plotter, (0, 0), shown.positions, _values(shown, "truth"))
+        views = np.asarray(self.plotter.screenshot(return_img=True), np.uint8)[..., :3]
+        title = f"{Path(str(self.store.where)).name}: frame {index} of {len(self.store.time)}"
+        if self.layout is None:
+            self.layout = _layout_figure(
+                views, [shown], _columns(shown), self.view_size, title, None
+            )
+        return self.layout.show(views, [shown], title)
+
+    def close(self) -> None:
+        """Release the render window and the figure."""
+        import matplotlib.pyplot as plt
+
+        self.plotter.close()
+        if self.layout is not None:
+            plt.close(self.layout.figure)
 
 
 def render_comparison(

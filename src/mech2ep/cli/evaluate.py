@@ -24,13 +24,18 @@ def evaluate(
     ),
     batch_size: int = typer.Option(4, "--batch-size", help="Windows per network call."),
     viewer: int = typer.Option(
-        8, "--viewer", min=0, help="Simulations shown in the page's 3-D viewer (0: none) [8]."
+        8, "--viewer", help="Simulations shown in the page's 3-D viewer (0: none) [8]."
     ),
     figures: int = typer.Option(
         4,
         "--figures",
-        min=0,
         help="Simulations drawn as truth | prediction | difference on the lit heart (0: none) [4].",
+    ),
+    workers: int = typer.Option(
+        1,
+        "--workers",
+        help="Processes predicting and scoring simulations at once, each with an equal share "
+        "of the cores and its own copy of the model [1].",
     ),
 ) -> None:
     """Predict every simulation from its motion and score it: MAE (all frames and frames with a
@@ -43,6 +48,7 @@ def evaluate(
     from mech2ep.nn.checkpoint import read_checkpoint
     from mech2ep.nn.training import collect_stores
 
+    _check_counts(viewer=viewer, figures=figures, workers=workers)
     stores = collect_stores(data)
     recorded = read_checkpoint(model).get("data") or {}
     trained_on = set(recorded.get("train_stores") or [])
@@ -68,6 +74,7 @@ def evaluate(
             viewer_count=viewer,
             figure_folder=out,
             figure_count=figures,
+            workers=workers,
         )
     context = {"model": model, "data": ", ".join(data), "mean predictor": f"{mean:.4f}"}
     folder = write_report(rows, out, context)
@@ -87,6 +94,17 @@ def evaluate(
             f"{_f(row['mae_mean_wave'], 9)} {_f(row['activation_correlation'], 6, 2)} "
             f"{_f(row['origin_distance_mm'], 7, 1)}"
         )
+
+
+def _check_counts(*, viewer: int, figures: int, workers: int) -> None:
+    """One-line errors for counts out of range, before any work."""
+    from mech2ep.errors import Mech2epError
+
+    for option, value in (("--viewer", viewer), ("--figures", figures)):
+        if value < 0:
+            raise Mech2epError(f"{option} {value}: must be ≥ 0 (0: none)")
+    if workers < 1:
+        raise Mech2epError(f"--workers {workers}: must be ≥ 1 (1: evaluate in this process)")
 
 
 def _f(value: float | None, width: int = 7, digits: int = 3) -> str:

@@ -22,10 +22,13 @@ def export(
     style: str = typer.Option(
         "surface",
         "--style",
-        help="--png picture: surface (lit surface from two sides and a long-axis cut) or "
-        "particles (particles seen from one side with motion arrows, paper Fig. 2) [surface].",
+        help="--png picture and --mp4 frames: surface (lit surface from two sides and a "
+        "long-axis cut) or particles (particles seen from one side with motion arrows, paper "
+        "Fig. 2) [surface].",
     ),
-    mp4: Path | None = typer.Option(None, "--mp4", help="Render every frame into an MP4 video."),
+    mp4: Path | None = typer.Option(
+        None, "--mp4", help="Render every frame into an MP4 video (see --style)."
+    ),
     fps: int = typer.Option(10, "--fps", help="Frames per second of --mp4."),
     overwrite: bool = typer.Option(
         False, "--overwrite", help="Replace a non-empty --vtu directory once the new one is done."
@@ -55,11 +58,13 @@ def export(
         typer.echo(f"wrote {written}: frame {frame % n_frames} at {opened.time[frame]:g} ms")
     if mp4 is not None:
         from mech2ep.analysis.frames import write_video
+        from mech2ep.analysis.heart_render import write_surface_video
 
         if mp4.suffix.lower() != ".mp4":
             raise Mech2epError(f"--mp4 {mp4}: the video file must end in .mp4")
+        video = write_surface_video if style == "surface" else write_video
         with count_bar("rendering frames") as report:
-            written = write_video(opened, mp4, fps=fps, progress=report)
+            written = video(opened, mp4, fps=fps, progress=report)
         typer.echo(f"wrote {written}: {len(opened.time)} frames at {fps} fps")
     if vtu is None:
         return
