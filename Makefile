@@ -45,7 +45,7 @@ demo: install
 	$(BIN)/mech2ep predict --input demo-output/reentry.zarr --out demo-output/reentry-pred.zarr \
 		--overwrite --png demo-output/reentry-pred.png --mp4 demo-output/reentry-pred.mp4
 	$(BIN)/mech2ep evaluate --data demo-output/focal.zarr --data demo-output/reentry.zarr \
-		--out demo-output/report
+		--out demo-output/report --no-videos
 
 # One test process per core (pytest-xdist); a module's tests share one process, so its
 # module-scoped fixtures are built once. TEST_WORKERS=0 runs everything in this process.

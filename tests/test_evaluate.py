@@ -62,9 +62,11 @@ def test_evaluate_cli_writes_the_report(trained, tmp_path: Path) -> None:
     assert (tmp_path / "r" / "metrics.csv").read_text().startswith("store,")
     page = (tmp_path / "r" / "index.html").read_text()
     sources = re.findall(r"src='([^']+)'", page)
-    # three aggregate figures and the held-out store's truth | prediction | difference
-    assert len(sources) == 4 and all((tmp_path / "r" / s).stat().st_size > 1000 for s in sources)
-    assert "sim001_voltage.png" in sources
+    # three aggregate figures and the held-out store's voltage and activation figures and video
+    assert len(sources) == 6 and all((tmp_path / "r" / s).stat().st_size > 1000 for s in sources)
+    assert sources[3:] == ["sim001_voltage.png", "sim001_activation.png", "sim001.mp4"]
+    assert "<video controls loop preload='metadata' src='sim001.mp4'></video>" in page
+    assert _video_frames(tmp_path / "r" / "sim001.mp4") == 3  # every predicted frame (≤ 60)
     assert "http" not in page and "<script src" not in page  # offline, one file + data
     assert "mech2epViewer" in page and "value='sim001'" in page
     assert (
@@ -75,6 +77,32 @@ def test_evaluate_cli_writes_the_report(trained, tmp_path: Path) -> None:
     row = report["simulations"][0]
     for value in (row["mae"], row["mae_mean"], 1 - row["mae"]):  # MAE, baseline, accuracy
         assert f"{value:.3f}" in page
+    assert (row["figure"], row["activation_figure"], row["video"]) == tuple(sources[3:])
+
+
+def _video_frames(path: Path) -> int:
+    import imageio.v2 as imageio
+
+    with imageio.get_reader(path) as reader:
+        return sum(1 for _ in reader)
+
+
+def test_no_videos_keeps_the_figures(trained, tmp_path: Path) -> None:
+    """--no-videos: both figures of the drawn simulation, no MP4 and no video in the page."""
+    from cli_run import mech2ep_in_process
+
+    model, _, held = trained
+    result = mech2ep_in_process(
+        "evaluate", "--data", str(held), "--model", str(model), "--out", str(tmp_path / "r"),
+        "--no-videos", "--viewer", "0",
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    written = sorted(p.name for p in (tmp_path / "r").iterdir() if p.name.startswith("sim"))
+    assert written == ["sim001_activation.png", "sim001_voltage.png"]
+    page = (tmp_path / "r" / "index.html").read_text()
+    assert "sim001_activation.png" in page and "<video" not in page
+    row = json.loads((tmp_path / "r" / "metrics.json").read_text())["simulations"][0]
+    assert "video" not in row and row["activation_figure"] == "sim001_activation.png"
 
 
 def test_evaluating_training_data_is_refused(trained, tmp_path: Path) -> None:
@@ -137,8 +165,12 @@ def test_workers_give_the_serial_rows_in_order(trained, tmp_path: Path) -> None:
     assert seen == [(1, 3), (2, 3), (3, 3)]
     assert [r.get("viewer") for r in parallel] == ["sim001", "sim002", None]
     assert [r.get("figure") for r in parallel] == ["sim001_voltage.png", None, None]
+    assert [r.get("activation_figure") for r in parallel] == ["sim001_activation.png", None, None]
+    assert [r.get("video") for r in parallel] == ["sim001.mp4", None, None]
     assert sorted(p.name for p in (tmp_path / "viewer").iterdir()) == ["sim001.js", "sim002.js"]
-    assert sorted(p.name for p in tmp_path.glob("*.png")) == ["sim001_voltage.png"]
+    drawn = sorted(p.name for p in tmp_path.iterdir() if p.is_file())
+    assert drawn == ["sim001.mp4", "sim001_activation.png", "sim001_voltage.png"]  # first only
+    assert _video_frames(tmp_path / "sim001.mp4") == parallel[0]["frames"]
 
 
 def test_a_bad_store_in_a_worker_is_the_serial_one_line_error(trained, tmp_path: Path) -> None:

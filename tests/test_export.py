@@ -192,6 +192,28 @@ def test_cli_png_draws_the_lit_surface_or_the_particles(store: Path, tmp_path: P
     assert not (tmp_path / "x.png").exists()
 
 
+def test_cli_png_arrows_on_the_surface_are_an_option(store: Path, tmp_path: Path) -> None:
+    """--arrows adds the motion's arrows (in their own colour, unlike any voltage's) to the
+    surface picture; without it there are none."""
+    from PIL import Image
+
+    from mech2ep.analysis.heart_render import SURFACE_ARROW_COLOUR
+
+    def arrow_pixels(path: Path) -> int:
+        with Image.open(path) as opened:
+            rgb = np.asarray(opened.convert("RGB")).astype(int)
+        target = np.array([int(SURFACE_ARROW_COLOUR[k : k + 2], 16) for k in (1, 3, 5)])
+        return int((np.abs(rgb - target).max(axis=-1) < 40).sum())
+
+    plain, arrows = tmp_path / "plain.png", tmp_path / "arrows.png"
+    assert mech2ep("export", str(store), "--png", str(plain)).returncode == 0
+    result = mech2ep("export", str(store), "--png", str(arrows), "--style", "surface", "--arrows")
+    assert result.returncode == 0, result.stderr
+    with Image.open(plain) as a, Image.open(arrows) as b:
+        assert a.size == b.size
+    assert arrow_pixels(plain) == 0 and arrow_pixels(arrows) > 50
+
+
 def test_cli_mp4_draws_the_lit_surface_or_the_particles(store: Path, tmp_path: Path) -> None:
     """--mp4 draws the lit surface by default, as --png does; --style particles keeps the
     particle video. Both hold every frame and nothing else is left beside them."""

@@ -17,6 +17,8 @@ from mech2ep.analysis.heart_render import (
     render_heart_grid,
     render_store_frame,
     render_views,
+    surface_arrows,
+    write_comparison_video,
     write_surface_video,
 )
 from mech2ep.analysis.particle_mesh import (
@@ -28,7 +30,7 @@ from mech2ep.analysis.particle_mesh import (
 from mech2ep.data.store import open_store
 from mech2ep.errors import Mech2epError
 from mech2ep.geometry.heart import Heart
-from stores import FRAMES, write_store
+from stores import DP, DT, FRAMES, displacement, lattice, voltage, write_store
 
 VIEW = (200, 200)  # one view, pixels: a panel is 600 × 200
 
@@ -193,6 +195,74 @@ def test_a_surface_video_has_every_frame(tmp_path: Path, capfd: pytest.CaptureFi
     with pytest.raises(Mech2epError, match="fps"):
         write_surface_video(store, tmp_path / "bad.mp4", fps=0)
     assert not (tmp_path / "bad.mp4").exists()
+
+
+def test_a_comparison_video_puts_truth_beside_prediction(tmp_path: Path) -> None:
+    """Truth | prediction: one video frame per predicted frame (unpredicted ones left out, at
+    most ``frames`` spread evenly), twice as wide as the prediction alone; the two halves
+    differ where the prediction does."""
+    import imageio.v2 as imageio
+
+    x = lattice()
+    n_frames = 7
+    positions = np.stack([x + displacement(k) for k in range(n_frames)])
+    truth = np.stack([voltage(k) for k in range(n_frames)])
+    prediction = truth[::-1].copy()  # the wave running backwards
+    prediction[0] = np.nan  # not predicted
+    time = DT * np.arange(n_frames)
+    size = (64, 64)
+
+    def frames(path: Path) -> list[NDArray[np.uint8]]:
+        with imageio.get_reader(path) as reader:
+            return [np.asarray(f) for f in reader]
+
+    both = write_comparison_video(
+        x, positions, time, prediction, tmp_path / "both.mp4", truth=truth, dp=DP,
+        view_size=size, title="test",
+    )  # fmt: skip
+    capped = write_comparison_video(
+        x, positions, time, prediction, tmp_path / "capped.mp4", truth=truth, dp=DP,
+        view_size=size, frames=3,
+    )  # fmt: skip
+    alone = write_comparison_video(
+        x, positions, time, prediction, tmp_path / "alone.mp4", dp=DP, view_size=size
+    )
+    video, few, single = frames(both), frames(capped), frames(alone)
+    assert len(video) == n_frames - 1 and len(few) == 3 and len(single) == n_frames - 1
+    assert video[0].shape[1] - single[0].shape[1] >= 3 * size[0]  # a second panel
+    assert {f.shape for f in video} == {video[0].shape} and video[0].shape[0] % 16 == 0
+    left, panel, top = 120, 3 * size[0], 34 + 40  # the layout's strips, pixels
+    first = video[0][top : top + size[1]].astype(int)  # frame 1: truth early, guess late
+    true_half, guessed_half = (first[:, left + k * panel : left + (k + 1) * panel] for k in (0, 1))
+    assert guessed_half.mean() > true_half.mean() + 5  # the later wave is brighter
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["alone.mp4", "both.mp4", "capped.mp4"]
+    with pytest.raises(Mech2epError, match="no frame has a prediction"):
+        write_comparison_video(
+            x, positions, time, np.full_like(truth, np.nan), tmp_path / "none.mp4", dp=DP
+        )
+    assert not (tmp_path / "none.mp4").exists()
+
+
+def test_surface_arrows_follow_the_particle_pictures_rules() -> None:
+    """Arrows start at surface particles only, at most n_max, along the motion since the
+    previous frame, scaled so that the largest motion is ARROW_SPACINGS spacings long; the
+    same seeded particles carry them in the next frame."""
+    from scipy.spatial import cKDTree
+
+    from mech2ep.analysis.frames import ARROW_SPACINGS
+
+    x = lattice()
+    mesh = build_particle_mesh(x, DP)
+    before, now, later = (x + displacement(k) for k in (1, 2, 3))
+    starts, vectors = surface_arrows(mesh, now, before, n_max=40)
+    distance, chosen = cKDTree(now).query(starts)
+    assert len(starts) == 40 and distance.max() < 1e-4
+    assert set(chosen) <= set(mesh.surface_ids)
+    step = now - before
+    scale = ARROW_SPACINGS * DP / np.linalg.norm(step, axis=1).max()
+    np.testing.assert_allclose(vectors, scale * step[chosen], rtol=1e-4, atol=1e-6)
+    next_starts, _ = surface_arrows(mesh, later, now, n_max=40)
+    np.testing.assert_array_equal(cKDTree(later).query(next_starts)[1], chosen)
 
 
 def _one_line(error: pytest.ExceptionInfo[Mech2epError]) -> str:

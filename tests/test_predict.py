@@ -335,6 +335,46 @@ def test_comparison_video_puts_truth_beside_prediction(
         )
 
 
+def test_cli_mp4_draws_the_lit_surface_or_the_particles(
+    files: dict[str, Path], predictions: dict[str, Path], tmp_path: Path
+) -> None:
+    """--mp4 draws truth beside prediction on the lit surface at every predicted frame by
+    default, the prediction alone without the input's voltage; --style particles keeps the
+    particle video of every frame; another style is a one-line error before predicting."""
+    import imageio.v2 as imageio
+
+    from mech2ep.analysis.prediction import write_prediction_video
+
+    def frames(path: Path) -> list[NDArray[np.uint8]]:
+        with imageio.get_reader(path) as reader:
+            return [np.asarray(f) for f in reader]
+
+    model, store = str(files["model"]), str(files["store"])
+    runs = {}
+    for style in ("surface", "particles"):
+        out, mp4 = tmp_path / f"{style}.zarr", tmp_path / f"{style}.mp4"
+        result = mech2ep_in_process(
+            "predict", "--model", model, "--input", store, "--out", str(out), "--mp4", str(mp4),
+            *(["--style", style] if style != "surface" else []),
+        )  # fmt: skip
+        assert result.returncode == 0, result.stderr
+        assert f"wrote {mp4}" in result.stdout
+        runs[style] = frames(mp4)
+    surface, particles = runs["surface"], runs["particles"]
+    assert len(surface) == FRAMES - WINDOW + 1 and len(particles) == FRAMES
+    assert particles[0].shape == (720, 2 * 960, 3)  # truth | prediction, the particle window
+    alone = frames(write_prediction_video(predictions["npz"], tmp_path / "alone.mp4"))
+    assert len(alone) == len(surface)
+    assert surface[0].shape[1] - alone[0].shape[1] >= 3 * 320  # a second panel of 3 views
+    bad = mech2ep_in_process(
+        "predict", "--model", model, "--input", store, "--out", str(tmp_path / "x.zarr"),
+        "--mp4", str(tmp_path / "x.mp4"), "--style", "flat",
+    )  # fmt: skip
+    assert bad.returncode == 1
+    assert bad.stderr.strip().splitlines() == ["error: --style flat: choose surface or particles"]
+    assert not (tmp_path / "x.zarr").exists() and not (tmp_path / "x.mp4").exists()
+
+
 def test_activation_maps_figure(predictions: dict[str, Path], tmp_path: Path) -> None:
     import imageio.v3 as iio
 

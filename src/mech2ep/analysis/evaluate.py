@@ -62,6 +62,7 @@ def evaluate(
     viewer_count: int = 8,
     figure_folder: str | Path | None = None,
     figure_count: int = 4,
+    videos: bool = True,
     workers: int = 1,
 ) -> list[dict[str, Any]]:
     """Score ``model_path`` on every store; one row per store (parameters and scores).
@@ -72,7 +73,11 @@ def evaluate(
     (``viewer_folder/viewer/simNNN.js``; the row's ``viewer`` names it). With
     ``figure_folder``, the first ``figure_count`` stores get a figure of truth | prediction |
     |difference| on the lit deformed heart at a few frames and the MAE per frame
-    (``figure_folder/simNNN_voltage.png``; the row's ``figure`` names it). ``workers`` > 1
+    (``figure_folder/simNNN_voltage.png``; the row's ``figure`` names it), one of the first
+    beat's activation maps, truth | prediction, on the lit reference heart
+    (``simNNN_activation.png``, ``activation_figure``) and, with ``videos``, an MP4 of truth
+    beside prediction on the lit deformed heart at up to :data:`VIDEO_FRAMES` predicted
+    frames (``simNNN.mp4``, ``video``). ``workers`` > 1
     predicts and scores the stores in that many processes (each loads the model once and
     takes an equal share of the cores); the rows and files are the same, in the same order.
     The workers are spawned and import the caller's main module: from a script, call this
@@ -89,6 +94,7 @@ def evaluate(
         viewer_count,
         None if figure_folder is None else str(figure_folder),
         figure_count,
+        bool(videos),
     )
     paths = [str(s) for s in stores]
     n_workers = min(int(workers), len(paths))
@@ -115,6 +121,7 @@ class _Job:
     viewer_count: int
     figure_folder: str | None
     figure_count: int
+    videos: bool
 
 
 def _evaluate_store(model: Any, number: int, path: str, job: _Job) -> dict[str, Any]:
@@ -135,9 +142,10 @@ def _evaluate_store(model: Any, number: int, path: str, job: _Job) -> dict[str, 
             job.viewer_folder, name, store, row, positions, truth, prediction
         )
     if job.figure_folder is not None and number <= job.figure_count:
-        row["figure"] = _write_figure(
-            job.figure_folder, name, store, row, positions, truth, prediction
+        pictures = _write_pictures(
+            job.figure_folder, name, store, row, positions, truth, prediction, videos=job.videos
         )
+        row.update(pictures)
     return row
 
 
@@ -275,7 +283,15 @@ def _write_viewer(
     return name
 
 
-def _write_figure(
+#: The MP4 of an evaluated simulation: at most this many predicted frames (spread evenly),
+#: at this many frames per second, each of a panel's three views this size (pixels): with
+#: truth and prediction abreast, 1,104 × 304 pixels, about 0.1 MB per second of video.
+VIDEO_FRAMES = 60
+VIDEO_FPS = 10
+VIDEO_VIEW_SIZE = (160, 160)
+
+
+def _write_pictures(
     folder: str | Path,
     name: str,
     store: Any,
@@ -283,23 +299,58 @@ def _write_figure(
     positions: NDArray[Any],
     truth: NDArray[Any],
     prediction: NDArray[Any],
-) -> str:
-    """The surface figure of one evaluated store (its motion and voltages as already read)."""
-    from mech2ep.analysis.heart_render import mesh_for_store, render_comparison
-
-    title = f"{name}: {_kind(row)} ({Path(str(row['store'])).name}), MAE {row['mae']:.3f}"
-    path = Path(folder) / f"{name}_voltage.png"
-    render_comparison(
-        store.reference("positions"),
-        positions,
-        store.time,
-        prediction,
-        path,
-        truth=truth,
-        mesh=mesh_for_store(store),
-        title=title,
+    *,
+    videos: bool,
+) -> dict[str, str]:
+    """One evaluated store's voltage figure, activation figure and (``videos``) MP4 in
+    ``folder``, from its motion and voltages as already read; their names by row key
+    (``figure``, ``activation_figure``, ``video``)."""
+    from mech2ep.analysis.activation_render import render_activation_comparison
+    from mech2ep.analysis.heart_render import (
+        mesh_for_store,
+        render_comparison,
+        write_comparison_video,
     )
-    return path.name
+
+    mesh = mesh_for_store(store)  # one mesh for every picture of the store
+    reference, time = store.reference("positions"), store.time
+    kind = f"{name}: {_kind(row)} ({Path(str(row['store'])).name})"
+    names = {"figure": f"{name}_voltage.png", "activation_figure": f"{name}_activation.png"}
+    render_comparison(
+        reference,
+        positions,
+        time,
+        prediction,
+        Path(folder) / names["figure"],
+        truth=truth,
+        mesh=mesh,
+        title=f"{kind}, MAE {row['mae']:.3f}",
+    )
+    render_activation_comparison(
+        reference,
+        time,
+        truth,
+        prediction,
+        Path(folder) / names["activation_figure"],
+        mesh=mesh,
+        title=f"{kind}, activation",
+    )
+    if videos:
+        names["video"] = f"{name}.mp4"
+        write_comparison_video(
+            reference,
+            positions,
+            time,
+            prediction,
+            Path(folder) / names["video"],
+            truth=truth,
+            frames=VIDEO_FRAMES,
+            mesh=mesh,
+            fps=VIDEO_FPS,
+            view_size=VIDEO_VIEW_SIZE,
+            title=kind,
+        )
+    return names
 
 
 CATEGORIES = (("model", "protocol", "scar"), ("model",), ("protocol",), ("scar",), ())

@@ -18,7 +18,7 @@ per frame below. The 3-D views render off screen in the scene of
 from __future__ import annotations
 
 import io
-from collections.abc import Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Final
@@ -39,8 +39,11 @@ from mech2ep.progress import Progress
 
 __all__ = [
     "DIFFERENCE_CMAP",
+    "DIFFERENCE_SCALE",
     "VIEWS",
     "VOLTAGE_CMAP",
+    "VOLTAGE_SCALE",
+    "ColourScale",
     "SurfaceFrame",
     "cut_heart",
     "cut_plane",
@@ -50,6 +53,8 @@ __all__ = [
     "render_store_frame",
     "render_views",
     "spread_frames",
+    "surface_arrows",
+    "write_comparison_video",
     "write_surface_video",
 ]
 
@@ -83,6 +88,34 @@ VIEW_SIZE: Final = (220, 230)
 VIDEO_VIEW_SIZE: Final = (320, 320)
 #: Dots per inch of the matplotlib layout (one dot per rendered pixel).
 DPI: Final = 100
+#: Displacement arrows on the surface: at most this many surface particles carry one (a
+#: seeded subsample, :func:`~mech2ep.analysis.frames.arrow_subsample`), drawn unlit in this
+#: colour, which neither the voltage's nor the difference's colours contain.
+SURFACE_ARROWS: Final = 300
+SURFACE_ARROW_COLOUR: Final = "#00d0ff"
+
+
+@dataclass(frozen=True)
+class ColourScale:
+    """How a panel's values become colours, and the colour bar below the grid that says so.
+
+    Attributes
+    ----------
+    label : title of the colour bar (with units)
+    cmap : (matplotlib colour map, low end, high end) of the part of it used
+    clim : (low, high) values drawn in the map's two ends (in the values' units)
+    ticks : the bar's ticks; None: matplotlib's choice
+    """
+
+    label: str
+    cmap: tuple[str, float, float]
+    clim: tuple[float, float] = CLIM
+    ticks: tuple[float, ...] | None = (0.0, 0.25, 0.5, 0.75, 1.0)
+
+
+#: The voltage's and the |difference|'s colours and bars, both 0..1 (normalised).
+VOLTAGE_SCALE: Final = ColourScale("voltage (normalised): rest 0 … plateau 1", VOLTAGE_CMAP)
+DIFFERENCE_SCALE: Final = ColourScale("|predicted − true| (normalised)", DIFFERENCE_CMAP)
 
 
 @dataclass(frozen=True)
@@ -95,12 +128,15 @@ class SurfaceFrame:
     positions : (N, 3) particle positions of the frame, mm
     truth : (N,) true normalised voltage, or None
     prediction : (N,) predicted normalised voltage, or None
+    arrows : (starts (M, 3), vectors (M, 3)), mm: arrows drawn over the two outer views of
+        the row's panels where they face the camera (:func:`surface_arrows`), or None
     """
 
     time: float
     positions: NDArray[np.float32]
     truth: NDArray[np.float32] | None = None
     prediction: NDArray[np.float32] | None = None
+    arrows: tuple[NDArray[np.float32], NDArray[np.float32]] | None = None
 
     @property
     def mae(self) -> float | None:
@@ -147,7 +183,7 @@ def _check_frames(mesh: ParticleMesh, frames: Sequence[SurfaceFrame]) -> list[Su
         x = mesh.check_positions(frame.positions)
         truth = _checked(frame.truth, mesh.n_points, "the true voltage", frame.time)
         pred = _checked(frame.prediction, mesh.n_points, "the predicted voltage", frame.time)
-        checked.append(SurfaceFrame(float(frame.time), x, truth, pred))
+        checked.append(SurfaceFrame(float(frame.time), x, truth, pred, frame.arrows))
     kinds = {(f.truth is not None, f.prediction is not None) for f in checked}
     if len(kinds) != 1 or kinds == {(False, False)}:
         raise Mech2epError(
@@ -254,16 +290,24 @@ def cut_heart(
     return outer, face
 
 
-def _add(plotter: Any, polydata: Any, cmap: Any, smooth: bool, name: str) -> None:
-    """``polydata`` coloured by its ``v`` as the actor ``name`` of the active subplot."""
+def _add(
+    plotter: Any,
+    polydata: Any,
+    colours: tuple[Any, tuple[float, float]],
+    smooth: bool,
+    name: str,
+) -> None:
+    """``polydata`` coloured by its ``v`` ((colour map, (low, high)); NaN grey) as the actor
+    ``name`` of the active subplot."""
     if polydata.n_cells == 0:
         return
+    cmap, clim = colours
     plotter.add_mesh(
         polydata,
         name=name,
         scalars="v",
         cmap=cmap,
-        clim=CLIM,
+        clim=clim,
         smooth_shading=smooth,
         ambient=0.38,
         diffuse=0.68,
@@ -273,6 +317,7 @@ def _add(plotter: Any, polydata: Any, cmap: Any, smooth: bool, name: str) -> Non
         show_scalar_bar=False,
         pickable=False,
         reset_camera=False,
+        render=False,  # rendered once per picture, not once per actor
     )
 
 
@@ -293,6 +338,7 @@ def _add_outline(plotter: Any, face: Any, name: str) -> None:
             lighting=False,
             pickable=False,
             reset_camera=False,
+            render=False,  # rendered once per picture, not once per actor
         )
 
 
@@ -304,7 +350,7 @@ class _PanelView:
     reference: NDArray[np.float32]
     y0: float
     cameras: _Cameras
-    cmap: Any
+    scale: ColourScale
 
     def draw(
         self, plotter: Any, at: tuple[int, int], positions: ArrayLike, values: ArrayLike
@@ -312,17 +358,78 @@ class _PanelView:
         """The three views of one panel at (row, column) of panels. Its actors are named, so
         drawing into the same panel again replaces them (a video's next frame)."""
         row, column = at
+        colours = (_colormap(self.scale.cmap), self.scale.clim)
         outer = self.mesh.surface(positions, {"v": values})
         cut = cut_heart(self.mesh, positions, values, self.reference, self.y0)
         for k, (_, azimuth, with_cut) in enumerate(VIEWS):
             plotter.subplot(row, len(VIEWS) * column + k)
             if with_cut:
-                _add(plotter, cut[0], self.cmap, smooth=True, name="half")
-                _add(plotter, cut[1], self.cmap, smooth=False, name="face")
+                _add(plotter, cut[0], colours, smooth=True, name="half")
+                _add(plotter, cut[1], colours, smooth=False, name="face")
                 _add_outline(plotter, cut[1], name="rim")
             else:
-                _add(plotter, outer, self.cmap, smooth=True, name="outer")
+                _add(plotter, outer, colours, smooth=True, name="outer")
             self.cameras.set(plotter, azimuth)
+
+    def draw_arrows(
+        self,
+        plotter: Any,
+        at: tuple[int, int],
+        starts: NDArray[np.float32],
+        vectors: NDArray[np.float32],
+    ) -> None:
+        """Arrows (starts and vectors (M, 3), mm) over the two outer views of the drawn panel
+        at (row, column), those on the camera's side of the heart's middle only; in a layer
+        above the heart, so arrows into the wall still show (one picture: the layers are
+        added, not replaced)."""
+        import pyvista as pv
+
+        from mech2ep.analysis.scene import add_overlay
+
+        row, column = at
+        for k, (_, azimuth, with_cut) in enumerate(VIEWS):
+            facing = (starts - self.cameras.centre) @ np.array([azimuth[0], azimuth[1], 0.0]) >= 0
+            if with_cut or not facing.any():
+                continue
+            plotter.subplot(row, len(VIEWS) * column + k)
+            glyphs = pv.PolyData(starts[facing])
+            glyphs.point_data["step"] = vectors[facing]
+            arrows = glyphs.glyph(
+                orient="step",
+                scale="step",
+                factor=1.0,
+                geom=pv.Arrow(tip_length=0.25, tip_radius=0.07, shaft_radius=0.025),
+            )
+            actor = pv.Actor(mapper=pv.DataSetMapper(arrows))
+            actor.mapper.scalar_visibility = False
+            actor.prop.color = SURFACE_ARROW_COLOUR
+            actor.prop.lighting = False
+            overlay = add_overlay(plotter, viewport=plotter.renderer.GetViewport())
+            overlay.GetActiveCamera().DeepCopy(plotter.renderer.GetActiveCamera())
+            overlay.AddActor(actor)
+            overlay.ResetCameraClippingRange()
+
+    def pixels(
+        self, plotter: Any, at: tuple[int, int], point: ArrayLike, height: int
+    ) -> list[tuple[float, float] | None]:
+        """Where the reference ``point`` (mm) lies in each view of the drawn panel at (row,
+        column): (x, y) pixels of the whole image (y down), or None in a view that looks at
+        the other side of the heart or cuts it away (call after the picture is rendered)."""
+        row, column = at
+        x = np.asarray(point, dtype=np.float64)
+        out: list[tuple[float, float] | None] = []
+        for k, (_, azimuth, with_cut) in enumerate(VIEWS):
+            facing = np.array([azimuth[0], azimuth[1], 0.0]) @ (x - self.cameras.centre) >= 0
+            if (x[1] < self.y0) if with_cut else not facing:
+                out.append(None)
+                continue
+            plotter.subplot(row, len(VIEWS) * column + k)
+            renderer = plotter.renderer
+            renderer.SetWorldPoint(*x, 1.0)
+            renderer.WorldToDisplay()
+            u, v, _ = renderer.GetDisplayPoint()
+            out.append((float(u), float(height - v)))
+        return out
 
 
 def render_views(
@@ -347,26 +454,67 @@ def render_views(
     view_size : (width, height) of one view, pixels
     fit : positions the cameras fit (default: every panel's)
     """
-    rows, columns = shape
+    panels = [
+        _Panel(x, values, DIFFERENCE_SCALE if is_difference else VOLTAGE_SCALE)
+        for x, (values, is_difference) in zip(positions_per_panel, values_per_panel, strict=True)
+    ]
+    image, _ = _render_panels(
+        mesh, panels, shape[1], reference=reference, view_size=view_size, fit=fit
+    )
+    return image
+
+
+@dataclass(frozen=True)
+class _Panel:
+    """One panel of a grid: positions (N, 3) mm, values (N,) in ``scale``'s units (NaN grey),
+    and optionally a reference point (3,) mm marked in it (a focal origin) and arrows
+    (starts, vectors (M, 3) mm) over its outer views."""
+
+    positions: NDArray[np.float32]
+    values: NDArray[Any]
+    scale: ColourScale
+    marker: NDArray[np.float64] | None = None
+    arrows: tuple[NDArray[np.float32], NDArray[np.float32]] | None = None
+
+
+def _render_panels(
+    mesh: ParticleMesh,
+    panels: Sequence[_Panel],
+    columns: int,
+    *,
+    reference: NDArray[np.float32],
+    view_size: tuple[int, int],
+    fit: Sequence[NDArray[np.float32]] | None = None,
+) -> tuple[NDArray[np.uint8], list[list[tuple[float, float] | None]]]:
+    """The panels, ``columns`` to a row, as one (H, W, 3) RGB image, and the pixels (x, y)
+    of each panel's marker in each of its views (None where not shown; [] without one)."""
     width, height = check_window_size(view_size)
+    rows = -(-len(panels) // columns)
     n_views = len(VIEWS)
-    cameras = _Cameras(fit if fit is not None else positions_per_panel, width / height)
+    fitted = fit if fit is not None else [panel.positions for panel in panels]
+    cameras = _Cameras(fitted, width / height)
     y0 = cut_plane(reference)
-    voltage_cmap, difference_cmap = _colormap(VOLTAGE_CMAP), _colormap(DIFFERENCE_CMAP)
     plotter = make_plotter(
         (width * n_views * columns, height * rows), shape=(rows, n_views * columns), border=False
     )
     try:
-        for panel, (x, (values, is_difference)) in enumerate(
-            zip(positions_per_panel, values_per_panel, strict=True)
-        ):
-            cmap = difference_cmap if is_difference else voltage_cmap
-            view = _PanelView(mesh, reference, y0, cameras, cmap)
-            view.draw(plotter, divmod(panel, columns), x, values)
+        views = []
+        for number, panel in enumerate(panels):
+            view = _PanelView(mesh, reference, y0, cameras, panel.scale)
+            view.draw(plotter, divmod(number, columns), panel.positions, panel.values)
+            if panel.arrows is not None:
+                view.draw_arrows(plotter, divmod(number, columns), *panel.arrows)
+            views.append(view)
         image = plotter.screenshot(return_img=True)
+        markers = [
+            []
+            if panel.marker is None
+            else view.pixels(plotter, divmod(number, columns), panel.marker, height * rows)
+            for number, (panel, view) in enumerate(zip(panels, views, strict=True))
+        ]
     finally:
         plotter.close()
-    return np.asarray(image, dtype=np.uint8)[..., :3]
+    return np.asarray(image, dtype=np.uint8)[..., :3], markers
 
 
 def render_heart_grid(
@@ -408,16 +556,15 @@ def render_heart_grid(
     ref = mesh.check_positions(reference)
     shown = _check_frames(mesh, frames)
     columns = _columns(shown[0])
-    positions, values = [], []
-    for frame in shown:
-        for _, kind in columns:
-            positions.append(frame.positions)
-            values.append((_values(frame, kind), kind == "difference"))
-    image = render_views(
+    panels = [
+        _Panel(frame.positions, _values(frame, kind), _scale_of(kind), arrows=frame.arrows)
+        for frame in shown
+        for _, kind in columns
+    ]
+    image, _ = _render_panels(
         mesh,
-        positions,
-        values,
-        (len(shown), len(columns)),
+        panels,
+        len(columns),
         reference=ref,
         view_size=(width, height),
         fit=[f.positions for f in shown],
@@ -435,9 +582,13 @@ def _layout(
     mae_curve: tuple[ArrayLike, ArrayLike] | None,
 ) -> bytes:
     """The rendered views with captions, colour bars and the MAE curve, as PNG bytes."""
+    return _png_bytes(_frames_layout(image, frames, columns, view_size, title, mae_curve))
+
+
+def _png_bytes(laid_out: _Layout) -> bytes:
+    """A laid-out figure as PNG bytes (the figure is closed)."""
     import matplotlib.pyplot as plt
 
-    laid_out = _layout_figure(image, frames, columns, view_size, title, mae_curve)
     buffer = io.BytesIO()
     laid_out.figure.savefig(buffer, dpi=DPI, format="png")
     plt.close(laid_out.figure)
@@ -451,7 +602,7 @@ class _Layout:
     Attributes
     ----------
     figure : the matplotlib figure (Agg), one pixel per rendered pixel
-    views : the image artist of the rendered views
+    views : the image artist of the rendered views (its axes count pixels of the views)
     captions : the text beside each row (time, MAE)
     title : the text above the grid (empty without a title)
     """
@@ -462,12 +613,12 @@ class _Layout:
     title: Any
 
     def show(
-        self, views: NDArray[np.uint8], frames: Sequence[SurfaceFrame], title: str
+        self, views: NDArray[np.uint8], captions: Sequence[str], title: str
     ) -> NDArray[np.uint8]:
         """Put in new views, rows' captions and title; the figure drawn, (H, W, 3) RGB."""
         self.views.set_data(views)
-        for text, frame in zip(self.captions, frames, strict=True):
-            text.set_text(_row_caption(frame))
+        for text, caption in zip(self.captions, captions, strict=True):
+            text.set_text(caption)
         self.title.set_text(title)
         self.figure.canvas.draw()
         return np.asarray(self.figure.canvas.buffer_rgba(), dtype=np.uint8)[..., :3].copy()
@@ -481,7 +632,12 @@ def _row_caption(frame: SurfaceFrame) -> str:
     return caption
 
 
-def _layout_figure(
+def _scale_of(kind: str) -> ColourScale:
+    """The colours of a column kind ("truth", "prediction" or "difference")."""
+    return DIFFERENCE_SCALE if kind == "difference" else VOLTAGE_SCALE
+
+
+def _frames_layout(
     image: NDArray[np.uint8],
     frames: Sequence[SurfaceFrame],
     columns: Sequence[tuple[str, str]],
@@ -489,16 +645,44 @@ def _layout_figure(
     title: str,
     mae_curve: tuple[ArrayLike, ArrayLike] | None,
 ) -> _Layout:
-    """The rendered views with captions, colour bars and the MAE curve, laid out."""
+    """The grid of voltage frames laid out: time and MAE per row, the voltage's bar (and the
+    difference's), the MAE curve with the frames shown marked."""
+    scales = list(dict.fromkeys(_scale_of(kind) for _, kind in columns))
+    return _layout_figure(
+        image,
+        _Grid([_row_caption(f) for f in frames], [name for name, _ in columns], view_size),
+        scales,
+        title,
+        None if mae_curve is None else (mae_curve, [f.time for f in frames]),
+    )
+
+
+@dataclass(frozen=True)
+class _Grid:
+    """The rows and columns of a grid of panels: captions beside the rows, titles above the
+    columns, and the size of one of a panel's three views, pixels (width, height)."""
+
+    captions: Sequence[str]
+    names: Sequence[str]
+    view_size: tuple[int, int]
+
+
+def _layout_figure(
+    image: NDArray[np.uint8],
+    grid: _Grid,
+    scales: Sequence[ColourScale],
+    title: str,
+    mae_curve: tuple[tuple[ArrayLike, ArrayLike], Sequence[float]] | None = None,
+) -> _Layout:
+    """The rendered views with captions, a colour bar per scale and, with ``mae_curve``
+    ((time ms, MAE), times of the frames shown), the MAE curve below, laid out."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.cm import ScalarMappable
-    from matplotlib.colors import Normalize
 
-    width, height = view_size
-    n_rows, n_cols = len(frames), len(columns)
+    width, height = grid.view_size
+    n_rows, n_cols = len(grid.captions), len(grid.names)
     panel_w, panel_h = width * len(VIEWS), height
     # Fixed strips in pixels: row captions on the left, titles above, bars (and curve) below.
     left, top = 120, (34 if title else 8) + 40
@@ -512,11 +696,11 @@ def _layout_figure(
         """Axes rectangle from pixels measured from the top left."""
         return (x / fig_w, 1.0 - (y + h) / fig_h, w / fig_w, h / fig_h)
 
-    grid = fig.add_axes(box(left, top, n_cols * panel_w, n_rows * panel_h))
-    views = grid.imshow(image, interpolation="nearest")
-    grid.set_axis_off()
+    axes = fig.add_axes(box(left, top, n_cols * panel_w, n_rows * panel_h))
+    views = axes.imshow(image, interpolation="nearest")
+    axes.set_axis_off()
     heading = fig.text(0.5, 1.0 - 8 / fig_h, title, ha="center", va="top", fontsize=11)
-    for j, (name, _) in enumerate(columns):
+    for j, name in enumerate(grid.names):
         x = (left + (j + 0.5) * panel_w) / fig_w
         fig.text(
             x, 1.0 - (top - 22) / fig_h, name, ha="center", va="bottom", fontsize=11, weight="bold"
@@ -533,41 +717,46 @@ def _layout_figure(
                 color="0.35",
             )
     captions = []
-    for i, frame in enumerate(frames):
+    for i, caption in enumerate(grid.captions):
         y = 1.0 - (top + (i + 0.5) * panel_h) / fig_h
-        captions.append(
-            fig.text(8 / fig_w, y, _row_caption(frame), ha="left", va="center", fontsize=10)
-        )
-    bar_y = top + n_rows * panel_h + 30
-    kinds = {kind for _, kind in columns}
-    bar_specs = [("voltage (normalised): rest 0 … plateau 1", VOLTAGE_CMAP)]
-    if "difference" in kinds:
-        bar_specs.append(("|predicted − true| (normalised)", DIFFERENCE_CMAP))
+        captions.append(fig.text(8 / fig_w, y, caption, ha="left", va="center", fontsize=10))
     span = n_cols * panel_w
-    bar_w = min(360.0, 0.8 * span / len(bar_specs))
-    for k, (label, spec) in enumerate(bar_specs):
-        centre = left + (k + 0.5) * span / len(bar_specs)
-        cax = fig.add_axes(box(centre - 0.5 * bar_w, bar_y - 16, bar_w, 12))
-        mappable = ScalarMappable(norm=Normalize(*CLIM), cmap=_colormap(spec))
-        bar = fig.colorbar(mappable, cax=cax, orientation="horizontal")
-        bar.set_ticks([0.0, 0.25, 0.5, 0.75, 1.0])
-        bar.ax.tick_params(labelsize=8)
-        cax.set_title(label, fontsize=9, pad=3)
+    bar_w = min(360.0, 0.8 * span / len(scales))
+    for k, scale in enumerate(scales):
+        centre = left + (k + 0.5) * span / len(scales)
+        cax = fig.add_axes(box(centre - 0.5 * bar_w, top + n_rows * panel_h + 14, bar_w, 12))
+        _colour_bar(fig, cax, scale)
     if mae_curve is not None:
-        time, mae = (np.asarray(a, dtype=np.float64) for a in mae_curve)
         ax = fig.add_axes(box(left + 50, top + n_rows * panel_h + bars + 20, span - 70, curve - 60))
-        ax.plot(time, mae, color="k", lw=1.2)
-        for frame in frames:
-            ax.axvline(frame.time, color="0.75", lw=0.8, zorder=0)
-        ax.set_xlabel("time (ms)", fontsize=9)
-        ax.set_ylabel("MAE", fontsize=9)
-        ax.set_ylim(bottom=0)
-        ax.tick_params(labelsize=8)
-        mean = np.nanmean(mae) if np.isfinite(mae).any() else float("nan")
-        ax.set_title(
-            f"mean absolute error per frame (mean {mean:.3f}; grey: frames shown)", fontsize=9
-        )
+        _mae_axes(ax, *mae_curve)
     return _Layout(fig, views, captions, heading)
+
+
+def _colour_bar(fig: Any, cax: Any, scale: ColourScale) -> None:
+    """A horizontal colour bar of ``scale`` in the axes ``cax``, its label above."""
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize
+
+    mappable = ScalarMappable(norm=Normalize(*scale.clim), cmap=_colormap(scale.cmap))
+    bar = fig.colorbar(mappable, cax=cax, orientation="horizontal")
+    if scale.ticks is not None:
+        bar.set_ticks(list(scale.ticks))
+    bar.ax.tick_params(labelsize=8)
+    cax.set_title(scale.label, fontsize=9, pad=3)
+
+
+def _mae_axes(ax: Any, curve: tuple[ArrayLike, ArrayLike], shown: Sequence[float]) -> None:
+    """The MAE of every frame (``curve``: time ms, MAE) with the times ``shown`` marked."""
+    time, mae = (np.asarray(a, dtype=np.float64) for a in curve)
+    ax.plot(time, mae, color="k", lw=1.2)
+    for when in shown:
+        ax.axvline(when, color="0.75", lw=0.8, zorder=0)
+    ax.set_xlabel("time (ms)", fontsize=9)
+    ax.set_ylabel("MAE", fontsize=9)
+    ax.set_ylim(bottom=0)
+    ax.tick_params(labelsize=8)
+    mean = np.nanmean(mae) if np.isfinite(mae).any() else float("nan")
+    ax.set_title(f"mean absolute error per frame (mean {mean:.3f}; grey: frames shown)", fontsize=9)
 
 
 def mesh_for_store(store: SimulationStore) -> ParticleMesh:
@@ -589,16 +778,47 @@ def spread_frames(available: ArrayLike, panels: int) -> NDArray[np.int64]:
     return frames[np.unique(np.round(picks).astype(np.int64))]
 
 
+def surface_arrows(
+    mesh: ParticleMesh,
+    positions: ArrayLike,
+    previous: ArrayLike,
+    *,
+    largest: float | None = None,
+    n_max: int = SURFACE_ARROWS,
+) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+    """A frame's displacement arrows on the surface: (starts, vectors (M, 3)), mm.
+
+    The motion since ``previous`` ((N, 3) mm, e.g. the previous saved frame) at a seeded
+    subsample of at most ``n_max`` surface particles that move
+    (:func:`~mech2ep.analysis.frames.arrow_subsample`: the same particles in every frame),
+    scaled as in the particle picture: the largest motion (``largest`` mm; default this
+    frame's) is :data:`~mech2ep.analysis.frames.ARROW_SPACINGS` particle spacings long.
+    """
+    from mech2ep.analysis.frames import ARROW_SEED, _arrow_scale, arrow_subsample
+
+    x = mesh.check_positions(positions)
+    step = x - mesh.check_positions(previous)
+    on_surface = np.zeros(mesh.n_points, dtype=bool)
+    on_surface[mesh.surface_ids] = True
+    chosen = arrow_subsample(step, on_surface, n_max, ARROW_SEED)
+    biggest = float(np.linalg.norm(step, axis=1).max(initial=0.0)) if largest is None else largest
+    scale = _arrow_scale(mesh.dp, biggest)
+    return x[chosen], (scale * step[chosen]).astype(np.float32)
+
+
 def render_store_frame(
     store: SimulationStore,
     frame: int,
     png: str | Path,
     *,
     view_size: tuple[int, int] = (360, 360),
+    arrows: bool = False,
 ) -> Path:
     """One frame of a simulation store, true voltage on the lit surface, in the three views.
 
-    ``frame`` may count from the end (negative); unrecorded values are refused.
+    ``frame`` may count from the end (negative); unrecorded values are refused. ``arrows``:
+    the motion since the previous saved frame (frame 0: since the reference) as arrows on a
+    seeded subsample of the surface, over the two outer views (:func:`surface_arrows`).
     """
     path = check_png_path(png)
     n_frames = len(store.time)
@@ -607,11 +827,15 @@ def render_store_frame(
     index = frame % n_frames
     reference = store.reference("positions")
     positions = store.positions(index) if store.has_positions else reference
-    shown = SurfaceFrame(
-        float(store.time[index]), positions, truth=np.asarray(store.voltage(index), np.float32)
-    )
+    mesh = mesh_for_store(store)
+    motion = None
+    if arrows:
+        previous = store.positions(index - 1) if store.has_positions and index else reference
+        motion = surface_arrows(mesh, positions, previous)
+    voltage = np.asarray(store.voltage(index), np.float32)
+    shown = SurfaceFrame(float(store.time[index]), positions, truth=voltage, arrows=motion)
     return render_heart_grid(
-        mesh_for_store(store),
+        mesh,
         [shown],
         path,
         reference=reference,
@@ -634,7 +858,8 @@ def write_surface_video(
     the colour bar. The mesh is built once (its vertices are the particles, so a frame only
     moves them), the cameras fit the heart in every frame, and one render window and one
     figure serve all frames. The particle video is
-    :func:`~mech2ep.analysis.frames.write_video`.
+    :func:`~mech2ep.analysis.frames.write_video`; truth beside prediction is
+    :func:`write_comparison_video`.
 
     Parameters
     ----------
@@ -650,22 +875,124 @@ def write_surface_video(
     Path
         The path written.
     """
-    from mech2ep._atomic import atomic_path
-    from mech2ep.analysis.frames import _open, _open_video_writer, _pad, check_video_output
+    from mech2ep.analysis.frames import _open, check_video_output
 
     path = check_video_output(mp4, fps)
     size = check_window_size(view_size)
     opened = _open(store)
     n_frames = len(opened.time)
-    scene = _SurfaceVideoScene(opened, size)
+    reference = opened.reference("positions").astype(np.float32)
+    motion = (
+        opened.positions().astype(np.float32)
+        if opened.has_positions
+        else np.broadcast_to(reference, (n_frames, *reference.shape))
+    )
+    name = Path(str(opened.where)).name
+
+    def frames() -> Iterator[tuple[SurfaceFrame, str]]:
+        for index in range(n_frames):
+            time = float(opened.time[index])
+            values = _checked(opened.voltage(index), len(reference), "the voltage", time)
+            yield (
+                SurfaceFrame(time, motion[index], truth=values),
+                f"{name}: frame {index} of {n_frames}",
+            )
+
+    scene = _VideoScene(
+        mesh_for_store(opened), reference, motion.reshape(-1, 3), [("voltage", "truth")], size
+    )
+    return _write_video(path, fps, scene, frames(), n_frames, progress)
+
+
+def write_comparison_video(
+    reference: ArrayLike,
+    positions: ArrayLike,
+    time: ArrayLike,
+    prediction: ArrayLike,
+    mp4: str | Path,
+    *,
+    truth: ArrayLike | None = None,
+    frames: int | None = None,
+    dp: float | None = None,
+    mesh: ParticleMesh | None = None,
+    fps: int = 10,
+    view_size: tuple[int, int] = VIDEO_VIEW_SIZE,
+    title: str = "",
+    progress: Progress | None = None,
+) -> Path:
+    """Truth beside prediction on the lit surface, as an H.264 MP4 of the predicted frames.
+
+    Each video frame shows the deformed heart of one predicted frame in the three views of
+    :func:`render_heart_grid`, the true voltage (left) and the predicted one (right), or the
+    prediction alone without ``truth``, with the time and the frame's MAE beside them. One
+    mesh, one render window and one figure serve every frame; the cameras fit the heart in
+    all frames drawn, so the view holds still while it moves.
+
+    Parameters
+    ----------
+    reference : (N, 3) reference particle positions, mm
+    positions : (T, N, 3) positions of every frame, mm
+    time : (T,) ms
+    prediction : (T, N) predicted voltage; frames with NaN are not predicted and not drawn
+    mp4 : output file; must end in ``.mp4``; written beside it and renamed when complete
+    truth : (T, N) true voltage, or None (prediction only, no MAE)
+    frames : at most this many predicted frames, spread evenly (first and last); None: all
+    dp : particle spacing, mm (default: measured); ignored with ``mesh``
+    mesh : the particles' mesh, if already built
+    fps : video frames per second (one drawn frame each)
+    view_size : (width, height) of one of a panel's three views, pixels; the video is
+        padded to multiples of 16 pixels
+    title : a line above the panels; the frame's number is added to it
+    progress : ``progress(done, total)`` with the frames written so far; None: quiet
+
+    Returns
+    -------
+    Path
+        The path written.
+    """
+    from mech2ep.analysis.frames import check_video_output
+
+    path = check_video_output(mp4, fps)
+    size = check_window_size(view_size)
+    x, t, pred, true, predicted = _comparison_inputs(positions, time, prediction, truth)
+    chosen = predicted if frames is None else spread_frames(predicted, frames)
+    mesh = mesh if mesh is not None else build_particle_mesh(reference, dp)
+    ref = mesh.check_positions(reference)
+    lead = f"{title}: " if title else ""
+
+    def shown() -> Iterator[tuple[SurfaceFrame, str]]:
+        for k in chosen:
+            frame = SurfaceFrame(float(t[k]), x[k], None if true is None else true[k], pred[k])
+            yield _check_frames(mesh, [frame])[0], f"{lead}frame {k} of {len(t)}"
+
+    columns = [("true", "truth"), ("predicted", "prediction")] if true is not None else []
+    scene = _VideoScene(
+        mesh, ref, x[chosen].reshape(-1, 3), columns or [("predicted", "prediction")], size
+    )
+    return _write_video(path, fps, scene, shown(), len(chosen), progress)
+
+
+def _write_video(
+    path: Path,
+    fps: int,
+    scene: _VideoScene,
+    frames: Iterable[tuple[SurfaceFrame, str]],
+    total: int,
+    progress: Progress | None,
+) -> Path:
+    """Draw (frame, title) pairs in ``scene`` into an H.264 MP4 at ``path`` (written beside
+    it, renamed when complete); the scene is closed."""
+    from mech2ep._atomic import atomic_path
+    from mech2ep.analysis.frames import _open_video_writer, _pad
+
     try:
         with atomic_path(path) as temp:
             writer = _open_video_writer(temp, int(fps))
             try:
-                for index in range(n_frames):
-                    writer.append_data(_pad(scene.image(index)))
+                for done, (frame, title) in enumerate(frames, start=1):
+                    writer.append_data(_pad(scene.image(frame, title)))
                     if progress is not None:
-                        progress(index + 1, n_frames)
+                        progress(done, total)
             finally:
                 writer.close()
     finally:
@@ -673,46 +1000,40 @@ def write_surface_video(
     return path
 
 
-class _SurfaceVideoScene:
-    """One store's frames as :func:`render_store_frame` draws them, from one particle mesh,
-    one render window and one figure, each reused for every frame."""
+class _VideoScene:
+    """Frames drawn as one row of :func:`render_heart_grid` (a panel per column), from one
+    particle mesh, one render window and one figure, each reused for every frame."""
 
-    def __init__(self, store: SimulationStore, view_size: tuple[int, int]) -> None:
+    def __init__(
+        self,
+        mesh: ParticleMesh,
+        reference: NDArray[np.float32],
+        fit: NDArray[np.float32],
+        columns: Sequence[tuple[str, str]],
+        view_size: tuple[int, int],
+    ) -> None:
         width, height = view_size
-        n_frames = len(store.time)
-        reference = store.reference("positions").astype(np.float32)
-        self.store = store
+        cameras = _Cameras([fit], width / height)  # fits every frame drawn
+        y0 = cut_plane(reference)
+        self.columns = list(columns)
         self.view_size = view_size
-        self.motion = (
-            store.positions().astype(np.float32)
-            if store.has_positions
-            else np.broadcast_to(reference, (n_frames, *reference.shape))
-        )
-        self.view = _PanelView(
-            mesh_for_store(store),
-            reference,
-            cut_plane(reference),
-            _Cameras([self.motion.reshape(-1, 3)], width / height),  # fits every frame
-            _colormap(VOLTAGE_CMAP),
-        )
-        self.plotter = make_plotter(
-            (width * len(VIEWS), height), shape=(1, len(VIEWS)), border=False
-        )
+        self.views = [
+            _PanelView(mesh, reference, y0, cameras, _scale_of(kind)) for _, kind in columns
+        ]
+        n_views = len(VIEWS) * len(self.columns)
+        self.plotter = make_plotter((width * n_views, height), shape=(1, n_views), border=False)
         self.layout: _Layout | None = None
 
-    def image(self, index: int) -> NDArray[np.uint8]:
-        """Frame ``index`` drawn: the three views, its time and the colour bar, (H, W, 3)."""
-        time, positions = float(self.store.time[index]), self.motion[index]
-        values = _checked(self.store.voltage(index), len(positions), "the voltage", time)
-        shown = SurfaceFrame(time, positions, truth=values)
-        self.view.draw(self.plotter, (0, 0), shown.positions, _values(shown, "truth"))
+    def image(self, frame: SurfaceFrame, title: str) -> NDArray[np.uint8]:
+        """One frame drawn: the panels, its time (and MAE), the colour bars and ``title``,
+        (H, W, 3) RGB."""
+        for column, (view, (_, kind)) in enumerate(zip(self.views, self.columns, strict=True)):
+            view.draw(self.plotter, (0, column), frame.positions, _values(frame, kind))
+        self.plotter.render()  # once for all actors (a screenshot renders the first frame only)
         views = np.asarray(self.plotter.screenshot(return_img=True), np.uint8)[..., :3]
-        title = f"{Path(str(self.store.where)).name}: frame {index} of {len(self.store.time)}"
         if self.layout is None:
-            self.layout = _layout_figure(
-                views, [shown], _columns(shown), self.view_size, title, None
-            )
-        return self.layout.show(views, [shown], title)
+            self.layout = _frames_layout(views, [frame], self.columns, self.view_size, title, None)
+        return self.layout.show(views, [_row_caption(frame)], title)
 
     def close(self) -> None:
         """Release the render window and the figure."""
@@ -721,6 +1042,35 @@ class _SurfaceVideoScene:
         self.plotter.close()
         if self.layout is not None:
             plt.close(self.layout.figure)
+
+
+def _comparison_inputs(
+    positions: ArrayLike, time: ArrayLike, prediction: ArrayLike, truth: ArrayLike | None
+) -> tuple[
+    NDArray[np.float32],
+    NDArray[np.float64],
+    NDArray[np.float32],
+    NDArray[np.float32] | None,
+    NDArray[np.int64],
+]:
+    """Positions (T, N, 3) mm, time (T,) ms, prediction and truth (T, N) as arrays, and the
+    predicted frames (a value at every particle); one-line errors for shapes that differ
+    or no predicted frame."""
+    x = np.asarray(positions, dtype=np.float32)
+    t = np.asarray(time, dtype=np.float64)
+    pred = np.asarray(prediction, dtype=np.float32)
+    if x.ndim != 3 or pred.shape != x.shape[:2] or t.shape != x.shape[:1]:
+        raise Mech2epError(
+            f"positions {x.shape}, prediction {pred.shape}, time {t.shape}: give (T, N, 3) "
+            "mm, (T, N) and (T,) ms"
+        )
+    true = None if truth is None else np.asarray(truth, dtype=np.float32)
+    if true is not None and true.shape != pred.shape:
+        raise Mech2epError(f"truth {true.shape} and prediction {pred.shape} differ in shape")
+    predicted = np.flatnonzero(np.isfinite(pred).all(axis=1))
+    if len(predicted) == 0:
+        raise Mech2epError("no frame has a prediction at every particle")
+    return x, t, pred, true, predicted
 
 
 def render_comparison(
@@ -754,20 +1104,7 @@ def render_comparison(
     view_size : (width, height) of one view, pixels
     """
     path = check_png_path(png)
-    x = np.asarray(positions, dtype=np.float32)
-    t = np.asarray(time, dtype=np.float64)
-    pred = np.asarray(prediction, dtype=np.float32)
-    if x.ndim != 3 or pred.shape != x.shape[:2] or t.shape != x.shape[:1]:
-        raise Mech2epError(
-            f"positions {x.shape}, prediction {pred.shape}, time {t.shape}: give (T, N, 3) "
-            "mm, (T, N) and (T,) ms"
-        )
-    true = None if truth is None else np.asarray(truth, dtype=np.float32)
-    if true is not None and true.shape != pred.shape:
-        raise Mech2epError(f"truth {true.shape} and prediction {pred.shape} differ in shape")
-    predicted = np.flatnonzero(np.isfinite(pred).all(axis=1))
-    if len(predicted) == 0:
-        raise Mech2epError("no frame has a prediction at every particle")
+    x, t, pred, true, predicted = _comparison_inputs(positions, time, prediction, truth)
     mesh = mesh if mesh is not None else build_particle_mesh(reference, dp)
     frames = [
         SurfaceFrame(float(t[k]), x[k], None if true is None else true[k], pred[k])

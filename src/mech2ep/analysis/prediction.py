@@ -4,24 +4,33 @@
 (rows), true | predicted (the store's ``frames/voltage_pred``) | |difference| (columns), each
 from two sides and cut along the long axis, and the mean absolute error per frame below
 (:mod:`mech2ep.analysis.heart_render`). Without ground truth (foreign motion) only the
-prediction is drawn. :func:`render_activation_maps`: the activation maps of truth and
+prediction is drawn; :func:`write_prediction_video` draws every predicted frame so, truth beside
+prediction, as an MP4. :func:`render_activation_maps`: the activation maps of truth and
 prediction (the paper's Fig. 4).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from mech2ep._atomic import atomic_path
-from mech2ep.analysis.heart_render import VIEW_SIZE, mesh_for_store, render_comparison
+from mech2ep.analysis.heart_render import (
+    VIDEO_VIEW_SIZE,
+    VIEW_SIZE,
+    mesh_for_store,
+    render_comparison,
+    write_comparison_video,
+)
 from mech2ep.analysis.scene import check_png_path
 from mech2ep.data.store import SimulationStore, open_store
 from mech2ep.errors import Mech2epError
+from mech2ep.progress import Progress
 
-__all__ = ["frame_errors", "render_activation_maps", "render_prediction"]
+__all__ = ["frame_errors", "render_activation_maps", "render_prediction", "write_prediction_video"]
 
 
 def frame_errors(store: SimulationStore) -> NDArray[np.float64]:
@@ -54,32 +63,87 @@ def render_prediction(
     view_size : (width, height) of one of a panel's three views, pixels
     """
     path = check_png_path(png)
+    store, positions, pred, truth = _prediction_inputs(store_or_path)
+    against = "" if truth is None else " against the truth"
+    return render_comparison(
+        store.reference("positions"),
+        positions,
+        store.time,
+        pred,
+        path,
+        truth=truth,
+        panels=panels,
+        mesh=mesh_for_store(store),
+        title=f"{_name(store)}: voltage predicted from motion{against}",
+        view_size=view_size,
+    )
+
+
+def write_prediction_video(
+    store_or_path: str | Path | SimulationStore,
+    mp4: str | Path,
+    *,
+    fps: int = 10,
+    frames: int | None = None,
+    view_size: tuple[int, int] = VIDEO_VIEW_SIZE,
+    progress: Progress | None = None,
+) -> Path:
+    """The video of a prediction store (``mech2ep predict`` output) on the lit surface.
+
+    Truth beside prediction at each predicted frame
+    (:func:`~mech2ep.analysis.heart_render.write_comparison_video`), or the prediction alone
+    where the store has no ground truth.
+
+    Parameters
+    ----------
+    store_or_path : a store holding ``frames/voltage_pred``
+    mp4 : output file (``.mp4``); written beside it and renamed when complete
+    fps : video frames per second (one predicted frame each)
+    frames : at most this many predicted frames, spread evenly; None: every one
+    view_size : (width, height) of one of a panel's three views, pixels
+    progress : ``progress(done, total)`` with the frames written so far; None: quiet
+    """
+    store, positions, pred, truth = _prediction_inputs(store_or_path)
+    return write_comparison_video(
+        store.reference("positions"),
+        positions,
+        store.time,
+        pred,
+        mp4,
+        truth=truth,
+        frames=frames,
+        mesh=mesh_for_store(store),
+        fps=fps,
+        view_size=view_size,
+        title=_name(store),
+        progress=progress,
+    )
+
+
+def _prediction_inputs(
+    store_or_path: str | Path | SimulationStore,
+) -> tuple[SimulationStore, NDArray[Any], NDArray[np.float32], NDArray[Any] | None]:
+    """A prediction store opened, its positions (T, N, 3) mm (the reference ones in every
+    frame without motion), its prediction (T, N) and its truth (None without ground truth)."""
     store = (
         store_or_path if isinstance(store_or_path, SimulationStore) else open_store(store_or_path)
     )
     pred = store.frames_array("voltage_pred").astype(np.float32)
     if not np.isfinite(pred).all(axis=1).any():
         raise Mech2epError(f"{store.where}: no frame has a prediction")
-    truth = bool(store.attrs.get("ground_truth", False))
     reference = store.reference("positions")
     positions = (
         store.positions()
         if store.has_positions
         else np.broadcast_to(reference, (len(store.time), *reference.shape))
     )
-    name = Path(str(store.where).rstrip("/")).name
-    return render_comparison(
-        reference,
-        positions,
-        store.time,
-        pred,
-        path,
-        truth=store.voltage() if truth else None,
-        panels=panels,
-        mesh=mesh_for_store(store),
-        title=f"{name}: voltage predicted from motion" + (" against the truth" if truth else ""),
-        view_size=view_size,
-    )
+    truth = store.voltage() if store.attrs.get("ground_truth", False) else None
+    return store, positions, pred, truth
+
+
+def _name(store: SimulationStore) -> str:
+    """The store's file name."""
+    return Path(str(store.where).rstrip("/")).name
 
 
 def render_activation_maps(store_or_path: str | Path | SimulationStore, png: str | Path) -> Path:

@@ -22,6 +22,7 @@ table { border-collapse: collapse; margin: 0.5em 0 1.5em; font-size: 0.9em; }
 th, td { border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: right; }
 th { background: #f2f2f2; } td.text, th.text { text-align: left; }
 img { max-width: 100%; border: 1px solid #ddd; margin: 0.5em 0; }
+video { max-width: 100%; display: block; margin: 0.5em 0 1.5em; }
 p.note { color: #555; font-size: 0.9em; }
 """
 
@@ -84,7 +85,8 @@ def _with_accuracy(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def _simulation_figures(simulations: Sequence[dict[str, Any]]) -> str:
-    """The per-simulation figures (truth | prediction | |difference| on the lit heart)."""
+    """Each drawn simulation's pictures: truth | prediction | |difference| on the lit heart,
+    the first beat's activation maps and the video of truth beside prediction."""
     shown = [r for r in simulations if r.get("figure")]
     if not shown:
         return ""
@@ -93,11 +95,22 @@ def _simulation_figures(simulations: Sequence[dict[str, Any]]) -> str:
         "<p class='note'>Per simulation, at a few predicted frames: the deformed heart as a lit "
         "surface from −y and +y and cut along its long axis (the half y ≥ y₀ seen from −y), "
         "coloured by the true and predicted voltage and their absolute difference; below, the "
-        "MAE of every frame.</p>",
+        "MAE of every frame. Then the activation maps of the first scored beat (each particle's "
+        "upstroke through 0.5, ms, over the predicted frames; grey: never activated; ring: "
+        "the focal origin) on the reference heart, and a video of truth beside prediction at up "
+        "to 60 predicted frames.</p>",
     ]
     for row in shown:
-        name = html.escape(str(row["figure"]))
-        parts.append(f"<img src='{name}' alt='{html.escape(str(row['simulation']))}'>")
+        label = html.escape(str(row["simulation"]))
+        number = str(row["figure"]).removesuffix("_voltage.png")  # simNNN
+        parts.append(f"<h3>{html.escape(number)}: {label}</h3>")
+        for key, what in (("figure", "voltage"), ("activation_figure", "activation maps")):
+            if row.get(key):
+                name = html.escape(str(row[key]))
+                parts.append(f"<img src='{name}' alt='{label}: {what}'>")
+        if row.get("video"):
+            name = html.escape(str(row["video"]))
+            parts.append(f"<video controls loop preload='metadata' src='{name}'></video>")
     return "\n".join(parts)
 
 

@@ -29,7 +29,14 @@ def evaluate(
     figures: int = typer.Option(
         4,
         "--figures",
-        help="Simulations drawn as truth | prediction | difference on the lit heart (0: none) [4].",
+        help="Simulations drawn as truth | prediction | difference and as activation maps on "
+        "the lit heart, each with a video unless --no-videos (0: none) [4].",
+    ),
+    videos: bool = typer.Option(
+        True,
+        "--videos/--no-videos",
+        help="An MP4 of truth beside prediction on the lit heart for each drawn simulation "
+        "(up to 60 frames; about 20 s each on two busy cores) [--videos].",
     ),
     workers: int = typer.Option(
         1,
@@ -74,6 +81,7 @@ def evaluate(
             viewer_count=viewer,
             figure_folder=out,
             figure_count=figures,
+            videos=videos,
             workers=workers,
         )
     context = {"model": model, "data": ", ".join(data), "mean predictor": f"{mean:.4f}"}

@@ -26,6 +26,12 @@ def export(
         "long-axis cut) or particles (particles seen from one side with motion arrows, paper "
         "Fig. 2) [surface].",
     ),
+    arrows: bool = typer.Option(
+        False,
+        "--arrows",
+        help="--png --style surface: also arrows of the motion since the previous saved frame "
+        "on a seeded subsample of the surface (the particle picture always has them).",
+    ),
     mp4: Path | None = typer.Option(
         None, "--mp4", help="Render every frame into an MP4 video (see --style)."
     ),
@@ -53,8 +59,11 @@ def export(
         n_frames = len(opened.time)
         if not -n_frames <= frame < n_frames:
             raise Mech2epError(f"--frame {frame}: the store has {n_frames} frames")
-        draw = render_store_frame if style == "surface" else render_frame
-        written = draw(opened, frame % n_frames, check_png_path(png))
+        target = check_png_path(png)
+        if style == "surface":
+            written = render_store_frame(opened, frame % n_frames, target, arrows=arrows)
+        else:
+            written = render_frame(opened, frame % n_frames, target)
         typer.echo(f"wrote {written}: frame {frame % n_frames} at {opened.time[frame]:g} ms")
     if mp4 is not None:
         from mech2ep.analysis.frames import write_video

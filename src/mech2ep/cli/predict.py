@@ -39,8 +39,15 @@ def predict(
     mp4: Path | None = typer.Option(
         None,
         "--mp4",
-        help="Also a video: true beside predicted voltage (predicted alone if the "
-        "input has no voltage).",
+        help="Also a video of the predicted frames: true beside predicted voltage (predicted "
+        "alone if the input has no voltage), see --style.",
+    ),
+    style: str = typer.Option(
+        "surface",
+        "--style",
+        help="--mp4 frames: surface (lit surface from two sides and a long-axis cut, as --png) "
+        "or particles (particles seen from one side with motion arrows, every frame) "
+        "[surface].",
     ),
 ) -> None:
     """Predict the voltage of every frame from the heart's motion; write a store (PRED.zarr)."""
@@ -59,6 +66,10 @@ def predict(
         from mech2ep.errors import Mech2epError
 
         raise Mech2epError(f"--mp4 {mp4}: the video file must end in .mp4")
+    if style not in ("surface", "particles"):
+        from mech2ep.errors import Mech2epError
+
+        raise Mech2epError(f"--style {style}: choose surface or particles")
 
     with ExitStack() as stack:
         # a bar only on a terminal; logs get the summary alone
@@ -92,11 +103,19 @@ def predict(
 
         typer.echo(f"wrote {render_activation_maps(result.path, activation_png)}")
     if mp4 is not None:
-        from mech2ep.analysis.frames import write_video
-        from mech2ep.data.store import open_store
+        typer.echo(f"wrote {_video(result.path, mp4, style)}")
 
-        opened = open_store(result.path)
+
+def _video(store: Path, mp4: Path, style: str) -> Path:
+    """The prediction store's video: lit surface (predicted frames) or particles (all)."""
+    from mech2ep.analysis.frames import write_video
+    from mech2ep.analysis.prediction import write_prediction_video
+    from mech2ep.cli.progress import count_bar
+    from mech2ep.data.store import open_store
+
+    opened = open_store(store)
+    with count_bar("rendering") as report:
+        if style == "surface":
+            return write_prediction_video(opened, mp4, progress=report)
         truth = bool(opened.attrs.get("ground_truth", False))
-        with count_bar("rendering") as report:
-            written = write_video(opened, mp4, compare=truth, field="voltage_pred", progress=report)
-        typer.echo(f"wrote {written}")
+        return write_video(opened, mp4, compare=truth, field="voltage_pred", progress=report)
