@@ -13,9 +13,14 @@ from pathlib import Path
 from mech2ep.errors import Mech2epError
 
 #: Name → checkpoint file of this package.
-MODELS = {"cpu-tiny": "cpu-tiny.pt", "cpu-tiny-2": "cpu-tiny-2.pt", "cpu-tiny-3": "cpu-tiny-3.pt"}
+MODELS = {
+    "cpu-tiny": "cpu-tiny.pt",
+    "cpu-tiny-2": "cpu-tiny-2.pt",
+    "cpu-tiny-3": "cpu-tiny-3.pt",
+    "cpu-tiny-4": "cpu-tiny-4.pt",
+}
 #: The model used when none is named; ``"pretrained"`` is an alias of it.
-DEFAULT = "cpu-tiny-3"
+DEFAULT = "cpu-tiny-4"
 
 
 def model_path(name: str = DEFAULT) -> Path:
