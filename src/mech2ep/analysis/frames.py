@@ -241,6 +241,15 @@ def store_spacing(store: SimulationStore) -> float:
     return particle_spacing(store.reference("positions"))
 
 
+def frame_positions(store: SimulationStore) -> NDArray[Any]:
+    """A store's particle positions in every frame, (T, N, 3) mm: its motion, or the
+    reference positions held still in every frame (a read-only view) for a store without."""
+    if store.has_positions:
+        return store.positions()
+    reference = store.reference("positions")
+    return np.broadcast_to(reference, (len(store.time), *reference.shape))
+
+
 def particle_spacing(positions: NDArray[Any]) -> float:
     """Median distance from each particle to its nearest neighbour, mm (1 for < 2 particles)."""
     from scipy.spatial import cKDTree

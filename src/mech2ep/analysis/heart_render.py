@@ -875,18 +875,14 @@ def write_surface_video(
     Path
         The path written.
     """
-    from mech2ep.analysis.frames import _open, check_video_output
+    from mech2ep.analysis.frames import _open, check_video_output, frame_positions
 
     path = check_video_output(mp4, fps)
     size = check_window_size(view_size)
     opened = _open(store)
     n_frames = len(opened.time)
     reference = opened.reference("positions").astype(np.float32)
-    motion = (
-        opened.positions().astype(np.float32)
-        if opened.has_positions
-        else np.broadcast_to(reference, (n_frames, *reference.shape))
-    )
+    motion = frame_positions(opened).astype(np.float32, copy=False)
     name = Path(str(opened.where)).name
 
     def frames() -> Iterator[tuple[SurfaceFrame, str]]:

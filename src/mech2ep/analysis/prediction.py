@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mech2ep._atomic import atomic_path
+from mech2ep.analysis.frames import frame_positions
 from mech2ep.analysis.heart_render import (
     VIDEO_VIEW_SIZE,
     VIEW_SIZE,
@@ -131,12 +132,7 @@ def _prediction_inputs(
     pred = store.frames_array("voltage_pred").astype(np.float32)
     if not np.isfinite(pred).all(axis=1).any():
         raise Mech2epError(f"{store.where}: no frame has a prediction")
-    reference = store.reference("positions")
-    positions = (
-        store.positions()
-        if store.has_positions
-        else np.broadcast_to(reference, (len(store.time), *reference.shape))
-    )
+    positions = frame_positions(store)
     truth = store.voltage() if store.attrs.get("ground_truth", False) else None
     return store, positions, pred, truth
 
