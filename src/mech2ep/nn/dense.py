@@ -1,0 +1,167 @@
+"""Dense execution of a sparse :class:`~mech2ep.nn.network.ResUNet`: the same function, the
+same parameters.
+
+Only the octree convolutions run densely. Before each one the (V_d, C) features of the
+non-empty nodes of its depth are scattered into a zero (B, C, X, Y, Z) grid; ``conv3d`` (3×3×3
+padding 1, or 2×2×2 stride 2) or ``conv_transpose3d`` (2×2×2 stride 2) runs on the grid with
+ocnn's weights rearranged; the output is read back at the non-empty nodes of the output depth,
+in ocnn's order. Zeros at empty nodes and the read-back at non-empty ones are exactly the
+``nempty=True`` semantics: a node sums only its non-empty neighbours (children, for the stride-2
+convolution; a child is written only where it is non-empty, for the transposed one). Batch
+norm, ReLU, the 1×1×1 projections, the skip concatenations and the head run on the gathered
+(V_d, C) features through the network's own modules, so batch statistics, running statistics
+and gradients are those of the sparse path up to float rounding.
+
+The grid is the occupied bounding box of the batch at the leaf depth, widened to the lattice of
+``2**LEVELS_BELOW`` voxels, so that each coarser depth's grid is exactly the parents' grid
+(a parent at depth d−1 is the cell ``xyz // 2`` of its children).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+import torch.nn.functional as F
+from ocnn.octree import Octree
+
+from mech2ep.nn.network import ResidualBlock, ResUNet, _Conv
+from mech2ep.nn.voxel import LEVELS_BELOW, Voxels
+
+__all__ = ["DenseLayout", "dense_forward", "dense_layout"]
+
+
+@dataclass(frozen=True)
+class DenseLayout:
+    """Where the non-empty nodes of each network depth sit in a dense grid.
+
+    Attributes
+    ----------
+    batch_size : samples B
+    shapes : depth → grid (X, Y, Z) of that depth, voxels
+    rows : depth → (V_d,) int64 row of each non-empty node (ocnn's order) in the flattened
+        (B·X·Y·Z) grid
+    origin : (3,) int64 leaf-depth coordinate of the grid's first voxel (a multiple of 8)
+    """
+
+    batch_size: int
+    shapes: dict[int, tuple[int, int, int]]
+    rows: dict[int, torch.Tensor]
+    origin: torch.Tensor
+
+    @property
+    def cells(self) -> int:
+        """Cells of the leaf-depth grid, all samples."""
+        x, y, z = self.shapes[max(self.shapes)]
+        return self.batch_size * x * y * z
+
+
+def dense_layout(octree: Octree, depth: int, levels: int = LEVELS_BELOW) -> DenseLayout:
+    """The dense grids of depths ``depth`` … ``depth − levels`` of a batch's octree."""
+    step = 1 << levels
+    x, y, z, _ = octree.xyzb(depth, nempty=True)
+    xyz = torch.stack([x, y, z], dim=1).long()
+    lo = torch.div(xyz.min(0).values, step, rounding_mode="floor") * step
+    hi = (torch.div(xyz.max(0).values, step, rounding_mode="floor") + 1) * step
+    size = [int(s) for s in (hi - lo).tolist()]
+    batch = int(octree.batch_size)
+    shapes: dict[int, tuple[int, int, int]] = {}
+    rows: dict[int, torch.Tensor] = {}
+    for k in range(levels + 1):
+        d = depth - k
+        sx, sy, sz = (s >> k for s in size)
+        x, y, z, b = octree.xyzb(d, nempty=True)
+        o = lo >> k
+        i, j, m = x.long() - o[0], y.long() - o[1], z.long() - o[2]
+        # parents of occupied leaves lie in the parents' box; anything else is a layout bug
+        if bool((i < 0).any() | (j < 0).any() | (m < 0).any()) or bool(
+            (i >= sx).any() | (j >= sy).any() | (m >= sz).any()
+        ):
+            raise RuntimeError(f"depth {d} nodes fall outside the dense grid")
+        shapes[d] = (sx, sy, sz)
+        rows[d] = ((b.long() * sx + i) * sy + j) * sz + m
+    return DenseLayout(batch_size=batch, shapes=shapes, rows=rows, origin=lo)
+
+
+def _to_grid(x: torch.Tensor, layout: DenseLayout, depth: int) -> torch.Tensor:
+    """(V_d, C) → (B, C, X, Y, Z) in channels-last memory, zero at empty nodes."""
+    sx, sy, sz = layout.shapes[depth]
+    c = x.shape[1]
+    flat = x.new_zeros(layout.batch_size * sx * sy * sz, c)
+    flat = flat.index_copy(0, layout.rows[depth], x)
+    return flat.view(layout.batch_size, sx, sy, sz, c).permute(0, 4, 1, 2, 3)
+
+
+def _from_grid(grid: torch.Tensor, layout: DenseLayout, depth: int) -> torch.Tensor:
+    """(B, C, X, Y, Z) → (V_d, C) at the non-empty nodes of ``depth``, ocnn's order."""
+    flat = grid.permute(0, 2, 3, 4, 1).reshape(-1, grid.shape[1])
+    return flat.index_select(0, layout.rows[depth])
+
+
+def _conv(module: _Conv, x: torch.Tensor, layout: DenseLayout, depth: int) -> torch.Tensor:
+    """The octree (de)convolution of ``module`` on the dense grid, before its batch norm.
+
+    ocnn's weights are (K, C_in, C_out) for a convolution and (K, C_out, C_in) for a
+    transposed one, K running over kernel offsets (dx, dy, dz) with dz fastest (its
+    ``range_grid``), so a permute and a reshape give torch's layouts.
+    """
+    conv = module.conv
+    kernel = tuple(conv.kernel_size)
+    w = conv.weights.to(x.dtype).permute(2, 1, 0).reshape(*conv.weights.shape[:0:-1], *kernel)
+    grid = _to_grid(x, layout, depth)
+    if module.transposed:
+        y = F.conv_transpose3d(grid, w, conv.bias, stride=conv.stride)
+        out_depth = depth + 1
+    elif conv.stride == 2:
+        y = F.conv3d(grid, w, conv.bias, stride=2)
+        out_depth = depth - 1
+    else:
+        y = F.conv3d(grid, w, conv.bias, padding=kernel[0] // 2)
+        out_depth = depth
+    return _from_grid(y, layout, out_depth)
+
+
+def _conv_norm(module: _Conv, x: torch.Tensor, layout: DenseLayout, depth: int) -> torch.Tensor:
+    y = module.norm(_conv(module, x, layout, depth))
+    return torch.relu(y) if module.relu else y
+
+
+def _block(block: ResidualBlock, x: torch.Tensor, layout: DenseLayout, depth: int) -> torch.Tensor:
+    y = _conv_norm(block.conv2, _conv_norm(block.conv1, x, layout, depth), layout, depth)
+    return torch.relu(y + block.project(x))
+
+
+def _stage(
+    stage: torch.nn.Module, x: torch.Tensor, layout: DenseLayout, depth: int
+) -> torch.Tensor:
+    for block in stage.blocks:  # type: ignore[union-attr]
+        x = _block(block, x, layout, depth)
+    return x
+
+
+def dense_forward(
+    network: ResUNet, voxels: Voxels, layout: DenseLayout | None = None
+) -> torch.Tensor:
+    """``network(voxels.features, voxels.octree, voxels.depth)`` computed on dense grids.
+
+    Returns the (V,) output of each non-empty leaf in ocnn's leaf order, in (0, 1). Train or
+    eval mode follow ``network`` (batch norm on the non-empty voxels, as the sparse path);
+    gradients reach ``network``'s own parameters. ``layout`` defaults to
+    :func:`dense_layout` of the batch.
+    """
+    d = voxels.depth
+    if layout is None:
+        layout = dense_layout(voxels.octree, d, len(network.encoder))
+    x = voxels.features
+    skips = []
+    for stage, down in zip(network.encoder, network.down, strict=True):
+        x = _stage(stage, x, layout, d)
+        skips.append(x)
+        x = _conv_norm(down, x, layout, d)  # type: ignore[arg-type]
+        d -= 1
+    x = _stage(network.latent, x, layout, d)
+    for up, stage, skip in zip(network.up, network.decoder, reversed(skips), strict=True):
+        x = _conv_norm(up, x, layout, d)  # type: ignore[arg-type]
+        d += 1
+        x = _stage(stage, torch.cat([x, skip], dim=1), layout, d)
+    return torch.sigmoid(network.head(x)).squeeze(1)

@@ -1,0 +1,168 @@
+"""The dense backend computes the sparse ResUNet's function: ocnn's sparse path is the reference.
+
+Tolerances (float32, measured on a 2-sample batch of ≈ 2,000 voxels): outputs differ by
+≤ 2e-6 (eval ≤ 1e-7), gradients by ≤ 1e-5 of each tensor's largest entry, running statistics
+by ≤ 1e-7. The tests allow 1e-5 on outputs, 1e-4 (relative to the largest entry) on
+gradients and 1e-6 on running statistics.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import pytest
+import torch
+from ocnn.nn import OctreeConv, OctreeDeconv
+
+from mech2ep.nn.dense import _conv, dense_forward, dense_layout
+from mech2ep.nn.network import ResUNet, _Conv, network_config
+from mech2ep.nn.voxel import Voxels, voxelise
+
+OUTPUT_TOL = 1e-5
+GRAD_REL_TOL = 1e-4
+STATS_TOL = 1e-6
+
+
+def _voxels(sizes: tuple[int, ...] = (1500, 900), seed: int = 0) -> Voxels:
+    """Blobs of different sizes and shapes at 3 mm voxels, one per sample."""
+    g = torch.Generator().manual_seed(seed)
+    clouds = [
+        torch.randn(n, 3, generator=g) * torch.tensor([12.0, 9.0, 15.0]) * (1.0 - 0.3 * i)
+        for i, n in enumerate(sizes)
+    ]
+    points = torch.cat(clouds)
+    features = torch.randn(len(points), 15, generator=g)
+    batch = torch.cat([torch.full((n,), i) for i, n in enumerate(sizes)])
+    return voxelise(points, features, batch, len(sizes), 3.0)
+
+
+def _box_voxels() -> Voxels:
+    """Solid boxes of 13 × 7 × 10 and 5 × 11 × 3 voxels (1 mm): no extent a multiple of 8."""
+    boxes = []
+    for i, (a, b, c) in enumerate([(13, 7, 10), (5, 11, 3)]):
+        grid = torch.stack(torch.meshgrid(*(torch.arange(n) for n in (a, b, c)), indexing="ij"))
+        boxes.append(grid.reshape(3, -1).T.float() + 0.5 + 3.0 * i)
+    points = torch.cat(boxes)
+    features = torch.randn(len(points), 15, generator=torch.Generator().manual_seed(1))
+    batch = torch.cat([torch.full((len(p),), i) for i, p in enumerate(boxes)])
+    return voxelise(points, features, batch, 2, 1.0)
+
+
+def _network(seed: int = 0) -> ResUNet:
+    torch.manual_seed(seed)
+    return ResUNet(network_config("tiny").model_copy(update={"in_channels": 15}))
+
+
+@pytest.fixture(scope="module")
+def voxels() -> Voxels:
+    return _voxels()
+
+
+def test_the_coarse_grids_are_the_octrees_parent_cells(voxels: Voxels) -> None:
+    octree, depth = voxels.octree, voxels.depth
+    layout = dense_layout(octree, depth)
+    assert int(layout.origin.remainder(8).abs().sum()) == 0
+    x, y, z, b = octree.xyzb(depth, nempty=True)
+    leaf = torch.stack([b, x, y, z], 1).long()
+    for k in range(1, 4):
+        # ocnn's non-empty nodes of depth − k are exactly the cells holding a non-empty leaf
+        px, py, pz, pb = octree.xyzb(depth - k, nempty=True)
+        parents = torch.stack([pb, px, py, pz], 1).long()
+        from_leaves = torch.cat([leaf[:, :1], leaf[:, 1:] >> k], 1).unique(dim=0)
+        assert torch.equal(parents.unique(dim=0), from_leaves)
+        assert len(parents) == len(from_leaves)
+        # and the dense rows put them at the leaf rows' grid cell // 2**k
+        sx, sy, sz = layout.shapes[depth - k]
+        assert (sx, sy, sz) == tuple(s >> k for s in layout.shapes[depth])
+        r = layout.rows[depth - k]
+        cell = torch.stack([r // (sx * sy * sz), r // (sy * sz) % sx, r // sz % sy, r % sz], 1)
+        expected = parents.clone()
+        expected[:, 1:] -= layout.origin >> k
+        assert torch.equal(cell, expected)
+
+
+def _bias(module: _Conv) -> _Conv:
+    """The same layer with a random bias (ocnn's ``use_bias``; the ResUNet has none)."""
+    conv = module.conv
+    kind = OctreeDeconv if module.transposed else OctreeConv
+    biased = kind(
+        conv.in_channels, conv.out_channels, conv.kernel_size, conv.stride, True, use_bias=True
+    )
+    with torch.no_grad():
+        biased.weights.copy_(conv.weights)
+        biased.bias.normal_()
+    module.conv = biased
+    return module
+
+
+@pytest.mark.parametrize("bias", [False, True])
+@pytest.mark.parametrize(
+    ("kernel", "stride", "transposed", "shift"),
+    [(3, 1, False, 0), (2, 2, False, -1), (2, 2, True, 1)],
+    ids=["conv3", "down", "up"],
+)
+def test_each_convolution_matches_ocnn(
+    voxels: Voxels, kernel: int, stride: int, transposed: bool, shift: int, bias: bool
+) -> None:
+    torch.manual_seed(2)
+    module = _Conv(6, 5, kernel, stride, 0.1, transposed=transposed)
+    if bias:
+        module = _bias(module)
+    octree = voxels.octree
+    depth = voxels.depth - 1 if transposed else voxels.depth
+    layout = dense_layout(octree, voxels.depth)
+    x = torch.randn(int(octree.nnum_nempty[depth]), 6)
+    with torch.no_grad():
+        sparse = module.conv(x, octree, depth)
+        dense = _conv(module, x, layout, depth)
+    assert sparse.shape == dense.shape == (int(octree.nnum_nempty[depth + shift]), 5)
+    assert float((sparse - dense).abs().max()) <= OUTPUT_TOL
+
+
+@pytest.mark.parametrize("make", [_voxels, _box_voxels], ids=["blobs", "boxes-not-multiple-of-8"])
+def test_eval_output_equals_the_sparse_network(make) -> None:
+    v = make()
+    if make is _box_voxels:
+        x, y, z, _ = v.octree.xyzb(v.depth, nempty=True)
+        extent = torch.stack([x, y, z], 1).amax(0) - torch.stack([x, y, z], 1).amin(0) + 1
+        assert bool((extent % 8 != 0).all())
+    net = _network().eval()
+    with torch.no_grad():
+        sparse = net(v.features, v.octree, v.depth)
+        dense = dense_forward(net, v)
+    assert dense.shape == (v.count,)
+    assert float((sparse - dense).abs().max()) <= OUTPUT_TOL
+
+
+def test_train_mode_output_and_running_statistics_equal(voxels: Voxels) -> None:
+    sparse_net = _network().train()
+    dense_net = copy.deepcopy(sparse_net)
+    with torch.no_grad():
+        sparse = sparse_net(voxels.features, voxels.octree, voxels.depth)
+        dense = dense_forward(dense_net, voxels)
+    assert float((sparse - dense).abs().max()) <= OUTPUT_TOL
+    for (name, a), (_, b) in zip(
+        sparse_net.named_buffers(), dense_net.named_buffers(), strict=True
+    ):
+        if name.endswith("num_batches_tracked"):
+            assert int(a) == int(b) == 1
+        else:
+            assert float((a - b).abs().max()) <= STATS_TOL, name
+
+
+def test_gradients_of_every_parameter_equal() -> None:
+    v = _voxels(seed=3)
+    target = torch.rand(v.count, generator=torch.Generator().manual_seed(4))
+    sparse_net = _network(5).train()
+    dense_net = copy.deepcopy(sparse_net)
+    sparse_loss = torch.nn.functional.mse_loss(sparse_net(v.features, v.octree, v.depth), target)
+    dense_loss = torch.nn.functional.mse_loss(dense_forward(dense_net, v), target)
+    sparse_loss.backward()
+    dense_loss.backward()
+    assert abs(float((sparse_loss - dense_loss).detach())) <= OUTPUT_TOL
+    pairs = zip(sparse_net.named_parameters(), dense_net.named_parameters(), strict=True)
+    for (name, a), (_, b) in pairs:
+        assert a.grad is not None and b.grad is not None, name
+        scale = float(a.grad.abs().max())
+        assert scale > 0, name
+        assert float((a.grad - b.grad).abs().max()) <= GRAD_REL_TOL * max(scale, 1e-12), name
