@@ -1,13 +1,15 @@
 """Dense execution of a sparse :class:`~mech2ep.nn.network.ResUNet`: the same function, the
 same parameters.
 
-Only the octree convolutions run densely. Before each one the (V_d, C) features of the
-non-empty nodes of its depth are scattered into a zero (B, C, X, Y, Z) grid; ``conv3d`` (3×3×3
-padding 1, or 2×2×2 stride 2) or ``conv_transpose3d`` (2×2×2 stride 2) runs on the grid with
-ocnn's weights rearranged; the output is read back at the non-empty nodes of the output depth,
-in ocnn's order. Zeros at empty nodes and the read-back at non-empty ones are exactly the
-``nempty=True`` semantics: a node sums only its non-empty neighbours (children, for the stride-2
-convolution; a child is written only where it is non-empty, for the transposed one). Batch
+Only the octree convolutions run densely. Before each 3×3×3 one the (V_d, C) features of the
+non-empty nodes of its depth are scattered into a zero (B, C, X, Y, Z) grid, ``conv3d``
+(padding 1) runs on the grid with ocnn's weights rearranged, and the output is read back at the
+non-empty nodes, in ocnn's order. Zeros at empty nodes and the read-back at non-empty ones are
+exactly the ``nempty=True`` semantics: a node sums only its non-empty neighbours. The 2×2×2
+stride-2 convolution and its transpose run densely on the 8-child blocks of the non-empty
+parents (a parent sums its non-empty children; a child is written only where it is non-empty),
+which is ``conv3d`` / ``conv_transpose3d`` with kernel 2 and stride 2 without the empty
+parents. Batch
 norm, ReLU, the 1×1×1 projections, the skip concatenations and the head run on the gathered
 (V_d, C) features through the network's own modules, so batch statistics, running statistics
 and gradients are those of the sparse path up to float rounding.
@@ -41,12 +43,17 @@ class DenseLayout:
     shapes : depth → grid (X, Y, Z) of that depth, voxels
     rows : depth → (V_d,) int64 row of each non-empty node (ocnn's order) in the flattened
         (B·X·Y·Z) grid
+    children : depth → (V_d,) int64 index of each non-empty node among all nodes of its depth
+        (8 per non-empty parent; the depths below the leaf's coarsest)
+    nodes : depth → number of all nodes of that depth (8 × non-empty parents)
     origin : (3,) int64 leaf-depth coordinate of the grid's first voxel (a multiple of 8)
     """
 
     batch_size: int
     shapes: dict[int, tuple[int, int, int]]
     rows: dict[int, torch.Tensor]
+    children: dict[int, torch.Tensor]
+    nodes: dict[int, int]
     origin: torch.Tensor
 
     @property
@@ -80,7 +87,16 @@ def dense_layout(octree: Octree, depth: int, levels: int = LEVELS_BELOW) -> Dens
             raise RuntimeError(f"depth {d} nodes fall outside the dense grid")
         shapes[d] = (sx, sy, sz)
         rows[d] = ((b.long() * sx + i) * sy + j) * sz + m
-    return DenseLayout(batch_size=batch, shapes=shapes, rows=rows, origin=lo)
+    children: dict[int, torch.Tensor] = {}
+    nodes: dict[int, int] = {}
+    for d in range(depth - levels + 1, depth + 1):
+        nodes[d] = int(octree.nnum[d])
+        if nodes[d] != 8 * int(octree.nnum_nempty[d - 1]):
+            raise RuntimeError(f"depth {d} does not hold 8 nodes per non-empty parent")
+        children[d] = octree.nempty_index(d)
+    return DenseLayout(
+        batch_size=batch, shapes=shapes, rows=rows, children=children, nodes=nodes, origin=lo
+    )
 
 
 def _to_grid(x: torch.Tensor, layout: DenseLayout, depth: int) -> torch.Tensor:
@@ -99,26 +115,32 @@ def _from_grid(grid: torch.Tensor, layout: DenseLayout, depth: int) -> torch.Ten
 
 
 def _conv(module: _Conv, x: torch.Tensor, layout: DenseLayout, depth: int) -> torch.Tensor:
-    """The octree (de)convolution of ``module`` on the dense grid, before its batch norm.
+    """The octree (de)convolution of ``module`` on ``depth``'s features, before its batch norm.
 
     ocnn's weights are (K, C_in, C_out) for a convolution and (K, C_out, C_in) for a
     transposed one, K running over kernel offsets (dx, dy, dz) with dz fastest (its
-    ``range_grid``), so a permute and a reshape give torch's layouts.
+    ``range_grid``). The 3×3×3 convolution runs as ``conv3d`` on the grid. The 2×2×2 stride-2
+    ones run on the 8-voxel blocks of the non-empty parents only: ocnn keeps the 8 children of
+    each non-empty parent as consecutive nodes, child k at offset (k // 4, k // 2 % 2, k % 2),
+    so a (V_parent, 8·C) block matrix times the weights is ``conv3d`` / ``conv_transpose3d``
+    with kernel 2 and stride 2 read at the non-empty cells, without the empty parents' work.
     """
     conv = module.conv
-    kernel = tuple(conv.kernel_size)
-    w = conv.weights.to(x.dtype).permute(2, 1, 0).reshape(*conv.weights.shape[:0:-1], *kernel)
-    grid = _to_grid(x, layout, depth)
-    if module.transposed:
-        y = F.conv_transpose3d(grid, w, conv.bias, stride=conv.stride)
-        out_depth = depth + 1
-    elif conv.stride == 2:
-        y = F.conv3d(grid, w, conv.bias, stride=2)
-        out_depth = depth - 1
+    w = conv.weights.to(x.dtype)
+    if module.transposed:  # parent (V_d, C_in) → its non-empty children (V_d+1, C_out)
+        k, cout, cin = w.shape
+        y = (x @ w.permute(2, 0, 1).reshape(cin, k * cout)).view(-1, cout)
+        y = y.index_select(0, layout.children[depth + 1])
+    elif conv.stride == 2:  # non-empty children (V_d, C_in) → parents (V_d−1, C_out)
+        blocks = x.new_zeros(layout.nodes[depth], x.shape[1])
+        blocks = blocks.index_copy(0, layout.children[depth], x).view(-1, w.shape[0] * w.shape[1])
+        y = blocks @ w.flatten(0, 1)
     else:
-        y = F.conv3d(grid, w, conv.bias, padding=kernel[0] // 2)
-        out_depth = depth
-    return _from_grid(y, layout, out_depth)
+        kernel = tuple(conv.kernel_size)
+        w = w.permute(2, 1, 0).reshape(w.shape[2], w.shape[1], *kernel)
+        grid = F.conv3d(_to_grid(x, layout, depth), w, padding=kernel[0] // 2)
+        y = _from_grid(grid, layout, depth)
+    return y if conv.bias is None else y + conv.bias
 
 
 def _conv_norm(module: _Conv, x: torch.Tensor, layout: DenseLayout, depth: int) -> torch.Tensor:
