@@ -9,14 +9,22 @@ gradients and 1e-6 on running statistics.
 from __future__ import annotations
 
 import copy
+from pathlib import Path
 
 import pytest
 import torch
 from ocnn.nn import OctreeConv, OctreeDeconv
 
-from mech2ep.nn.dense import _conv, dense_forward, dense_layout
+import mech2ep.nn.dense as dense_module
+from mech2ep.data import SampleDataset, collate
+from mech2ep.nn import training
+from mech2ep.nn.checkpoint import load
+from mech2ep.nn.dense import DenseModel, _conv, dense_forward, dense_layout
+from mech2ep.nn.model import Mech2epModel, ModelConfig
 from mech2ep.nn.network import ResUNet, _Conv, network_config
+from mech2ep.nn.training import TrainConfig, train
 from mech2ep.nn.voxel import Voxels, voxelise
+from waves import write_wave_store
 
 OUTPUT_TOL = 1e-5
 GRAD_REL_TOL = 1e-4
@@ -166,3 +174,82 @@ def test_gradients_of_every_parameter_equal() -> None:
         scale = float(a.grad.abs().max())
         assert scale > 0, name
         assert float((a.grad - b.grad).abs().max()) <= GRAD_REL_TOL * max(scale, 1e-12), name
+
+
+@pytest.fixture(scope="module")
+def wave_data(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A dataset directory of 3 wave stores (6³ points, 8 frames: 3 windows each)."""
+    root = tmp_path_factory.mktemp("waves")
+    for i in range(3):
+        write_wave_store(root / "sims" / f"{i:05d}.zarr", seed=i, side=6, frames=8)
+    return root
+
+
+def test_one_training_step_gives_the_same_loss_and_weights(wave_data: Path) -> None:
+    """AdamW's first step is ≈ lr·sign(g): entries whose gradient is at rounding level (≲ 1e-5
+    of the tensor's largest) may move differently by up to 2·lr. They barely touch the loss;
+    every other entry, and the loss before and after the step, agree."""
+    dataset = SampleDataset(sorted(str(p) for p in (wave_data / "sims").iterdir()))
+    batch = collate([dataset[k] for k in (0, 4, 8)])
+    torch.manual_seed(0)
+    sparse = Mech2epModel(ModelConfig(network=network_config("tiny"), voxel_size=2.0))
+    dense = copy.deepcopy(sparse)
+    runners = {"sparse": sparse, "dense": DenseModel(dense)}
+    losses, grads = {}, {}
+    lr = 1e-3
+    for name, runner in runners.items():
+        runner.train()
+        opt = torch.optim.AdamW(runner.parameters(), lr=lr, weight_decay=0.01)
+        loss = torch.nn.functional.mse_loss(training._forward(runner, batch), batch.target)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        grads[name] = [p.grad.clone() for p in runner.parameters()]  # type: ignore[union-attr]
+        opt.step()
+        after = torch.nn.functional.mse_loss(training._forward(runner, batch), batch.target)
+        losses[name] = (float(loss.detach()), float(after.detach()))
+    for before_after in zip(losses["sparse"], losses["dense"], strict=True):
+        assert abs(before_after[0] - before_after[1]) <= OUTPUT_TOL
+    # the wrapper's parameters are the model's: the optimiser stepped ``dense`` itself
+    pairs = zip(sparse.named_parameters(), dense.parameters(), grads["sparse"], strict=True)
+    for (name, a), b, g in pairs:
+        diff = (a - b).detach().abs()
+        assert float(diff.max()) <= 2 * lr + 1e-6, name
+        clear = g.abs() >= 1e-3 * g.abs().max()
+        assert float(diff[clear].max()) <= 1e-6, name
+
+
+def test_a_dense_run_trains_the_same_model_and_old_configs_load(
+    wave_data: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    calls = []
+    real = dense_module.dense_forward
+
+    def counted(*args: object, **kwargs: object) -> torch.Tensor:
+        calls.append(1)
+        return real(*args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(dense_module, "dense_forward", counted)
+    # one step (2 samples), then validation
+    settings = {
+        "data": [str(wave_data)],
+        "epochs": 1,
+        "batch_size": 2,
+        "samples_per_epoch": 2,
+        "seed": 3,
+    }
+    old = TrainConfig.model_validate({**settings, "out": str(tmp_path / "s")})
+    assert old.backend == "sparse"  # a config written before the field
+    sparse = train(old)
+    assert not calls
+    dense = train(TrainConfig.model_validate({**settings, "out": str(tmp_path / "d"),
+                                              "backend": "dense"}))  # fmt: skip
+    assert calls  # training and validation ran the dense path
+    assert abs(sparse[0]["train_loss"] - dense[0]["train_loss"]) <= OUTPUT_TOL
+    assert sparse[0]["val_mae"] == pytest.approx(dense[0]["val_mae"], rel=1e-4)
+    a, d = load(tmp_path / "s" / "last.pt"), load(tmp_path / "d" / "last.pt")
+    for (name, p), q in zip(a.state_dict().items(), d.state_dict().values(), strict=True):
+        if p.dtype.is_floating_point:
+            assert float((p - q).abs().max()) <= 2e-3 + 1e-6, name  # AdamW, as above
+    # the backend may change on resume: the checkpoint is the same model
+    more = {**settings, "out": str(tmp_path / "s"), "epochs": 2, "backend": "dense"}
+    assert len(train(TrainConfig.model_validate(more), resume=True)) == 2

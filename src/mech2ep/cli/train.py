@@ -40,6 +40,11 @@ def train(
     seed: int | None = typer.Option(None, "--seed", "-s", help="Seed of weights, order, augment."),
     device: str | None = typer.Option(None, "--device", help="auto | cpu | cuda[:K] [auto]."),
     workers: int | None = typer.Option(None, "--workers", help="Data-loader processes [0]."),
+    backend: str | None = typer.Option(
+        None,
+        "--backend",
+        help="sparse (ocnn, the default) | dense (conv3d grids: same function and checkpoints).",
+    ),
     resume: bool = typer.Option(False, "--resume", help="Continue --out from its last.pt."),
     init: str | None = typer.Option(
         None, "--init", help="Start from this checkpoint's weights (fine-tuning; fresh optimiser)."
@@ -69,6 +74,7 @@ def train(
         "seed": seed,
         "device": device,
         "workers": workers,
+        "backend": backend,
         "augment": False if no_augment else None,
         "init": init,
     }

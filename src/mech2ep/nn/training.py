@@ -38,6 +38,7 @@ from mech2ep.data.samples import Batch, SampleDataset, collate, split_by_simulat
 from mech2ep.data.store import open_store
 from mech2ep.errors import Mech2epError
 from mech2ep.nn.checkpoint import read_checkpoint, save_checkpoint
+from mech2ep.nn.dense import DenseModel
 from mech2ep.nn.distributed import Distributed, device_from_name
 from mech2ep.nn.model import Mech2epModel, ModelConfig
 from mech2ep.nn.network import NetworkConfig, network_config
@@ -97,6 +98,11 @@ class TrainConfig(BaseModel):
     device: str = "auto"
     amp: bool = Field(default=True, description="bfloat16 autocast on CUDA (ignored on the CPU)")
     workers: int = Field(default=0, ge=0, description="DataLoader worker processes")
+    backend: Literal["sparse", "dense"] = Field(
+        default="sparse",
+        description="run the convolutions on ocnn's octree (sparse) or on dense grids (dense, "
+        "mech2ep.nn.dense): the same function and parameters, so checkpoints are the same",
+    )
     init: str | None = Field(
         default=None,
         description="start from this checkpoint's weights and input scale (a .pt or a shipped "
@@ -210,7 +216,8 @@ def _rng_state() -> dict[str, Any]:
 def _check_resume(saved: dict[str, Any], config: TrainConfig, run: Path) -> None:
     old = TrainConfig.model_validate(saved).model_dump()
     new = config.model_dump()
-    differ = [k for k in new if k not in ("epochs", "device", "workers") and old[k] != new[k]]
+    free = ("epochs", "device", "workers", "backend")  # backend: the same function
+    differ = [k for k in new if k not in free and old[k] != new[k]]
     if differ:
         raise Mech2epError(
             f"{run}: --resume with a different configuration ({', '.join(differ)}); "
@@ -393,10 +400,12 @@ def train(
     def autocast() -> Any:
         return torch.autocast("cuda", dtype=torch.bfloat16) if use_amp else nullcontext()
 
-    net: torch.nn.Module = model
+    # the module that runs a batch: the model itself, or its dense execution (same parameters)
+    runner: torch.nn.Module = DenseModel(model) if config.backend == "dense" else model
+    net = runner
     if dist.world > 1:
         net = torch.nn.parallel.DistributedDataParallel(
-            model, device_ids=[device.index] if device.type == "cuda" else None
+            runner, device_ids=[device.index] if device.type == "cuda" else None
         )
     target_mean = _target_mean(train_set)
     split = {
@@ -425,9 +434,9 @@ def train(
                 progress if dist.main else None,
             )
             if val_set is not None and len(val_set) > 0:
-                # the bare model: ranks may hold different numbers of validation batches, and a
+                # the bare runner: ranks may hold different numbers of validation batches, and a
                 # DDP forward can hold collectives
-                row.update(_validate(model, val_set, config, dist, autocast, target_mean))
+                row.update(_validate(runner, val_set, config, dist, autocast, target_mean))
             row["lr"] = float(optimizer.param_groups[0]["lr"])
             history.append(row)
             key = "val_mae" if "val_mae" in row else "train_loss"
