@@ -9,10 +9,9 @@ exactly the ``nempty=True`` semantics: a node sums only its non-empty neighbours
 stride-2 convolution and its transpose run densely on the 8-child blocks of the non-empty
 parents (a parent sums its non-empty children; a child is written only where it is non-empty),
 which is ``conv3d`` / ``conv_transpose3d`` with kernel 2 and stride 2 without the empty
-parents. Batch
-norm, ReLU, the 1×1×1 projections, the skip concatenations and the head run on the gathered
-(V_d, C) features through the network's own modules, so batch statistics, running statistics
-and gradients are those of the sparse path up to float rounding.
+parents. Batch norm, ReLU, the 1×1×1 projections, the skip concatenations and the head run on
+the gathered (V_d, C) features through the network's own modules, so batch statistics, running
+statistics and gradients are those of the sparse path up to float rounding.
 
 The grid is the occupied bounding box of the batch at the leaf depth, widened to the lattice of
 ``2**LEVELS_BELOW`` voxels, so that each coarser depth's grid is exactly the parents' grid
