@@ -84,6 +84,8 @@ CASES = (
     Case("evaluate-figures-negative", (*EVALUATE, "--figures", "-1"), ("--figures -1", "≥ 0"), "report"),
     Case("evaluate-viewer-negative", (*EVALUATE, "--viewer", "-3"), ("--viewer -3", "≥ 0"), "report"),
     Case("evaluate-workers-zero", (*EVALUATE, "--workers", "0"), ("--workers 0", "≥ 1"), "report"),
+    Case("evaluate-backend-unknown", (*EVALUATE, "--backend", "gpu"), ("--backend gpu", "sparse"), "report"),
+    Case("predict-backend-unknown", ("predict", "--model", "{d}/tiny.pt", "--input", "{d}/waves/00000.zarr", "--out", "{d}/pred.zarr", "--backend", "gpu"), ("gpu", "sparse"), "pred.zarr"),
     Case("export-input-missing", ("export", "{d}/nowhere.zarr", "--png", "{d}/x.png"), ("nowhere.zarr",), "x.png"),
     Case("geometry-template-unknown", ("geometry", "--template", "99", "--out", "{d}/h.vtu"), ("--template 99",), "h.vtu"),
     Case("model-ship-not-a-checkpoint", ("model", "ship", "{d}/afile.txt", "--out", "{d}/shipped.pt"), ("afile.txt",), "shipped.pt"),

@@ -15,11 +15,11 @@ import pytest
 import torch
 from ocnn.nn import OctreeConv, OctreeDeconv
 
-import mech2ep.nn.dense as dense_module
+import mech2ep.nn.model as model_module
 from mech2ep.data import SampleDataset, collate
 from mech2ep.nn import training
 from mech2ep.nn.checkpoint import load
-from mech2ep.nn.dense import DenseModel, _conv, dense_forward, dense_layout
+from mech2ep.nn.dense import _conv, dense_forward, dense_layout
 from mech2ep.nn.model import Mech2epModel, ModelConfig
 from mech2ep.nn.network import ResUNet, _Conv, network_config
 from mech2ep.nn.training import TrainConfig, train
@@ -194,7 +194,8 @@ def test_one_training_step_gives_the_same_loss_and_weights(wave_data: Path) -> N
     torch.manual_seed(0)
     sparse = Mech2epModel(ModelConfig(network=network_config("tiny"), voxel_size=2.0))
     dense = copy.deepcopy(sparse)
-    runners = {"sparse": sparse, "dense": DenseModel(dense)}
+    dense.backend = "dense"
+    runners = {"sparse": sparse, "dense": dense}
     losses, grads = {}, {}
     lr = 1e-3
     for name, runner in runners.items():
@@ -209,7 +210,6 @@ def test_one_training_step_gives_the_same_loss_and_weights(wave_data: Path) -> N
         losses[name] = (float(loss.detach()), float(after.detach()))
     for before_after in zip(losses["sparse"], losses["dense"], strict=True):
         assert abs(before_after[0] - before_after[1]) <= OUTPUT_TOL
-    # the wrapper's parameters are the model's: the optimiser stepped ``dense`` itself
     pairs = zip(sparse.named_parameters(), dense.parameters(), grads["sparse"], strict=True)
     for (name, a), b, g in pairs:
         diff = (a - b).detach().abs()
@@ -222,13 +222,13 @@ def test_a_dense_run_trains_the_same_model_and_old_configs_load(
     wave_data: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     calls = []
-    real = dense_module.dense_forward
+    real = model_module.dense_forward
 
     def counted(*args: object, **kwargs: object) -> torch.Tensor:
         calls.append(1)
         return real(*args, **kwargs)  # type: ignore[arg-type]
 
-    monkeypatch.setattr(dense_module, "dense_forward", counted)
+    monkeypatch.setattr(model_module, "dense_forward", counted)
     # one step (2 samples), then validation
     settings = {
         "data": [str(wave_data)],

@@ -51,6 +51,16 @@ def test_evaluate_scores_a_held_out_store(trained) -> None:
     assert 0.0 <= row["mae"] <= 1.0
 
 
+def test_the_dense_backend_gives_the_same_scores(trained) -> None:
+    """The dense backend computes the same function (tests/test_dense_backend.py): the same
+    MAE to float rounding."""
+    model, _, held = trained
+    (sparse,) = evaluate(model, [held], mean_value=0.4)
+    (dense,) = evaluate(model, [held], mean_value=0.4, backend="dense")
+    assert dense["mae"] == pytest.approx(sparse["mae"], abs=1e-6)
+    assert dense["mae_mean"] == sparse["mae_mean"]
+
+
 def test_evaluate_cli_writes_the_report(trained, tmp_path: Path) -> None:
     model, _, held = trained
     result = mech2ep(

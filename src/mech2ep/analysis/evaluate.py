@@ -64,6 +64,7 @@ def evaluate(
     figure_count: int = 4,
     videos: bool = True,
     workers: int = 1,
+    backend: str = "sparse",
 ) -> list[dict[str, Any]]:
     """Score ``model_path`` on every store; one row per store (parameters and scores).
 
@@ -81,7 +82,8 @@ def evaluate(
     predicts and scores the stores in that many processes (each loads the model once and
     takes an equal share of the cores); the rows and files are the same, in the same order.
     The workers are spawned and import the caller's main module: from a script, call this
-    under ``if __name__ == "__main__":``.
+    under ``if __name__ == "__main__":``. ``backend``: how the network runs (``"sparse"`` or
+    ``"dense"``, :attr:`~mech2ep.nn.model.Mech2epModel.backend`; the same scores).
     """
     if isinstance(workers, bool) or not isinstance(workers, int | np.integer) or workers < 1:
         raise Mech2epError(f"workers = {workers!r}: must be a whole number ≥ 1")
@@ -99,10 +101,10 @@ def evaluate(
     paths = [str(s) for s in stores]
     n_workers = min(int(workers), len(paths))
     if n_workers > 1:
-        return _evaluate_in_workers(model_path, paths, job, n_workers, progress)
+        return _evaluate_in_workers(model_path, paths, job, n_workers, progress, backend)
     from mech2ep.nn.checkpoint import load
 
-    model = load(model_path)
+    model = load(model_path, backend=backend)
     rows = []
     for number, path in enumerate(paths, start=1):
         rows.append(_evaluate_store(model, number, path, job))
@@ -154,7 +156,7 @@ def _evaluate_store(model: Any, number: int, path: str, job: _Job) -> dict[str, 
 _WORKER: dict[str, Any] = {}
 
 
-def _start_worker(model_path: str | Path, threads: int) -> None:
+def _start_worker(model_path: str | Path, threads: int, backend: str = "sparse") -> None:
     """Initializer of an evaluation worker: its share of the cores and the model.
 
     Ctrl-C is left to the parent, which ends the workers (no traceback from each).
@@ -168,7 +170,7 @@ def _start_worker(model_path: str | Path, threads: int) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     torch.set_num_threads(threads)
     try:
-        _WORKER["model"] = load(model_path)
+        _WORKER["model"] = load(model_path, backend=backend)
     except Exception as exc:  # an initializer's error would only break the pool
         _WORKER["error"] = exc
 
@@ -186,6 +188,7 @@ def _evaluate_in_workers(
     job: _Job,
     workers: int,
     progress: Callable[[int, int], None] | None,
+    backend: str = "sparse",
 ) -> list[dict[str, Any]]:
     """:func:`evaluate` in ``workers`` spawned processes; rows in the order of ``paths``.
 
@@ -200,7 +203,7 @@ def _evaluate_in_workers(
         workers,
         mp_context=multiprocessing.get_context("spawn"),  # no fork of PyTorch's threads
         initializer=_start_worker,
-        initargs=(model_path, max(1, _cores() // workers)),
+        initargs=(model_path, max(1, _cores() // workers), backend),
     )
     try:
         futures = [

@@ -44,6 +44,12 @@ def evaluate(
         help="Processes predicting and scoring simulations at once, each with an equal share "
         "of the cores and its own copy of the model [1].",
     ),
+    backend: str = typer.Option(
+        "sparse",
+        "--backend",
+        help="sparse (ocnn) | dense (conv3d grids: the same scores, faster for the tiny "
+        "network on the CPU) [sparse].",
+    ),
 ) -> None:
     """Predict every simulation from its motion and score it: MAE (all frames and frames with a
     wave) beside the mean predictor's, activation-map correlation, focal-origin distance."""
@@ -56,6 +62,7 @@ def evaluate(
     from mech2ep.nn.training import collect_stores
 
     _check_counts(viewer=viewer, figures=figures, workers=workers)
+    _check_backend(backend)
     stores = collect_stores(data)
     recorded = read_checkpoint(model).get("data") or {}
     trained_on = set(recorded.get("train_stores") or [])
@@ -83,6 +90,7 @@ def evaluate(
             figure_count=figures,
             videos=videos,
             workers=workers,
+            backend=backend,
         )
     context = {"model": model, "data": ", ".join(data), "mean predictor": f"{mean:.4f}"}
     folder = write_report(rows, out, context)
@@ -102,6 +110,15 @@ def evaluate(
             f"{_f(row['mae_mean_wave'], 9)} {_f(row['activation_correlation'], 6, 2)} "
             f"{_f(row['origin_distance_mm'], 7, 1)}"
         )
+
+
+def _check_backend(backend: str) -> None:
+    """One-line error for an unknown ``--backend``, before any work."""
+    from mech2ep.errors import Mech2epError
+    from mech2ep.nn.model import BACKENDS
+
+    if backend not in BACKENDS:
+        raise Mech2epError(f"--backend {backend}: choose {' or '.join(BACKENDS)}")
 
 
 def _check_counts(*, viewer: int, figures: int, workers: int) -> None:

@@ -24,6 +24,12 @@ def predict(
     out: Path = typer.Option(..., "--out", help="Prediction store to write (PRED.zarr)."),
     device: str = typer.Option("cpu", "--device", help="cpu or cuda."),
     batch_size: int = typer.Option(4, "--batch-size", help="Windows per network call."),
+    backend: str = typer.Option(
+        "sparse",
+        "--backend",
+        help="sparse (ocnn) | dense (conv3d grids: the same prediction, faster for the tiny "
+        "network on the CPU) [sparse].",
+    ),
     overwrite: bool = typer.Option(
         False, "--overwrite", help="Replace an existing --out once the new store is complete."
     ),
@@ -86,6 +92,7 @@ def predict(
             batch_size=batch_size,
             overwrite=overwrite,
             progress=report,
+            backend=backend,
         )
     summary = (
         f"wrote {result.path}: {result.n_frames} frames × {result.n_points} points, "

@@ -108,11 +108,19 @@ def model_from_checkpoint(payload: dict[str, Any]) -> Mech2epModel:
     return model
 
 
-def load(path: str | Path, device: str | torch.device = "cpu") -> Mech2epModel:
+def load(
+    path: str | Path, device: str | torch.device = "cpu", backend: str = "sparse"
+) -> Mech2epModel:
     """The model of a checkpoint (``model init`` or training) or of a shipped model's name
-    (``"pretrained"``), in eval mode on ``device``.
+    (``"pretrained"``), in eval mode on ``device``, running on ``backend`` (``"sparse"`` or
+    ``"dense"``: the same function; dense is faster for small networks on the CPU).
 
     >>> model = load("run/best.pt")                        # doctest: +SKIP
     >>> voltage = model.predict(positions)  # (T, N, 3) mm → (T, N)  # doctest: +SKIP
     """
-    return model_from_checkpoint(read_checkpoint(path)).to(device)
+    model = model_from_checkpoint(read_checkpoint(path)).to(device)
+    try:
+        model.backend = backend
+    except ValueError as exc:
+        raise Mech2epError(str(exc)) from None
+    return model

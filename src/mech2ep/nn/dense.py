@@ -26,11 +26,10 @@ import torch
 import torch.nn.functional as F
 from ocnn.octree import Octree
 
-from mech2ep.nn.model import Mech2epModel
 from mech2ep.nn.network import ResidualBlock, ResUNet, _Conv
-from mech2ep.nn.voxel import LEVELS_BELOW, Voxels, voxelise
+from mech2ep.nn.voxel import LEVELS_BELOW, Voxels
 
-__all__ = ["DenseLayout", "DenseModel", "dense_forward", "dense_layout"]
+__all__ = ["DenseLayout", "dense_forward", "dense_layout"]
 
 
 @dataclass(frozen=True)
@@ -187,30 +186,3 @@ def dense_forward(
         d += 1
         x = _stage(stage, torch.cat([x, skip], dim=1), layout, d)
     return torch.sigmoid(network.head(x)).squeeze(1)
-
-
-class DenseModel(torch.nn.Module):
-    """A :class:`~mech2ep.nn.model.Mech2epModel`'s forward with its network run densely.
-
-    ``model`` is the only submodule: parameters, buffers, train/eval mode and checkpoints are
-    ``model``'s (save ``model``, not this wrapper, whose state-dict keys carry ``model.``).
-    A module rather than a function so that DistributedDataParallel can wrap it.
-    """
-
-    def __init__(self, model: Mech2epModel) -> None:
-        super().__init__()
-        self.model = model
-
-    def forward(
-        self,
-        points: torch.Tensor,
-        features: torch.Tensor,
-        batch: torch.Tensor,
-        batch_size: int,
-    ) -> torch.Tensor:
-        """(ΣN, 3) mm, (ΣN, F) mm, (ΣN,) sample index → (ΣN,) voltage in (0, 1)."""
-        config = self.model.config
-        voxels = voxelise(
-            points, features / config.feature_scale, batch, batch_size, config.voxel_size
-        )
-        return voxels.to_points(dense_forward(self.model.network, voxels))

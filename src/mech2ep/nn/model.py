@@ -16,11 +16,16 @@ from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field
 
 from mech2ep.data.samples import window_displacements
+from mech2ep.nn.dense import dense_forward
 from mech2ep.nn.network import NetworkConfig, ResUNet
 from mech2ep.nn.voxel import voxelise
 from mech2ep.progress import Progress
 
-__all__ = ["Mech2epModel", "ModelConfig", "window_features"]
+__all__ = ["BACKENDS", "Mech2epModel", "ModelConfig", "window_features"]
+
+#: How the network's convolutions run: ocnn's octree, or dense grids (mech2ep.nn.dense) —
+#: the same function and parameters, so any checkpoint runs on either.
+BACKENDS = ("sparse", "dense")
 
 
 class ModelConfig(BaseModel):
@@ -62,7 +67,7 @@ def window_features(
 class Mech2epModel(torch.nn.Module):
     """Point clouds with displacement features → normalised voltage per point."""
 
-    def __init__(self, config: ModelConfig) -> None:
+    def __init__(self, config: ModelConfig, backend: str = "sparse") -> None:
         super().__init__()
         if config.network.in_channels != 3 * (config.window - 1):
             raise ValueError(
@@ -71,6 +76,19 @@ class Mech2epModel(torch.nn.Module):
             )
         self.config = config
         self.network = ResUNet(config.network)
+        self.backend = backend
+
+    @property
+    def backend(self) -> str:
+        """``"sparse"`` (ocnn) or ``"dense"`` (conv3d grids; 2.8× faster for ``tiny`` on two CPU
+        cores, docs/benchmarks.md): how :meth:`forward` runs; not part of the checkpoint."""
+        return self._backend
+
+    @backend.setter
+    def backend(self, name: str) -> None:
+        if name not in BACKENDS:
+            raise ValueError(f"backend {name!r}: use one of {', '.join(BACKENDS)}")
+        self._backend = name
 
     def forward(
         self,
@@ -83,7 +101,11 @@ class Mech2epModel(torch.nn.Module):
         voxels = voxelise(
             points, features / self.config.feature_scale, batch, batch_size, self.config.voxel_size
         )
-        return voxels.to_points(self.network(voxels.features, voxels.octree, voxels.depth))
+        if self.backend == "dense":
+            out = dense_forward(self.network, voxels)
+        else:
+            out = self.network(voxels.features, voxels.octree, voxels.depth)
+        return voxels.to_points(out)
 
     @property
     def device(self) -> torch.device:

@@ -129,8 +129,10 @@ def predict(
     batch_size: int = 4,
     overwrite: bool = False,
     progress: Progress | None = None,
+    backend: str = "sparse",
 ) -> PredictionResult:
-    """``predict_to_store`` returning the summary numbers as well (for the CLI)."""
+    """``predict_to_store`` returning the summary numbers as well (for the CLI); ``backend``
+    ``"sparse"`` or ``"dense"`` (:attr:`~mech2ep.nn.model.Mech2epModel.backend`)."""
     started = time.perf_counter()
     out = Path(out_path)
     if isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1:
@@ -160,6 +162,10 @@ def predict(
             f"{model_path}: the checkpoint's model cannot be built ({_first_line(exc)})"
         ) from None
     model = model.to(torch_device)
+    try:
+        model.backend = backend
+    except ValueError:
+        raise Mech2epError(f"backend {backend!r}: choose sparse or dense") from None
     window = model.config.window
     check_frames(motion, input_path, window)
 

@@ -38,7 +38,6 @@ from mech2ep.data.samples import Batch, SampleDataset, collate, split_by_simulat
 from mech2ep.data.store import open_store
 from mech2ep.errors import Mech2epError
 from mech2ep.nn.checkpoint import read_checkpoint, save_checkpoint
-from mech2ep.nn.dense import DenseModel
 from mech2ep.nn.distributed import Distributed, device_from_name
 from mech2ep.nn.model import Mech2epModel, ModelConfig
 from mech2ep.nn.network import NetworkConfig, network_config
@@ -400,12 +399,11 @@ def train(
     def autocast() -> Any:
         return torch.autocast("cuda", dtype=torch.bfloat16) if use_amp else nullcontext()
 
-    # the module that runs a batch: the model itself, or its dense execution (same parameters)
-    runner: torch.nn.Module = DenseModel(model) if config.backend == "dense" else model
-    net = runner
+    model.backend = config.backend  # how batches run; the checkpoint is the same either way
+    net: torch.nn.Module = model
     if dist.world > 1:
         net = torch.nn.parallel.DistributedDataParallel(
-            runner, device_ids=[device.index] if device.type == "cuda" else None
+            model, device_ids=[device.index] if device.type == "cuda" else None
         )
     target_mean = _target_mean(train_set)
     split = {
@@ -434,9 +432,9 @@ def train(
                 progress if dist.main else None,
             )
             if val_set is not None and len(val_set) > 0:
-                # the bare runner: ranks may hold different numbers of validation batches, and a
+                # the bare model: ranks may hold different numbers of validation batches, and a
                 # DDP forward can hold collectives
-                row.update(_validate(runner, val_set, config, dist, autocast, target_mean))
+                row.update(_validate(model, val_set, config, dist, autocast, target_mean))
             row["lr"] = float(optimizer.param_groups[0]["lr"])
             history.append(row)
             key = "val_mae" if "val_mae" in row else "train_loss"
