@@ -10,6 +10,9 @@ samples_per_epoch: 2000
 lr: 0.001
 scheduler: constant
 seed: 0
+# the same network computed on conv3d grids: 2.8x faster for tiny on two CPU cores
+# (docs/benchmarks.md "Dense backend"); the fifth run passed it as --backend dense
+backend: dense
 augment: true
 augmentation:
   rotation: false
