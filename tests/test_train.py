@@ -201,6 +201,10 @@ def test_cli_trains_resumes_and_refuses_bad_runs(wave_data: Path, tmp_path: Path
     assert more.returncode == 0, more.stderr
     assert "epoch 2/2" in more.stdout
     assert read_checkpoint(run / "last.pt")["epoch"] == 2
+    # the run's own config.yaml names its data and folder: it resumes with nothing else
+    alone = mech2ep("train", "--config", str(run / "config.yaml"), "--epochs", "3", "--resume")
+    assert alone.returncode == 0, alone.stderr
+    assert read_checkpoint(run / "last.pt")["epoch"] == 3
     good_yaml, bad_yaml = tmp_path / "train.yaml", tmp_path / "typo.yaml"
     good_yaml.write_text("epochs: 1\nbatch_size: 4\nseed: 5\nscheduler: cosine\n")
     bad_yaml.write_text("epochz: 3\n")
@@ -214,6 +218,7 @@ def test_cli_trains_resumes_and_refuses_bad_runs(wave_data: Path, tmp_path: Path
         "no such dataset": ["train", "--data", str(tmp_path / "nope"), "--out",
                             str(tmp_path / "y")],
         "--size": [*base[:-2], "--size", "huge"],
+        "--data: Field required": ["train", "--out", str(tmp_path / "z")],
         "--batch-size": [*base[:-1], "0"],
         "typo.yaml: epochz: Extra inputs are not permitted": [*from_yaml, "--config",
                                                               str(bad_yaml)],
@@ -227,7 +232,7 @@ def test_cli_trains_resumes_and_refuses_bad_runs(wave_data: Path, tmp_path: Path
         assert out.returncode == 1, (message, out.stderr)
         assert out.stderr.startswith("error:") and message in out.stderr, out.stderr
         assert "Traceback" not in out.stderr and len(out.stderr.strip().splitlines()) == 1
-    assert read_checkpoint(run / "last.pt")["epoch"] == 2  # the refused runs changed nothing
+    assert read_checkpoint(run / "last.pt")["epoch"] == 3  # the refused runs changed nothing
 
 
 def test_two_process_ddp_on_the_cpu_covers_every_batch_once(

@@ -11,10 +11,15 @@ from mech2ep.config import validate
 
 
 def train(
-    data: list[str] = typer.Option(
-        ..., "--data", help="Dataset directory (its sims/*.zarr), store directory or store; repeat."
+    data: list[str] | None = typer.Option(
+        None,
+        "--data",
+        help="Dataset directory (its sims/*.zarr), store directory or store; repeat (required "
+        "unless --config names them).",
     ),
-    out: str = typer.Option(..., "--out", "-o", help="Run directory (checkpoints, metrics)."),
+    out: str | None = typer.Option(
+        None, "--out", "-o", help="Run directory (checkpoints, metrics; required unless --config)."
+    ),
     val: list[str] | None = typer.Option(
         None, "--val", help="Validation data (default: --val-fraction of the simulations)."
     ),
@@ -59,7 +64,7 @@ def train(
     from mech2ep.nn.training import train as run_training
 
     flags: dict[str, Any] = {
-        "data": data,
+        "data": data or None,  # the config's stores unless given here
         "out": out,
         "val": val or None,
         "size": size,
@@ -93,7 +98,7 @@ def train(
     finally:
         display.close()
     if not history:
-        typer.echo(f"{out}: all {settings.epochs} epochs were already done")
+        typer.echo(f"{settings.out}: all {settings.epochs} epochs were already done")
         return
     last = history[-1]
     tail = f", validation MAE {last['val_mae']:.4f}" if "val_mae" in last else ""
