@@ -42,6 +42,18 @@ def undeformed3():
     return make_heart(1, seed=0, dp=3.0, sigma_deform=0.0)
 
 
+@pytest.fixture(scope="module")
+def wave_data(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A dataset directory of 3 tiny wave stores (6³ points, 8 frames: 3 windows each), for
+    training tests."""
+    from waves import write_wave_store
+
+    root = tmp_path_factory.mktemp("waves")
+    for i in range(3):
+        write_wave_store(root / "sims" / f"{i:05d}.zarr", seed=i, side=6, frames=8)
+    return root
+
+
 @pytest.fixture
 def no_cluster(monkeypatch: pytest.MonkeyPatch) -> list[tuple[object, ...]]:
     """Dataset builds that would start a Dask client (and its LocalCluster) fail instead; the

@@ -24,7 +24,6 @@ from mech2ep.nn.model import Mech2epModel, ModelConfig
 from mech2ep.nn.network import ResUNet, _Conv, network_config
 from mech2ep.nn.training import TrainConfig, train
 from mech2ep.nn.voxel import Voxels, voxelise
-from waves import write_wave_store
 
 OUTPUT_TOL = 1e-5
 GRAD_REL_TOL = 1e-4
@@ -174,15 +173,6 @@ def test_gradients_of_every_parameter_equal() -> None:
         scale = float(a.grad.abs().max())
         assert scale > 0, name
         assert float((a.grad - b.grad).abs().max()) <= GRAD_REL_TOL * max(scale, 1e-12), name
-
-
-@pytest.fixture(scope="module")
-def wave_data(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A dataset directory of 3 wave stores (6³ points, 8 frames: 3 windows each)."""
-    root = tmp_path_factory.mktemp("waves")
-    for i in range(3):
-        write_wave_store(root / "sims" / f"{i:05d}.zarr", seed=i, side=6, frames=8)
-    return root
 
 
 def test_one_training_step_gives_the_same_loss_and_weights(wave_data: Path) -> None:

@@ -20,16 +20,6 @@ from mech2ep.errors import Mech2epError
 from mech2ep.nn import training
 from mech2ep.nn.checkpoint import load, read_checkpoint
 from mech2ep.nn.training import TrainConfig, collect_stores, load_config, train
-from waves import write_wave_store
-
-
-@pytest.fixture(scope="module")
-def wave_data(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A dataset directory of 3 tiny wave stores (6³ points, 8 frames: 3 windows each)."""
-    root = tmp_path_factory.mktemp("waves")
-    for i in range(3):
-        write_wave_store(root / "sims" / f"{i:05d}.zarr", seed=i, side=6, frames=8)
-    return root
 
 
 def _config(data: Path, out: Path, **extra: object) -> TrainConfig:
