@@ -59,10 +59,11 @@ def evaluate(
     from mech2ep.cli.progress import count_bar
     from mech2ep.errors import Mech2epError
     from mech2ep.nn.checkpoint import read_checkpoint
+    from mech2ep.nn.model import check_backend
     from mech2ep.nn.training import collect_stores
 
     _check_counts(viewer=viewer, figures=figures, workers=workers)
-    _check_backend(backend)
+    check_backend(backend, "--backend")  # before any work, not in each worker
     stores = collect_stores(data)
     recorded = read_checkpoint(model).get("data") or {}
     trained_on = set(recorded.get("train_stores") or [])
@@ -110,15 +111,6 @@ def evaluate(
             f"{_f(row['mae_mean_wave'], 9)} {_f(row['activation_correlation'], 6, 2)} "
             f"{_f(row['origin_distance_mm'], 7, 1)}"
         )
-
-
-def _check_backend(backend: str) -> None:
-    """One-line error for an unknown ``--backend``, before any work."""
-    from mech2ep.errors import Mech2epError
-    from mech2ep.nn.model import BACKENDS
-
-    if backend not in BACKENDS:
-        raise Mech2epError(f"--backend {backend}: choose {' or '.join(BACKENDS)}")
 
 
 def _check_counts(*, viewer: int, figures: int, workers: int) -> None:

@@ -119,8 +119,5 @@ def load(
     >>> voltage = model.predict(positions)  # (T, N, 3) mm → (T, N)  # doctest: +SKIP
     """
     model = model_from_checkpoint(read_checkpoint(path)).to(device)
-    try:
-        model.backend = backend
-    except ValueError as exc:
-        raise Mech2epError(str(exc)) from None
+    model.backend = backend
     return model

@@ -16,16 +16,25 @@ from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field
 
 from mech2ep.data.samples import window_displacements
+from mech2ep.errors import Mech2epError
 from mech2ep.nn.dense import dense_forward
 from mech2ep.nn.network import NetworkConfig, ResUNet
 from mech2ep.nn.voxel import voxelise
 from mech2ep.progress import Progress
 
-__all__ = ["BACKENDS", "Mech2epModel", "ModelConfig", "window_features"]
+__all__ = ["BACKENDS", "Mech2epModel", "ModelConfig", "check_backend", "window_features"]
 
 #: How the network's convolutions run: ocnn's octree, or dense grids (mech2ep.nn.dense) —
 #: the same function and parameters, so any checkpoint runs on either.
 BACKENDS = ("sparse", "dense")
+
+
+def check_backend(name: str, what: str = "backend") -> str:
+    """``name`` if it is one of :data:`BACKENDS`, else a one-line :class:`Mech2epError` naming
+    ``what`` (the parameter or option)."""
+    if name not in BACKENDS:
+        raise Mech2epError(f"{what} {name}: choose {' or '.join(BACKENDS)}")
+    return name
 
 
 class ModelConfig(BaseModel):
@@ -86,9 +95,7 @@ class Mech2epModel(torch.nn.Module):
 
     @backend.setter
     def backend(self, name: str) -> None:
-        if name not in BACKENDS:
-            raise ValueError(f"backend {name!r}: use one of {', '.join(BACKENDS)}")
-        self._backend = name
+        self._backend = check_backend(name)
 
     def forward(
         self,

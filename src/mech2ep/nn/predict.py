@@ -162,10 +162,7 @@ def predict(
             f"{model_path}: the checkpoint's model cannot be built ({_first_line(exc)})"
         ) from None
     model = model.to(torch_device)
-    try:
-        model.backend = backend
-    except ValueError:
-        raise Mech2epError(f"backend {backend!r}: choose sparse or dense") from None
+    model.backend = backend
     window = model.config.window
     check_frames(motion, input_path, window)
 
