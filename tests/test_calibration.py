@@ -61,6 +61,7 @@ def test_calibrated_waves_run_at_the_continuum_speed(model: str) -> None:
 def test_the_solver_uses_the_calibrated_values_and_the_cache(
     private_cache: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    monkeypatch.setattr(calibration, "_table", dict)  # no shipped table: search, then cache
     calibrated = calibrated_diffusivity("AP", DP, D_ISO, D_RATIO)
     assert cache_path().parent == private_cache and cache_path().exists()
 
@@ -83,4 +84,39 @@ def test_the_solver_uses_the_calibrated_values_and_the_cache(
 def test_a_speed_no_factor_reaches_is_a_one_line_error(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(calibration, "_slab_speed", lambda model, dp, d: 0.0)  # always blocks
     with pytest.raises(Mech2epError, match="speed calibration of AP at dp 3 mm"):
-        speed_factor("AP", DP, 0.123)
+        calibration.searched_factor("AP", DP, 0.123)
+
+
+def test_the_shipped_table_covers_table_3_at_the_dataset_spacing() -> None:
+    """Every model has factors at dp 3 over D 0.1–1.6 mm²/ms (Table 3: D_iso 0.1–0.4, times a
+    ratio up to 4), at most a factor √2 apart in D, each in the searched bracket."""
+    factors = calibration._table()["factors"]
+    for model in ("AP", "FK", "MS", "BOCF"):
+        row = factors[model]["3"]
+        nodes = np.asarray(row["D"])
+        assert nodes[0] <= 0.1 + 1e-9 and nodes[-1] >= 1.6 - 1e-9, model
+        assert np.all(nodes[1:] / nodes[:-1] <= np.sqrt(2) * (1 + 1e-4)), model
+        assert all(calibration.FACTOR_RANGE[0] < f < calibration.FACTOR_RANGE[1] for f in row["s"])
+
+
+def test_a_factor_between_table_nodes_runs_at_the_continuum_speed(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """An AP draw's D between two nodes (0.2 < 0.25 < 0.283) takes the interpolated factor
+    without any slab search, and a plane wave with it runs within 5 % of the 1-D cable."""
+    d = 0.25
+    monkeypatch.setattr(calibration, "searched_factor", lambda *a: pytest.fail("searched"))
+    factor = speed_factor("AP", DP, d)
+    row = calibration._table()["factors"]["AP"]["3"]
+    below, above = max(x for x in row["D"] if x < d), min(x for x in row["D"] if x > d)
+    f_below, f_above = (row["s"][row["D"].index(x)] for x in (below, above))
+    assert min(f_below, f_above) <= factor <= max(f_below, f_above)
+    along, _ = _measured("AP", d * factor, 1.0)
+    assert along == pytest.approx(cable_speed("AP", d), rel=0.05)
+
+
+def test_outside_the_table_the_factor_is_searched(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(calibration, "searched_factor", lambda model, dp, d: -1.0)
+    assert speed_factor("AP", 2.5, 0.2) == -1.0  # a spacing the table has no row for
+    assert speed_factor("AP", DP, 0.05) == -1.0  # below the table's smallest D
+    assert speed_factor("AP", DP, 0.2) > 0  # a node

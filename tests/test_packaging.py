@@ -24,7 +24,10 @@ from test_extras import CLI
 
 CHECKOUT = Path(__file__).resolve().parents[1]
 #: Where the package and the default shipped model were imported from.
-WHERE = "import mech2ep, mech2ep.pretrained as p\nprint(mech2ep.__file__)\nprint(p.model_path())"
+WHERE = (
+    "import mech2ep, mech2ep.pretrained as p, mech2ep.sim.calibration as c\n"
+    "print(mech2ep.__file__)\nprint(p.model_path())\nprint(c.TABLE_PATH)"
+)
 
 
 @dataclass(frozen=True)
@@ -114,11 +117,12 @@ def test_the_installed_package_is_the_wheel_with_its_model(installed: Installed)
         [str(installed.python), "-c", WHERE], capture_output=True, text=True, cwd=installed.work
     )
     assert where.returncode == 0, where.stderr
-    package, model = (Path(line) for line in where.stdout.split())
+    package, model, table = (Path(line) for line in where.stdout.split())
     venv = installed.python.parent.parent
-    for path in (package, model):
+    for path in (package, model, table):
         assert path.is_relative_to(venv) and not path.is_relative_to(CHECKOUT), path
     assert model.is_file() and model.stat().st_size > 1e6
+    assert table.is_file()  # the speed-calibration table ships as package data
 
 
 def test_the_wheel_verifies_simulates_and_predicts_with_the_shipped_model(

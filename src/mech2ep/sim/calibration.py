@@ -9,22 +9,39 @@ front speed of a fine 1-D cable of the same model with the unscaled D (dx 0.05 m
 continuum). Along and across the fibres the same function applies (a plane wave along an axis
 sees only the diffusivity along it), with D_iso × D_ratio and D_iso.
 
-Each factor costs a few slab runs (bisection and secant steps on log s; 10–60 s at dp 3 mm)
-and is cached on disk by (model, dp, D), in ``$MECH2EP_CACHE/calibration.json`` (default
-``~/.cache/mech2ep``), so a dataset pays once per distinct value.
+Each factor costs a few slab runs (bisection and secant steps on log s; 10–60 s at dp 3 mm).
+For the spacings datasets use, the package ships a table of factors at log-spaced D per
+(model, dp) (``calibration_table.json``, built by ``benchmarks/calibration_table.py``);
+between its nodes s is interpolated linearly in (log D, log s), where s(D) is smooth, so a
+Table-3 draw needs no slab run. Other (model, dp, D) are searched and cached on disk by
+(model, dp, D), in ``$MECH2EP_CACHE/calibration.json`` (default ``~/.cache/mech2ep``), so a
+dataset pays once per distinct value.
 """
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
 from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 from mech2ep._atomic import atomic_path
 from mech2ep.errors import Mech2epError
 
-__all__ = ["SPEED_TOLERANCE", "cache_path", "calibrated_diffusivity", "speed_factor"]
+__all__ = [
+    "SPEED_TOLERANCE",
+    "TABLE_PATH",
+    "cache_path",
+    "calibrated_diffusivity",
+    "interpolated_factor",
+    "searched_factor",
+    "speed_factor",
+    "table_factor",
+]
 
 #: Calibrated speeds are within this fraction of the target (the tests check 5 %).
 SPEED_TOLERANCE = 0.01
@@ -34,6 +51,8 @@ FACTOR_RANGE, MAX_RUNS = (0.25, 64.0), 14
 LENGTH, WINDOW = 60.0, (20.0, 45.0)
 #: Cache format; bumped when the EP discretisation or this procedure changes.
 CACHE_VERSION = 1
+#: The shipped table of factors (package data; its ``version`` is the cache format's).
+TABLE_PATH = Path(__file__).with_name("calibration_table.json")
 
 
 def cache_path() -> Path:
@@ -78,9 +97,46 @@ def _slab_speed(model: str, dp: float, diffusivity: float) -> float:
     return speed if math.isfinite(speed) else 0.0
 
 
+@functools.cache
+def _table() -> dict[str, Any]:
+    try:
+        table: dict[str, Any] = json.loads(TABLE_PATH.read_text())
+    except FileNotFoundError:
+        return {}
+    return table if table.get("version") == CACHE_VERSION else {}
+
+
+def table_factor(model: str, dp: float, diffusivity: float) -> float | None:
+    """The shipped table's factor for (model, dp, D), interpolated linearly in (log D, log s);
+    None where the table has no row for (model, dp) or D lies outside its nodes."""
+    row = _table().get("factors", {}).get(model.upper(), {}).get(f"{dp:g}")
+    if not row:
+        return None
+    nodes, factors = row["D"], row["s"]
+    if not nodes[0] * (1 - 1e-9) <= diffusivity <= nodes[-1] * (1 + 1e-9):
+        return None
+    return interpolated_factor(nodes, factors, diffusivity)
+
+
+def interpolated_factor(nodes: list[float], factors: list[float], diffusivity: float) -> float:
+    """s at ``diffusivity`` from factors at increasing ``nodes`` (mm²/ms), linear in
+    (log D, log s); constant beyond the end nodes."""
+    log_s = np.interp(math.log(diffusivity), np.log(nodes), np.log(factors))
+    return float(np.exp(log_s))
+
+
 def speed_factor(model: str, dp: float, diffusivity: float) -> float:
     """The factor s with which a slab at spacing ``dp`` (mm) and diffusivity s·D runs at the
-    cable's speed for D (mm²/ms); cached.
+    cable's speed for D (mm²/ms): from the shipped table where it covers (model, dp, D), else
+    searched (:func:`searched_factor`).
+    """
+    factor = table_factor(model, dp, diffusivity)
+    return factor if factor is not None else searched_factor(model, dp, diffusivity)
+
+
+def searched_factor(model: str, dp: float, diffusivity: float) -> float:
+    """The factor of :func:`speed_factor` found by slab runs (bisection and secant steps on
+    log s, to :data:`SPEED_TOLERANCE`); cached on disk.
 
     Raises
     ------
