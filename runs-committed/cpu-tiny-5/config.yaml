@@ -91,7 +91,7 @@ displacement: frame
 rate: false
 window: 6
 stride: 1
-epochs: 12
+epochs: 20
 batch_size: 8
 samples_per_epoch: 2000
 lr: 0.001

@@ -18,9 +18,10 @@ MODELS = {
     "cpu-tiny-2": "cpu-tiny-2.pt",
     "cpu-tiny-3": "cpu-tiny-3.pt",
     "cpu-tiny-4": "cpu-tiny-4.pt",
+    "cpu-tiny-5": "cpu-tiny-5.pt",
 }
 #: The model used when none is named; ``"pretrained"`` is an alias of it.
-DEFAULT = "cpu-tiny-4"
+DEFAULT = "cpu-tiny-5"
 
 
 def model_path(name: str = DEFAULT) -> Path:
