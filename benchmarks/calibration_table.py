@@ -18,6 +18,7 @@ midpoint checks (also saved to docs/results/calibration_table_check.json).
 from __future__ import annotations
 
 import argparse
+import copy
 import itertools
 import json
 import math
@@ -74,27 +75,24 @@ def main() -> None:
             found.setdefault((model, dp), {})[d] = factor
             print(f"{model:5s} dp {dp:g}  D {d:.4f}  s {factor:.4f}  ({wall:.0f} s)", flush=True)
 
-    table = calibration._table() or {"version": calibration.CACHE_VERSION, "factors": {}}
-    table = json.loads(json.dumps(table))  # a copy: _table() is cached
+    rows = {key: (sorted(row), [row[d] for d in sorted(row)]) for key, row in found.items()}
+    table = copy.deepcopy(calibration._table()) or {"factors": {}}  # _table() is cached
     table["version"] = calibration.CACHE_VERSION
     table["built_by"] = "python benchmarks/calibration_table.py"
     table["tolerance"] = calibration.SPEED_TOLERANCE
-    for (model, dp), row in found.items():
-        ds = sorted(row)
-        table["factors"].setdefault(model, {})[f"{dp:g}"] = {"D": ds, "s": [row[d] for d in ds]}
+    for (model, dp), (ds, ss) in rows.items():
+        table["factors"].setdefault(model, {})[f"{dp:g}"] = {"D": ds, "s": ss}
     with atomic_path(calibration.TABLE_PATH) as temp:
         temp.write_text(json.dumps(table, indent=1, sort_keys=True) + "\n")
     print(f"wrote {calibration.TABLE_PATH} ({time.perf_counter() - started:.0f} s)")
     if args.no_check:
         return
 
-    checks = []
-    for (model, dp), row in found.items():
-        ds = sorted(row)
-        for lo, hi in itertools.pairwise(ds):
-            mid = math.sqrt(lo * hi)
-            factor = calibration.interpolated_factor(ds, [row[d] for d in ds], mid)
-            checks.append((model, dp, mid, factor))
+    checks = [
+        (model, dp, mid, calibration.interpolated_factor(ds, ss, mid))
+        for (model, dp), (ds, ss) in rows.items()
+        for mid in (math.sqrt(lo * hi) for lo, hi in itertools.pairwise(ds))
+    ]
     with ProcessPoolExecutor(args.workers) as pool:
         results = list(pool.map(_check, checks))
     print("\n| model | dp mm | D mm²/ms | interpolated s | speed mm/ms | cable mm/ms | error |")
