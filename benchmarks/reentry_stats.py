@@ -3,7 +3,8 @@ S1–S2 space at one spacing, electrophysiology only, built as a dataset (the sa
 ``mech2ep dataset build``, so failures and restarts are what a user's build would see).
 
 Per model and variant (``raw``: the paper's diffusivities; ``calibrated``: scaled so that plane
-waves at this dp match the continuum speed, ``electrophysiology.calibrate_cv``) it reports the
+waves at this dp match the continuum speed, ``electrophysiology.calibrate_cv``; ``default``: as
+the dataset spec's defaults choose per model, with its 40 mm S2 sites) it reports the
 fraction of draws alive at the end, restarts per success, wall time per simulation, and the
 dynamics' complexity from the scroll-wave filaments of every saved frame after the S2
 (:func:`mech2ep.analysis.filaments.filaments`): a simulation is *macro-reentry* when its median
@@ -29,7 +30,7 @@ import numpy as np
 
 from mech2ep.analysis.filaments import filaments
 from mech2ep.data.build import build_dataset, read_manifest
-from mech2ep.data.spec import parse_spec
+from mech2ep.data.spec import LEGACY_S2_RADIUS, parse_spec
 from mech2ep.data.store import open_store
 
 BREAKUP_FILAMENTS = 4  #: median filaments over the run's second half at which it counts as breakup
@@ -37,13 +38,23 @@ BREAKUP_FILAMENTS = 4  #: median filaments over the run's second half at which i
 
 def spec_for(model: str, variant: str, n: int, dp: float, s2_radius: float | None = None) -> Any:
     """The S1–S2, EP-only dataset spec of one model and variant (``s2_radius`` mm: the S2
-    sites' radius; None: the simulator's default)."""
-    fixed: dict[str, Any] = {
-        "electrophysiology.max_restarts": 3,
-        "electrophysiology.calibrate_cv": variant == "calibrated",
-    }
-    if s2_radius is not None:
-        fixed["electrophysiology.s2_radius"] = s2_radius
+    sites' radius; None: 20 mm, the simulator's default).
+
+    ``raw`` and ``calibrated`` fix ``calibrate_cv`` and keep the spec's legacy settings, so
+    their datasets (built before the spec named calibrated models) rerun and extend as built;
+    ``default`` takes the spec's defaults (``DEFAULT_CALIBRATE_CV``, ``DEFAULT_S2_RADIUS``)
+    unless ``s2_radius`` is given.
+    """
+    fixed: dict[str, Any] = {"electrophysiology.max_restarts": 3}
+    ep: dict[str, Any] = {"models": [model], "protocols": ["S1S2"]}
+    if variant == "default":
+        if s2_radius is not None:
+            ep["s2_radius"] = s2_radius
+    else:
+        ep.update(calibrate_cv={}, s2_radius=LEGACY_S2_RADIUS)
+        fixed["electrophysiology.calibrate_cv"] = variant == "calibrated"
+        if s2_radius is not None:
+            fixed["electrophysiology.s2_radius"] = s2_radius
     return parse_spec(
         {
             "n": n,
@@ -52,7 +63,7 @@ def spec_for(model: str, variant: str, n: int, dp: float, s2_radius: float | Non
             "dt_save": [13.0, 32.0],
             "duration": {"S1": 2600.0, "S1S2": 3900.0},
             "geometry": {"templates": list(range(1, 11))},
-            "electrophysiology": {"models": [model], "protocols": ["S1S2"]},
+            "electrophysiology": ep,
             "mechanics": {"enabled": False},
             "fixed": fixed,
         },
@@ -129,7 +140,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=Path, required=True, help="folder of the datasets")
     parser.add_argument("--models", nargs="+", default=["AP", "FK", "MS", "BOCF"])
-    parser.add_argument("--variants", nargs="+", default=["raw", "calibrated"])
+    parser.add_argument(
+        "--variants",
+        nargs="+",
+        default=["raw", "calibrated"],
+        choices=["raw", "calibrated", "default"],
+    )
     parser.add_argument("--n", type=int, default=20)
     parser.add_argument("--seed", type=int, default=40)
     parser.add_argument("--dp", type=float, default=3.0)

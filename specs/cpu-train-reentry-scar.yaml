@@ -13,5 +13,9 @@ geometry:
 electrophysiology:
   models: [MS, FK]
   protocols: [S1S2]
+  # built before the spec named its calibrated models: as then, no model calibrated by the
+  # spec and 20 mm S2 sites (today's defaults: AP and MS calibrated for S1S2, 40 mm)
+  calibrate_cv: {}
+  s2_radius: 20.0
 fixed:
   electrophysiology.max_restarts: 3

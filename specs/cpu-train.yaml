@@ -8,3 +8,8 @@ dt_save: [13.0, 32.0]
 duration: {S1: 2600.0, S1S2: 3900.0}
 geometry:
   templates: [1, 2, 3, 4, 5, 6, 7, 8]
+electrophysiology:
+  # built before the spec named its calibrated models: as then, no model calibrated by the
+  # spec and 20 mm S2 sites (today's defaults: AP and MS calibrated for S1S2, 40 mm)
+  calibrate_cv: {}
+  s2_radius: 20.0

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections import Counter
+from pathlib import Path
 
 import pytest
 import yaml
@@ -130,3 +131,55 @@ def test_cli_spec_prints_default_yaml():
     assert parse_spec(yaml.safe_load(result.output)) == DatasetSpec()
     scar = CliRunner().invoke(app, ["dataset", "spec", "--scar", "--n", "16"])
     assert parse_spec(yaml.safe_load(scar.output)) == DatasetSpec(scar=True, n=16)
+
+
+def test_default_s1s2_draws_calibrate_ap_and_ms_with_40_mm_sites():
+    """The per-model setting measured in hearts at dp 3 (docs/decisions.md): AP and MS S1S2
+    draws calibrated, FK and BOCF raw, focal draws raw; S1S2 S2 sites 40 mm."""
+    s = DatasetSpec()
+    seen = {}
+    for i in range(8):
+        ep = draw(s, 0, i).electrophysiology
+        seen[(ep.model, ep.protocol)] = (ep.calibrate_cv, ep.s2_radius)
+    for model in ("AP", "FK", "MS", "BOCF"):
+        assert seen[(model, "S1S2")] == (model in ("AP", "MS"), 40.0)
+        assert seen[(model, "S1")][0] is False
+    # the field reads names as the other fields do; a fixed value still wins
+    t = parse_spec({"electrophysiology": {"calibrate_cv": {"s1-s2": ["fk"], "S1": ["ap"]}}})
+    assert t.electrophysiology.calibrate_cv == {"S1S2": ("FK",), "S1": ("AP",)}
+    assert [draw(t, 0, i).electrophysiology.calibrate_cv for i in range(4)] == [
+        True, False, False, True,  # AP S1, AP S1S2, FK S1, FK S1S2
+    ]  # fmt: skip
+    u = parse_spec({"fixed": {"electrophysiology.calibrate_cv": False}})
+    assert not any(draw(u, 0, i).electrophysiology.calibrate_cv for i in range(8))
+
+
+def test_bad_calibrated_model_is_one_line_naming_the_field():
+    with pytest.raises(Mech2epError, match="calibrate_cv") as info:
+        parse_spec({"electrophysiology": {"calibrate_cv": {"S1S2": ["XX"]}}})
+    assert "\n" not in str(info.value)
+
+
+def test_a_dataset_spec_written_before_the_fields_keeps_its_meaning_and_hash(tmp_path):
+    """tests/data/legacy_spec.yaml is the spec.yaml that an earlier version wrote for
+    data/cpu-train-reentry-ap (no calibrate_cv or s2_radius keys); that version recorded the
+    hash below in the dataset's dataset.json. Read back as a dataset's own spec it means what
+    it meant (no model calibrated by the spec, 20 mm sites) and hashes as recorded, so the
+    dataset still resumes; read as a new spec it takes today's defaults and hashes otherwise."""
+    from mech2ep.data.location import dataset_dir, read_spec
+
+    recorded = "edce3df2b52edc4cf4c67712294b7a6aba59818ad9afe9ec3ec95c27c42f4280"
+    (tmp_path / "spec.yaml").write_text(
+        (Path(__file__).parent / "data" / "legacy_spec.yaml").read_text()
+    )
+    old = read_spec(dataset_dir(tmp_path))
+    assert old.electrophysiology.calibrate_cv == {} and old.electrophysiology.s2_radius == 20.0
+    assert spec_hash(old) == recorded
+    new = load_spec(tmp_path / "spec.yaml")
+    assert new.electrophysiology.calibrate_cv["S1S2"] == ("AP", "MS")
+    assert spec_hash(new) != recorded
+    # the fields hash only by what they do to the spec's own (model, protocol) pairs
+    focal = {"electrophysiology": {"protocols": ["S1"]}}
+    assert spec_hash(parse_spec(focal)) == spec_hash(
+        parse_spec({"electrophysiology": {"protocols": ["S1"], "calibrate_cv": {}, "s2_radius": 9}})
+    )

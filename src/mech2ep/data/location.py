@@ -147,7 +147,7 @@ class DatasetLocation(Protocol):
 def read_spec(location: DatasetLocation) -> DatasetSpec:
     """The dataset's ``spec.yaml``, with one-line errors naming it."""
     from mech2ep.config import parse_yaml
-    from mech2ep.data.spec import parse_spec
+    from mech2ep.data.spec import parse_recorded_spec
 
     name = location.display(SPEC)
     try:
@@ -156,7 +156,7 @@ def read_spec(location: DatasetLocation) -> DatasetSpec:
         raise Mech2epError(f"{name}: no such spec file") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise Mech2epError(f"{name}: cannot be read ({exc})") from None
-    return parse_spec(parse_yaml(text, name), name)
+    return parse_recorded_spec(parse_yaml(text, name), name)
 
 
 class LocalDir:

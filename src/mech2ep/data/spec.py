@@ -65,6 +65,19 @@ class GeometrySpace(Strict):
         return _ordered(value)
 
 
+#: Which models' diffusivities a draw calibrates, per protocol, and the S2 site radius (mm), by
+#: default: measured in hearts at dp 3 (docs/decisions.md, "Reentry datasets: the spec names
+#: the calibrated models"): AP reentry needs calibration (raw, its wave blocks across the fibres),
+#: FK's and BOCF's calibrated wavelength exceeds the heart, MS lives either way; 40 mm S2 sites
+#: let the broken front curl into rotors. Focal draws stay raw, as the shipped models' data.
+DEFAULT_CALIBRATE_CV: dict[Protocol, tuple[Model, ...]] = {"S1": (), "S1S2": ("AP", "MS")}
+DEFAULT_S2_RADIUS = 40.0
+#: What a spec written before those fields existed meant (no calibration, the simulator's
+#: 20 mm S2 site): its dataset keeps reading, hashing and extending as it was built.
+LEGACY_CALIBRATE_CV: dict[Protocol, tuple[Model, ...]] = {}
+LEGACY_S2_RADIUS = 20.0
+
+
 class EPSpace(Strict):
     """Table 3, electrophysiology. ``d_iso`` is a range per protocol."""
 
@@ -76,12 +89,30 @@ class EPSpace(Strict):
     d_ratio: Pair = Field(default=(2.0, 4.0), description="fibre/cross-fibre diffusivity ratio")
     xi_h: Pair = Field(default=(0.0, 0.3), description="heterogeneity strength")
     p_scar: Pair = Field(default=(0.0, 0.2), description="scar fraction (used when scar: true)")
+    calibrate_cv: dict[Protocol, tuple[Model, ...]] = Field(
+        default_factory=lambda: dict(DEFAULT_CALIBRATE_CV),
+        description="per protocol, the models whose diffusivities are scaled to the continuum "
+        "speed at dp (electrophysiology.calibrate_cv); a protocol left out calibrates none",
+    )
+    s2_radius: float = Field(
+        default=DEFAULT_S2_RADIUS, gt=0, description="S2 site radius of S1S2 draws, mm"
+    )
 
     @field_validator("models", "protocols", mode="before")
     @classmethod
     def _upper(cls, value: Any) -> Any:
         if isinstance(value, list | tuple):
             return [v.upper().replace("-", "") if isinstance(v, str) else v for v in value]
+        return value
+
+    @field_validator("calibrate_cv", mode="before")
+    @classmethod
+    def _calibrated_models(cls, value: Any) -> Any:
+        if isinstance(value, dict):
+            return {
+                (k.upper().replace("-", "") if isinstance(k, str) else k): cls._upper(models)
+                for k, models in value.items()
+            }
         return value
 
     @field_validator("d_ratio", "xi_h", "p_scar")
@@ -240,6 +271,8 @@ def draw(spec: DatasetSpec, dataset_seed: int, index: int) -> SimulationConfig:
         "electrophysiology.d_ratio": d_ratio,
         "electrophysiology.xi_h": xi_h,
         "electrophysiology.p_scar": p_scar if spec.scar else 0.0,
+        "electrophysiology.calibrate_cv": model in ep.calibrate_cv.get(protocol, ()),  # type: ignore[call-overload]
+        **({"electrophysiology.s2_radius": ep.s2_radius} if protocol == "S1S2" else {}),
         "mechanics.enabled": m.enabled,
         "mechanics.material": material,
         "mechanics.k_a": k_a,
@@ -254,8 +287,26 @@ def draw(spec: DatasetSpec, dataset_seed: int, index: int) -> SimulationConfig:
 
 
 def spec_hash(spec: DatasetSpec) -> str:
-    """sha256 of the spec's canonical JSON, ``n`` left out (a draw does not depend on n)."""
+    """sha256 of the spec's canonical JSON, ``n`` left out (a draw does not depend on n).
+
+    ``electrophysiology.calibrate_cv`` enters as what it does to the spec's own (model,
+    protocol) pairs, and ``s2_radius`` only where S1S2 is drawn; both are left out where they
+    act as their legacy values, so a dataset built before those fields existed keeps its
+    recorded hash.
+    """
     data = spec.model_dump(mode="json", exclude={"n"})
+    ep = data["electrophysiology"]
+    calibrated = {
+        protocol: [m for m in ep["models"] if m in ep["calibrate_cv"].get(protocol, [])]
+        for protocol in ep["protocols"]
+    }
+    calibrated = {p: models for p, models in calibrated.items() if models}
+    if calibrated:
+        ep["calibrate_cv"] = calibrated
+    else:
+        del ep["calibrate_cv"]
+    if "S1S2" not in ep["protocols"] or ep["s2_radius"] == LEGACY_S2_RADIUS:
+        del ep["s2_radius"]
     text = json.dumps(data, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()
 
@@ -270,6 +321,20 @@ def spec_to_yaml(spec: DatasetSpec) -> str:
 def parse_spec(data: dict[str, Any], source: str = "dataset spec") -> DatasetSpec:
     """A spec from a mapping, with a one-line error naming the first bad key."""
     return validate(DatasetSpec, data, source)
+
+
+def parse_recorded_spec(data: dict[str, Any], source: str) -> DatasetSpec:
+    """A dataset's own ``spec.yaml``: as :func:`parse_spec`, except that a spec written before
+    ``calibrate_cv`` and ``s2_radius`` existed reads with the legacy values it was built with
+    (:data:`LEGACY_CALIBRATE_CV`, :data:`LEGACY_S2_RADIUS`), not today's defaults."""
+    if isinstance(data, dict):
+        ep = data.get("electrophysiology")
+        ep = dict(ep) if isinstance(ep, dict) else {} if ep is None else ep
+        if isinstance(ep, dict):
+            ep.setdefault("calibrate_cv", dict(LEGACY_CALIBRATE_CV))
+            ep.setdefault("s2_radius", LEGACY_S2_RADIUS)
+            data = {**data, "electrophysiology": ep}
+    return parse_spec(data, source)
 
 
 def load_spec(path: str | Path) -> DatasetSpec:
