@@ -7,8 +7,8 @@ excitation ceased (or "alive" at the end). This tells a protocol that never make
 S2 wave dies or merges with the S1 back) from one whose rotor dies later (it runs into the
 base or the apex, or is too long for the heart).
 
-    python benchmarks/reentry_attempts.py --model AP [--calibrated] [--draws 3] [--seed 40]
-        [--dp 3] [--attempts 4] [--duration 3900]
+    python benchmarks/reentry_attempts.py --model AP [--calibrated | --cv-fraction F] [--draws 3]
+        [--seed 40] [--dp 3] [--attempts 4] [--duration 3900] [--set s2_radius=40 ...]
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ import numpy as np
 from mech2ep.data.build import simulation_config
 from mech2ep.data.simulation import build_heart
 from mech2ep.errors import Mech2epError
+from mech2ep.sim.calibration import calibrated_diffusivity
 from mech2ep.sim.ep import EPSimulation
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -34,19 +35,22 @@ EXCITED = 0.5
 
 class Trace:
     """Observer (t ms, voltage): per attempt, frame times and excited fractions; and the S2
-    report of each attempt's protocol, read when the next attempt starts and at the end."""
+    report of each attempt's protocol as of its last saved frame (a restart replaces the
+    protocol before the next attempt's first frame, so it cannot be read then)."""
 
     def __init__(self, sim: EPSimulation) -> None:
         self.sim = sim
         self.frames: list[list[tuple[float, float]]] = []
         self.s2: list[list[dict[str, Any]]] = []
+        self.latest: list[dict[str, Any]] = []  # the S2 report at the latest saved frame
 
     def __call__(self, t: float, voltage: np.ndarray) -> None:
         if t == 0.0:
-            if self.frames:
-                self.s2.append(self.sim._protocol.s2_report())
+            if self.frames:  # a restart: the protocol is already the new attempt's
+                self.s2.append(self.latest)
             self.frames.append([])
         self.frames[-1].append((t, float(np.mean(voltage > EXCITED))))
+        self.latest = self.sim._protocol.s2_report()
 
 
 def describe(trace: list[tuple[float, float]], s2: list[dict[str, Any]]) -> str:
@@ -79,15 +83,30 @@ def main() -> None:
     parser.add_argument(
         "--set", nargs="*", default=[], help="electrophysiology KEY=VALUE (numbers) to override"
     )
+    parser.add_argument(
+        "--cv-fraction",
+        type=float,
+        default=None,
+        help="scale the diffusivities so that plane waves run at this fraction of the continuum "
+        "speed along and across (the continuum speed at fraction² × D: the cable's speed "
+        "scales as √D), instead of --calibrated",
+    )
     args = parser.parse_args()
+    if args.cv_fraction is not None and args.calibrated:
+        parser.error("--cv-fraction replaces --calibrated; give one")
 
     spec = spec_for(args.model, "calibrated" if args.calibrated else "raw", args.draws, args.dp)
     overrides = {k: float(v) for k, v in (item.split("=", 1) for item in args.set)}
     for index in range(args.draws):
         config = simulation_config(spec, args.seed, index, duration=args.duration)
-        ep_config = config.ep_config().model_copy(
-            update={"max_restarts": args.attempts - 1, **overrides}
-        )
+        update: dict[str, float] = {"max_restarts": args.attempts - 1, **overrides}
+        if args.cv_fraction is not None:
+            ep = config.electrophysiology
+            d_iso, d_ratio = calibrated_diffusivity(
+                args.model, args.dp, args.cv_fraction**2 * ep.d_iso, ep.d_ratio
+            )
+            update.update(d_iso=d_iso, d_ratio=d_ratio)
+        ep_config = config.ep_config().model_copy(update=update)
         heart = build_heart(config)
         sim = EPSimulation(
             heart.positions, heart.volume, heart.fiber, config.geometry.dp, ep_config

@@ -87,12 +87,20 @@ def test_a_speed_no_factor_reaches_is_a_one_line_error(monkeypatch: pytest.Monke
         calibration.searched_factor("AP", DP, 0.123)
 
 
+#: (model, dp) rows the table must hold: every model at the CPU datasets' dp 3; the models the
+#: dataset spec calibrates by default (AP, MS) also at the paper's dp 2 and at dp 6 (quick
+#: coarse builds, and the tests' tiny builds, which would otherwise search).
+TABLE_ROWS = [(m, 3) for m in ("AP", "FK", "MS", "BOCF")] + [
+    (m, dp) for m in ("AP", "MS") for dp in (2, 6)
+]
+
+
 def test_the_shipped_table_covers_table_3_at_the_dataset_spacing() -> None:
-    """Every model has factors at dp 3 over D 0.1–1.6 mm²/ms (Table 3: D_iso 0.1–0.4, times a
-    ratio up to 4), at most a factor √2 apart in D, each in the searched bracket."""
+    """Each row of TABLE_ROWS has factors over D 0.1–1.6 mm²/ms (Table 3: D_iso 0.1–0.4, times
+    a ratio up to 4), at most a factor √2 apart in D, each in the searched bracket."""
     factors = calibration._table()["factors"]
-    for model in ("AP", "FK", "MS", "BOCF"):
-        row = factors[model]["3"]
+    for model, dp in TABLE_ROWS:
+        row = factors[model][str(dp)]
         nodes = np.asarray(row["D"])
         assert nodes[0] <= 0.1 + 1e-9 and nodes[-1] >= 1.6 - 1e-9, model
         assert np.all(nodes[1:] / nodes[:-1] <= np.sqrt(2) * (1 + 1e-4)), model
@@ -120,3 +128,21 @@ def test_outside_the_table_the_factor_is_searched(monkeypatch: pytest.MonkeyPatc
     assert speed_factor("AP", 2.5, 0.2) == -1.0  # a spacing the table has no row for
     assert speed_factor("AP", DP, 0.05) == -1.0  # below the table's smallest D
     assert speed_factor("AP", DP, 0.2) > 0  # a node
+
+
+def test_a_fractional_target_runs_at_that_fraction_of_the_continuum_speed() -> None:
+    """cv_fraction f calibrates to the continuum speed at f² D, which is f times the speed at
+    D (the cable's speed scales as √D): AP at dp 3, D_iso 0.8 with f = 0.5 takes the table's
+    node at 0.2 (no search), and its plane wave runs within 5 % of half the cable's speed."""
+    d, f = 0.8, 0.5
+    assert cable_speed("AP", f**2 * d) == pytest.approx(f * cable_speed("AP", d), rel=0.01)
+    x = slab(DP, length=30.0)
+    n = len(x)
+    config = EPConfig(model="AP", protocol="S1", d_iso=d, d_ratio=1.0, duration=10.0,
+                      dt_save=5.0, calibrate_cv=True, cv_fraction=f)  # fmt: skip
+    sim = EPSimulation(x, np.full(n, DP**3), np.tile([1.0, 0.0, 0.0], (n, 1)), DP, config)
+    assert sim.diffusivity == calibrated_diffusivity("AP", DP, f**2 * d, 1.0)
+    along, _ = _measured("AP", *sim.diffusivity)
+    assert along == pytest.approx(f * cable_speed("AP", d), rel=0.05)
+    with pytest.raises(Mech2epError, match="set calibrate_cv too"):
+        EPConfig(model="AP", cv_fraction=f)

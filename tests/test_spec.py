@@ -146,17 +146,24 @@ def test_default_s1s2_draws_calibrate_ap_and_ms_with_40_mm_sites():
         assert seen[(model, "S1")][0] is False
     # the field reads names as the other fields do; a fixed value still wins
     t = parse_spec({"electrophysiology": {"calibrate_cv": {"s1-s2": ["fk"], "S1": ["ap"]}}})
-    assert t.electrophysiology.calibrate_cv == {"S1S2": ("FK",), "S1": ("AP",)}
+    assert t.electrophysiology.calibrate_cv == {"S1S2": {"FK": 1.0}, "S1": {"AP": 1.0}}
     assert [draw(t, 0, i).electrophysiology.calibrate_cv for i in range(4)] == [
         True, False, False, True,  # AP S1, AP S1S2, FK S1, FK S1S2
     ]  # fmt: skip
     u = parse_spec({"fixed": {"electrophysiology.calibrate_cv": False}})
     assert not any(draw(u, 0, i).electrophysiology.calibrate_cv for i in range(8))
+    # a mapping gives each model its target as a fraction of the continuum speed
+    v = parse_spec({"electrophysiology": {"calibrate_cv": {"S1S2": {"bocf": 0.35, "AP": 1}}}})
+    ep = {(e.model, e.protocol): e for e in (draw(v, 0, i).electrophysiology for i in range(8))}
+    assert (ep["BOCF", "S1S2"].calibrate_cv, ep["BOCF", "S1S2"].cv_fraction) == (True, 0.35)
+    assert (ep["AP", "S1S2"].calibrate_cv, ep["AP", "S1S2"].cv_fraction) == (True, 1.0)
+    assert (ep["BOCF", "S1"].calibrate_cv, ep["BOCF", "S1"].cv_fraction) == (False, 1.0)
 
 
-def test_bad_calibrated_model_is_one_line_naming_the_field():
+@pytest.mark.parametrize("bad", [{"S1S2": ["XX"]}, {"S1S2": {"AP": 1.5}}, {"S1S2": {"AP": 0}}])
+def test_bad_calibrated_model_is_one_line_naming_the_field(bad):
     with pytest.raises(Mech2epError, match="calibrate_cv") as info:
-        parse_spec({"electrophysiology": {"calibrate_cv": {"S1S2": ["XX"]}}})
+        parse_spec({"electrophysiology": {"calibrate_cv": bad}})
     assert "\n" not in str(info.value)
 
 
@@ -176,7 +183,7 @@ def test_a_dataset_spec_written_before_the_fields_keeps_its_meaning_and_hash(tmp
     assert old.electrophysiology.calibrate_cv == {} and old.electrophysiology.s2_radius == 20.0
     assert spec_hash(old) == recorded
     new = load_spec(tmp_path / "spec.yaml")
-    assert new.electrophysiology.calibrate_cv["S1S2"] == ("AP", "MS")
+    assert new.electrophysiology.calibrate_cv["S1S2"] == {"AP": 1.0, "MS": 1.0}
     assert spec_hash(new) != recorded
     # the fields hash only by what they do to the spec's own (model, protocol) pairs
     focal = {"electrophysiology": {"protocols": ["S1"]}}

@@ -49,6 +49,9 @@ def simulate(
         help="Scale the diffusivities so that waves at this --dp run at the model's continuum "
         "speed along and across the fibres (computed once per model, dp and D, then cached).",
     ),
+    cv_fraction: float | None = _opt(
+        "With --calibrate-cv: target speed as a fraction of the continuum's [1].", "--cv-fraction"
+    ),
     material: str | None = _opt(
         "Passive law: holzapfel, goktepe, wang, eriksson [goktepe].", "--material"
     ),
@@ -88,6 +91,7 @@ def simulate(
         "electrophysiology.xi_h": ("--heterogeneity", heterogeneity),
         "electrophysiology.d_iso": ("--d-iso", d_iso),
         "electrophysiology.d_ratio": ("--d-ratio", d_ratio),
+        "electrophysiology.cv_fraction": ("--cv-fraction", cv_fraction),
         "mechanics.material": ("--material", material),
         "mechanics.k_a": ("--k-a", k_a),
         "mechanics.k_t": ("--k-t", k_t),

@@ -81,6 +81,7 @@ def simulate_to_store(
             "d_iso": ep.diffusivity[0],
             "d_ratio": ep.diffusivity[1],
             "calibrated": config.electrophysiology.calibrate_cv,
+            "cv_fraction": config.electrophysiology.cv_fraction,
         },
         "backend": {
             "ep": sim.ep_backend,

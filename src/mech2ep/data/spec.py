@@ -17,7 +17,7 @@ from __future__ import annotations
 import hashlib
 import json
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import Field, field_validator, model_validator
@@ -70,11 +70,14 @@ class GeometrySpace(Strict):
 #: the calibrated models"): AP reentry needs calibration (raw, its wave blocks across the fibres),
 #: FK's and BOCF's calibrated wavelength exceeds the heart, MS lives either way; 40 mm S2 sites
 #: let the broken front curl into rotors. Focal draws stay raw, as the shipped models' data.
-DEFAULT_CALIBRATE_CV: dict[Protocol, tuple[Model, ...]] = {"S1": (), "S1S2": ("AP", "MS")}
+DEFAULT_CALIBRATE_CV: dict[Protocol, dict[Model, float]] = {
+    "S1": {},
+    "S1S2": {"AP": 1.0, "MS": 1.0},
+}
 DEFAULT_S2_RADIUS = 40.0
 #: What a spec written before those fields existed meant (no calibration, the simulator's
 #: 20 mm S2 site): its dataset keeps reading, hashing and extending as it was built.
-LEGACY_CALIBRATE_CV: dict[Protocol, tuple[Model, ...]] = {}
+LEGACY_CALIBRATE_CV: dict[Protocol, dict[Model, float]] = {}
 LEGACY_S2_RADIUS = 20.0
 
 
@@ -89,10 +92,12 @@ class EPSpace(Strict):
     d_ratio: Pair = Field(default=(2.0, 4.0), description="fibre/cross-fibre diffusivity ratio")
     xi_h: Pair = Field(default=(0.0, 0.3), description="heterogeneity strength")
     p_scar: Pair = Field(default=(0.0, 0.2), description="scar fraction (used when scar: true)")
-    calibrate_cv: dict[Protocol, tuple[Model, ...]] = Field(
-        default_factory=lambda: dict(DEFAULT_CALIBRATE_CV),
-        description="per protocol, the models whose diffusivities are scaled to the continuum "
-        "speed at dp (electrophysiology.calibrate_cv); a protocol left out calibrates none",
+    calibrate_cv: dict[Protocol, dict[Model, Annotated[float, Field(gt=0, le=1)]]] = Field(
+        default_factory=lambda: {p: dict(m) for p, m in DEFAULT_CALIBRATE_CV.items()},
+        description="per protocol, the models whose diffusivities are scaled so that waves run "
+        "at a fraction of the continuum speed at dp (electrophysiology.calibrate_cv and "
+        "cv_fraction): {model: fraction}, or a list of models for fraction 1; a protocol "
+        "left out calibrates none",
     )
     s2_radius: float = Field(
         default=DEFAULT_S2_RADIUS, gt=0, description="S2 site radius of S1S2 draws, mm"
@@ -108,12 +113,19 @@ class EPSpace(Strict):
     @field_validator("calibrate_cv", mode="before")
     @classmethod
     def _calibrated_models(cls, value: Any) -> Any:
-        if isinstance(value, dict):
-            return {
-                (k.upper().replace("-", "") if isinstance(k, str) else k): cls._upper(models)
-                for k, models in value.items()
-            }
-        return value
+        def name(key: Any) -> Any:
+            return key.upper().replace("-", "") if isinstance(key, str) else key
+
+        if not isinstance(value, dict):
+            return value
+        out = {}
+        for protocol, models in value.items():
+            if isinstance(models, list | tuple):
+                models = {m: 1.0 for m in models}
+            out[name(protocol)] = (
+                {name(m): f for m, f in models.items()} if isinstance(models, dict) else models
+            )
+        return out
 
     @field_validator("d_ratio", "xi_h", "p_scar")
     @classmethod
@@ -251,6 +263,7 @@ def draw(spec: DatasetSpec, dataset_seed: int, index: int) -> SimulationConfig:
     xi_h = uniform(ep.xi_h)
     p_scar = uniform(ep.p_scar)
     material = m.materials[int(rng.integers(len(m.materials)))]
+    calibrated: dict[str, float] = dict(ep.calibrate_cv.get(protocol, {}))  # type: ignore[call-overload]
     k_a = uniform(m.k_a)
     k_t = uniform(m.k_t)
     young = uniform(m.young)
@@ -271,7 +284,8 @@ def draw(spec: DatasetSpec, dataset_seed: int, index: int) -> SimulationConfig:
         "electrophysiology.d_ratio": d_ratio,
         "electrophysiology.xi_h": xi_h,
         "electrophysiology.p_scar": p_scar if spec.scar else 0.0,
-        "electrophysiology.calibrate_cv": model in ep.calibrate_cv.get(protocol, ()),  # type: ignore[call-overload]
+        "electrophysiology.calibrate_cv": model in calibrated,
+        **({"electrophysiology.cv_fraction": calibrated[model]} if model in calibrated else {}),
         **({"electrophysiology.s2_radius": ep.s2_radius} if protocol == "S1S2" else {}),
         "mechanics.enabled": m.enabled,
         "mechanics.material": material,
@@ -297,7 +311,9 @@ def spec_hash(spec: DatasetSpec) -> str:
     data = spec.model_dump(mode="json", exclude={"n"})
     ep = data["electrophysiology"]
     calibrated = {
-        protocol: [m for m in ep["models"] if m in ep["calibrate_cv"].get(protocol, [])]
+        protocol: {
+            m: f for m, f in ep["calibrate_cv"].get(protocol, {}).items() if m in ep["models"]
+        }
         for protocol in ep["protocols"]
     }
     calibrated = {p: models for p, models in calibrated.items() if models}

@@ -83,6 +83,13 @@ class EPParams(Strict):
         description="scale D_iso and D_ratio so that plane waves at this dp run at the "
         "continuum model's speed along and across the fibres (sim.calibration; cached)",
     )
+    cv_fraction: Finite = Field(
+        default=1.0,
+        gt=0,
+        le=1,
+        description="with calibrate_cv, the target speed as a fraction of the continuum "
+        "model's along and across (its speed at cv_fraction² × D: the cable's speed scales as √D)",
+    )
     stimulus_scale: Finite = Field(
         default=3.0,
         gt=0,
@@ -101,6 +108,15 @@ class EPParams(Strict):
         if isinstance(data, dict) and data.get("d_iso") is None:
             data = {**data, "d_iso": DEFAULT_D_ISO[_protocol_of(data)]}
         return data
+
+    @model_validator(mode="after")
+    def _fraction_needs_calibration(self) -> EPParams:
+        if self.cv_fraction != 1.0 and not self.calibrate_cv:
+            raise ValueError(
+                f"cv_fraction {self.cv_fraction:g} is a target for the speed calibration; "
+                "set calibrate_cv too (--calibrate-cv)"
+            )
+        return self
 
 
 class EPConfig(EPParams):
@@ -199,7 +215,7 @@ class EPSimulation:
             from mech2ep.sim.calibration import calibrated_diffusivity
 
             self.diffusivity = calibrated_diffusivity(
-                config.model, dp, config.d_iso, config.d_ratio
+                config.model, dp, config.cv_fraction**2 * config.d_iso, config.d_ratio
             )
         tensors = diffusion_tensors(fiber, *self.diffusivity, self.het.diffusion_scale)
         self.operator = DiffusionOperator.build(positions, volume, dp, tensors, self.excitable)
