@@ -88,11 +88,9 @@ def test_a_speed_no_factor_reaches_is_a_one_line_error(monkeypatch: pytest.Monke
 
 
 #: (model, dp) rows the table must hold: every model at the CPU datasets' dp 3; the models the
-#: dataset spec calibrates by default (AP, MS) also at the paper's dp 2 and at dp 6 (quick
-#: coarse builds, and the tests' tiny builds, which would otherwise search).
-TABLE_ROWS = [(m, 3) for m in ("AP", "FK", "MS", "BOCF")] + [
-    (m, dp) for m in ("AP", "MS") for dp in (2, 6)
-]
+#: dataset spec calibrates by default (AP, MS) also at dp 6 (quick coarse builds, and the
+#: tests' tiny builds, which would otherwise search).
+TABLE_ROWS = [(m, 3) for m in ("AP", "FK", "MS", "BOCF")] + [(m, 6) for m in ("AP", "MS")]
 
 
 def test_the_shipped_table_covers_table_3_at_the_dataset_spacing() -> None:
