@@ -16,9 +16,9 @@ from mech2ep.nn.model import ModelConfig
 from mech2ep.pretrained import DEFAULT, MODELS, model_path
 
 #: The held-out MAE must be at most this fraction of the mean predictor's (measured on the
-#: test's own simulation: cpu-tiny-5, the default, 0.25 (MAE 0.101 against 0.409); cpu-tiny-4
-#: 0.27 (0.110 against 0.410); cpu-tiny-3 0.24; cpu-tiny-2 0.29; docs/model-card.md has the
-#: test set).
+#: test's own simulation: cpu-tiny-6, the default, 0.24 (MAE 0.099 against 0.409); cpu-tiny-5
+#: 0.25 (0.101 against 0.409); cpu-tiny-4 0.27 (0.110 against 0.410); cpu-tiny-3 0.24; cpu-tiny-2
+#: 0.29; docs/model-card.md has the test set).
 MARGIN = 0.5
 
 
@@ -68,5 +68,6 @@ def test_it_beats_the_mean_predictor_on_an_unseen_heart(tmp_path: Path) -> None:
         store.reference("positions"),
         mean,
     )
+    print(f"MAE {score.mae:.3f} against the mean predictor's {score.mae_mean:.3f}")
     assert score.wave_frames > 5  # the wave crossed the heart in the predicted frames
     assert score.mae <= MARGIN * score.mae_mean, score

@@ -19,9 +19,10 @@ MODELS = {
     "cpu-tiny-3": "cpu-tiny-3.pt",
     "cpu-tiny-4": "cpu-tiny-4.pt",
     "cpu-tiny-5": "cpu-tiny-5.pt",
+    "cpu-tiny-6": "cpu-tiny-6.pt",
 }
 #: The model used when none is named; ``"pretrained"`` is an alias of it.
-DEFAULT = "cpu-tiny-5"
+DEFAULT = "cpu-tiny-6"
 
 
 def model_path(name: str = DEFAULT) -> Path:
