@@ -133,16 +133,17 @@ def test_cli_spec_prints_default_yaml():
     assert parse_spec(yaml.safe_load(scar.output)) == DatasetSpec(scar=True, n=16)
 
 
-def test_default_s1s2_draws_calibrate_ap_and_ms_with_40_mm_sites():
+def test_default_s1s2_draws_calibrate_ap_ms_and_bocf_with_40_mm_sites():
     """The per-model setting measured in hearts at dp 3 (docs/decisions.md): AP and MS S1S2
-    draws calibrated, FK and BOCF raw, focal draws raw; S1S2 S2 sites 40 mm."""
+    draws at the continuum speed, BOCF at 35 % of it, FK raw, focal draws raw; S2 sites 40 mm."""
     s = DatasetSpec()
     seen = {}
     for i in range(8):
         ep = draw(s, 0, i).electrophysiology
-        seen[(ep.model, ep.protocol)] = (ep.calibrate_cv, ep.s2_radius)
-    for model in ("AP", "FK", "MS", "BOCF"):
-        assert seen[(model, "S1S2")] == (model in ("AP", "MS"), 40.0)
+        seen[(ep.model, ep.protocol)] = (ep.calibrate_cv, ep.cv_fraction, ep.s2_radius)
+    expected = {"AP": (True, 1.0), "MS": (True, 1.0), "BOCF": (True, 0.35), "FK": (False, 1.0)}
+    for model, (calibrated, fraction) in expected.items():
+        assert seen[(model, "S1S2")] == (calibrated, fraction, 40.0)
         assert seen[(model, "S1")][0] is False
     # the field reads names as the other fields do; a fixed value still wins
     t = parse_spec({"electrophysiology": {"calibrate_cv": {"s1-s2": ["fk"], "S1": ["ap"]}}})
@@ -183,7 +184,7 @@ def test_a_dataset_spec_written_before_the_fields_keeps_its_meaning_and_hash(tmp
     assert old.electrophysiology.calibrate_cv == {} and old.electrophysiology.s2_radius == 20.0
     assert spec_hash(old) == recorded
     new = load_spec(tmp_path / "spec.yaml")
-    assert new.electrophysiology.calibrate_cv["S1S2"] == {"AP": 1.0, "MS": 1.0}
+    assert new.electrophysiology.calibrate_cv["S1S2"] == {"AP": 1.0, "MS": 1.0, "BOCF": 0.35}
     assert spec_hash(new) != recorded
     # the fields hash only by what they do to the spec's own (model, protocol) pairs
     focal = {"electrophysiology": {"protocols": ["S1"]}}

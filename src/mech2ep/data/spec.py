@@ -65,14 +65,16 @@ class GeometrySpace(Strict):
         return _ordered(value)
 
 
-#: Which models' diffusivities a draw calibrates, per protocol, and the S2 site radius (mm), by
-#: default: measured in hearts at dp 3 (docs/decisions.md, "Reentry datasets: the spec names
-#: the calibrated models"): AP reentry needs calibration (raw, its wave blocks across the fibres),
-#: FK's and BOCF's calibrated wavelength exceeds the heart, MS lives either way; 40 mm S2 sites
-#: let the broken front curl into rotors. Focal draws stay raw, as the shipped models' data.
+#: Which models' diffusivities a draw calibrates, per protocol, to which fraction of the
+#: continuum speed, and the S2 site radius (mm), by default: measured in hearts at dp 3
+#: (docs/decisions.md, "Reentry datasets: the spec names the calibrated models"). AP reentry
+#: needs calibration (raw, its wave blocks across the fibres); FK lives raw; MS either way;
+#: BOCF neither raw (blocks) nor at the continuum speed (its wavelength exceeds the heart), but
+#: at 35 % of it; 40 mm S2 sites let the broken front curl into rotors. Focal draws stay raw,
+#: as the shipped models' data.
 DEFAULT_CALIBRATE_CV: dict[Protocol, dict[Model, float]] = {
     "S1": {},
-    "S1S2": {"AP": 1.0, "MS": 1.0},
+    "S1S2": {"AP": 1.0, "MS": 1.0, "BOCF": 0.35},
 }
 DEFAULT_S2_RADIUS = 40.0
 #: What a spec written before those fields existed meant (no calibration, the simulator's
@@ -294,6 +296,11 @@ def draw(spec: DatasetSpec, dataset_seed: int, index: int) -> SimulationConfig:
         "mechanics.young": young,
         **spec.fixed,
     }
+    if (
+        not values["electrophysiology.calibrate_cv"]
+        and "electrophysiology.cv_fraction" not in spec.fixed
+    ):
+        values.pop("electrophysiology.cv_fraction", None)  # fixed: {calibrate_cv: false} wins
     try:
         return SimulationConfig.from_sources(None, values)
     except Mech2epError as exc:
