@@ -498,3 +498,42 @@ def test_ap_reentry_takes_in_a_heart_with_calibration_and_40_mm_s2_sites(tmp_pat
             outcomes[calibrate] = str(exc)
     assert outcomes[True] == "alive", outcomes
     assert "excitation ceased" in outcomes[False], outcomes
+
+
+@pytest.mark.slow
+def test_bocf_reentry_takes_in_a_heart_with_the_spec_defaults(tmp_path, monkeypatch):
+    """A Table 3 S1–S2 draw of BOCF at dp 3 mm (dataset seed 40, draw 2: template 3, 7,826
+    particles), electrophysiology only, 3,900 ms, at most one restart: alive at the end with
+    the dataset spec's defaults (35 % of the continuum speed, 40 mm S2 sites; 5 of 5 such
+    draws were, docs/electrophysiology.md), and not at the full continuum speed (1 of 10)."""
+    from mech2ep.data.build import simulation_config
+    from mech2ep.data.simulation import build_heart
+    from mech2ep.data.spec import parse_spec
+
+    monkeypatch.setenv("MECH2EP_CACHE", str(tmp_path))
+    outcomes = {}
+    for fraction in (None, 1.0):  # None: the spec's default for BOCF
+        ep: dict[str, Any] = {"models": ["BOCF"], "protocols": ["S1S2"]}
+        if fraction is not None:
+            ep["calibrate_cv"] = {"S1S2": {"BOCF": fraction}}
+        spec = parse_spec(
+            {
+                "n": 3,
+                "dp": 3.0,
+                "electrophysiology": ep,
+                "mechanics": {"enabled": False},
+                "fixed": {"electrophysiology.max_restarts": 1},
+            },
+            source="test",
+        )
+        config = simulation_config(spec, 40, 2)
+        assert config.electrophysiology.cv_fraction == (fraction or 0.35)
+        heart = build_heart(config)
+        sim = EPSimulation(heart.positions, heart.volume, heart.fiber, 3.0, config.ep_config())
+        try:
+            sim.run()
+            outcomes[fraction] = "alive"
+        except Mech2epError as exc:
+            outcomes[fraction] = str(exc)
+    assert outcomes[None] == "alive", outcomes
+    assert "excitation ceased" in outcomes[1.0], outcomes
