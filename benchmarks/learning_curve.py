@@ -2,6 +2,13 @@
 mean predictor's MAE (from RUN/metrics.csv). Writes a PNG and prints the table.
 
     python benchmarks/learning_curve.py runs/cpu-tiny --png docs/figures/learning_cpu_tiny.png
+
+Several runs in order (a run and the fine-tunings that start from its weights) draw as one
+lineage: samples accumulate across them and a dotted line marks where each run starts.
+``RUN@N`` keeps a run's epochs up to N (the checkpoint the next run started from).
+
+    python benchmarks/learning_curve.py runs-committed/cpu-tiny-5@17 runs-committed/cpu-tiny-6 \
+        --png docs/figures/learning_cpu_tiny_6.png
 """
 
 from __future__ import annotations
@@ -13,20 +20,32 @@ from pathlib import Path
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("run", type=Path, help="run directory (holds metrics.csv)")
+    parser.add_argument("runs", nargs="+", help="run directories (hold metrics.csv), RUN@EPOCH")
     parser.add_argument("--png", type=Path, required=True)
     args = parser.parse_args()
-    rows = list(csv.DictReader((args.run / "metrics.csv").open()))
-    seen, total = [], 0
-    for row in rows:
-        total += int(row["samples"])
-        seen.append(total)
-    val = [float(r["val_mae"]) for r in rows]
-    mean = [float(r["val_mae_mean"]) for r in rows]
-    loss = [float(r["train_loss"]) for r in rows]
-    print(f"{'epoch':>5} {'samples':>8} {'train loss':>10} {'val MAE':>8} {'mean MAE':>8}")
-    for k, row in enumerate(rows):
-        print(f"{row['epoch']:>5} {seen[k]:>8} {loss[k]:>10.4f} {val[k]:>8.4f} {mean[k]:>8.4f}")
+    seen: list[int] = []
+    val: list[float] = []
+    mean: list[float] = []
+    starts: list[tuple[int, str]] = []
+    total = 0
+    print(
+        f"{'run':>16} {'epoch':>5} {'samples':>8} {'train loss':>10} {'val MAE':>8} {'mean MAE':>8}"
+    )
+    for arg in args.runs:
+        path, _, last = arg.partition("@")
+        run = Path(path)
+        starts.append((total, run.name))
+        for row in csv.DictReader((run / "metrics.csv").open()):
+            if last and int(row["epoch"]) > int(last):
+                break
+            total += int(row["samples"])
+            seen.append(total)
+            val.append(float(row["val_mae"]))
+            mean.append(float(row["val_mae_mean"]))
+            print(
+                f"{run.name:>16} {row['epoch']:>5} {total:>8} {float(row['train_loss']):>10.4f} "
+                f"{val[-1]:>8.4f} {mean[-1]:>8.4f}"
+            )
 
     import matplotlib
 
@@ -34,13 +53,16 @@ def main() -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(5.5, 3.6))
-    ax.plot(seen, val, "o-", color="k", label="validation MAE (model)")
+    ax.plot(seen, val, "o-", color="k", ms=3, label="validation MAE (model)")
     ax.plot(seen, mean, "--", color="0.5", label="validation MAE (training mean)")
+    for start, name in starts[1:]:
+        ax.axvline(start, color="0.6", ls=":", lw=1)
+        ax.text(start, max(mean) * 1.02, f" {name}", fontsize=7, color="0.4", va="bottom")
     ax.set_xlabel("training samples seen")
     ax.set_ylabel("MAE (normalised voltage)")
     ax.set_ylim(0, max(mean) * 1.1)
-    ax.legend(frameon=False)
-    ax.set_title(args.run.name, fontsize=9)
+    ax.legend(frameon=False, loc="center right")
+    ax.set_title(" → ".join(args.runs), fontsize=9)
     fig.tight_layout()
     args.png.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(args.png, dpi=120)
