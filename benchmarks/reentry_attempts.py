@@ -24,7 +24,6 @@ import numpy as np
 from mech2ep.data.build import simulation_config
 from mech2ep.data.simulation import build_heart
 from mech2ep.errors import Mech2epError
-from mech2ep.sim.calibration import calibrated_diffusivity
 from mech2ep.sim.ep import EPSimulation
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -99,13 +98,9 @@ def main() -> None:
     overrides = {k: float(v) for k, v in (item.split("=", 1) for item in args.set)}
     for index in range(args.draws):
         config = simulation_config(spec, args.seed, index, duration=args.duration)
-        update: dict[str, float] = {"max_restarts": args.attempts - 1, **overrides}
-        if args.cv_fraction is not None:
-            ep = config.electrophysiology
-            d_iso, d_ratio = calibrated_diffusivity(
-                args.model, args.dp, args.cv_fraction**2 * ep.d_iso, ep.d_ratio
-            )
-            update.update(d_iso=d_iso, d_ratio=d_ratio)
+        update: dict[str, Any] = {"max_restarts": args.attempts - 1, **overrides}
+        if args.cv_fraction is not None:  # the solver calibrates to f × the continuum speed
+            update.update(calibrate_cv=True, cv_fraction=args.cv_fraction)
         ep_config = config.ep_config().model_copy(update=update)
         heart = build_heart(config)
         sim = EPSimulation(

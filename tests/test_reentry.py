@@ -457,6 +457,21 @@ def test_s1s2_sustains_reentry_in_a_coarse_heart(tmp_path) -> None:
     assert np.mean(after >= 3) > 0.9 and np.median(after) >= 4, np.median(after)
 
 
+def _heart_outcome(config: Any) -> str:
+    """Run a dataset draw's electrophysiology in its heart: "alive" at the end, else the error."""
+    from mech2ep.data.simulation import build_heart
+
+    heart = build_heart(config)
+    sim = EPSimulation(
+        heart.positions, heart.volume, heart.fiber, config.geometry.dp, config.ep_config()
+    )
+    try:
+        sim.run()
+    except Mech2epError as exc:
+        return str(exc)
+    return "alive"
+
+
 @pytest.mark.slow
 def test_ap_reentry_takes_in_a_heart_with_calibration_and_40_mm_s2_sites(tmp_path, monkeypatch):
     """A Table 3 S1–S2 draw of AP at dp 3 mm (dataset seed 40, draw 7: template 2, 4,056
@@ -464,7 +479,6 @@ def test_ap_reentry_takes_in_a_heart_with_calibration_and_40_mm_s2_sites(tmp_pat
     reentry specs' settings (calibrated diffusivity, 40 mm S2 sites; 10 of 10 such draws were,
     docs/electrophysiology.md), and never with the raw diffusivity (0 of 10)."""
     from mech2ep.data.build import simulation_config
-    from mech2ep.data.simulation import build_heart
     from mech2ep.data.spec import parse_spec
 
     monkeypatch.setenv("MECH2EP_CACHE", str(tmp_path))
@@ -488,14 +502,7 @@ def test_ap_reentry_takes_in_a_heart_with_calibration_and_40_mm_s2_sites(tmp_pat
             },
             source="test",
         )
-        config = simulation_config(spec, 40, 7)
-        heart = build_heart(config)
-        sim = EPSimulation(heart.positions, heart.volume, heart.fiber, 3.0, config.ep_config())
-        try:
-            sim.run()
-            outcomes[calibrate] = "alive"
-        except Mech2epError as exc:
-            outcomes[calibrate] = str(exc)
+        outcomes[calibrate] = _heart_outcome(simulation_config(spec, 40, 7))
     assert outcomes[True] == "alive", outcomes
     assert "excitation ceased" in outcomes[False], outcomes
 
@@ -507,7 +514,6 @@ def test_bocf_reentry_takes_in_a_heart_with_the_spec_defaults(tmp_path, monkeypa
     the dataset spec's defaults (35 % of the continuum speed, 40 mm S2 sites; 5 of 5 such
     draws were, docs/electrophysiology.md), and not at the full continuum speed (1 of 10)."""
     from mech2ep.data.build import simulation_config
-    from mech2ep.data.simulation import build_heart
     from mech2ep.data.spec import parse_spec
 
     monkeypatch.setenv("MECH2EP_CACHE", str(tmp_path))
@@ -528,12 +534,6 @@ def test_bocf_reentry_takes_in_a_heart_with_the_spec_defaults(tmp_path, monkeypa
         )
         config = simulation_config(spec, 40, 2)
         assert config.electrophysiology.cv_fraction == (fraction or 0.35)
-        heart = build_heart(config)
-        sim = EPSimulation(heart.positions, heart.volume, heart.fiber, 3.0, config.ep_config())
-        try:
-            sim.run()
-            outcomes[fraction] = "alive"
-        except Mech2epError as exc:
-            outcomes[fraction] = str(exc)
+        outcomes[fraction] = _heart_outcome(config)
     assert outcomes[None] == "alive", outcomes
     assert "excitation ceased" in outcomes[1.0], outcomes
