@@ -5,7 +5,7 @@ unknown keys are errors and a validated configuration is frozen. :func:`parse_ya
 YAML mapping safely from text, :func:`read_yaml` from a file, and :func:`validate` turns a
 mapping into a model with a one-line :class:`~mech2ep.errors.Mech2epError` that names the
 configuration key by its YAML path (``electrophysiology.d_iso``), or the command-line flag
-where the user typed one.
+where the user typed one. :func:`canonical_name` is the one spelling of model and protocol names.
 """
 
 from __future__ import annotations
@@ -42,6 +42,12 @@ class Strict(BaseModel):
             raise Mech2epError(f"{type(self).__name__}: {problem(exc)}") from None
         finally:
             _DEPTH.reset(token)
+
+
+def canonical_name(value: Any) -> Any:
+    """A model or protocol name as the configurations store it ("s1-s2" → "S1S2", "bocf" →
+    "BOCF"); anything but a string passes unchanged, for the field's own validation to judge."""
+    return value.upper().replace("-", "") if isinstance(value, str) else value
 
 
 #: Non-zero while a configuration is being validated (nested models keep pydantic's errors,

@@ -22,7 +22,7 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
-from mech2ep.config import Strict, read_yaml, validate
+from mech2ep.config import Strict, canonical_name, read_yaml, validate
 from mech2ep.errors import Mech2epError
 from mech2ep.sim.config import DEFAULT_DURATION, SimulationConfig
 
@@ -109,23 +109,22 @@ class EPSpace(Strict):
     @classmethod
     def _upper(cls, value: Any) -> Any:
         if isinstance(value, list | tuple):
-            return [v.upper().replace("-", "") if isinstance(v, str) else v for v in value]
+            return [canonical_name(v) for v in value]
         return value
 
     @field_validator("calibrate_cv", mode="before")
     @classmethod
     def _calibrated_models(cls, value: Any) -> Any:
-        def name(key: Any) -> Any:
-            return key.upper().replace("-", "") if isinstance(key, str) else key
-
         if not isinstance(value, dict):
             return value
         out = {}
         for protocol, models in value.items():
             if isinstance(models, list | tuple):
                 models = {m: 1.0 for m in models}
-            out[name(protocol)] = (
-                {name(m): f for m, f in models.items()} if isinstance(models, dict) else models
+            out[canonical_name(protocol)] = (
+                {canonical_name(m): f for m, f in models.items()}
+                if isinstance(models, dict)
+                else models
             )
         return out
 
@@ -140,8 +139,7 @@ class EPSpace(Strict):
         if isinstance(value, dict):
             out = {}
             for key, pair in value.items():
-                k = key.upper().replace("-", "") if isinstance(key, str) else key
-                out[k] = (pair, pair) if isinstance(pair, int | float) else pair
+                out[canonical_name(key)] = (pair, pair) if isinstance(pair, int | float) else pair
             return out
         return value
 
@@ -217,9 +215,7 @@ class DatasetSpec(Strict):
     @classmethod
     def _protocol_keys(cls, value: Any) -> Any:
         if isinstance(value, dict):
-            return {
-                k.upper().replace("-", "") if isinstance(k, str) else k: v for k, v in value.items()
-            }
+            return {canonical_name(k): v for k, v in value.items()}
         return value
 
     @model_validator(mode="after")

@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 from pydantic import Field, field_validator, model_validator
 
-from mech2ep.config import Strict
+from mech2ep.config import Strict, canonical_name
 from mech2ep.sim.coupled import CEASED, Frame, RunResult
 from mech2ep.sim.diffusion import DiffusionOperator, diffusion_tensors
 from mech2ep.sim.protocols import Protocol, make_protocol
@@ -42,7 +42,7 @@ def _protocol_of(data: dict[str, Any]) -> str:
     """The protocol a raw configuration mapping asks for, for its defaults ("S1" if unknown:
     the field's own validation then reports a bad name)."""
     protocol = data.get("protocol", "S1")
-    key = protocol.upper().replace("-", "") if isinstance(protocol, str) else protocol
+    key = canonical_name(protocol)
     return key if key in DEFAULT_D_ISO else "S1"
 
 
@@ -100,7 +100,7 @@ class EPParams(Strict):
     @field_validator("model", "protocol", mode="before")
     @classmethod
     def _upper(cls, value: Any) -> Any:
-        return value.upper().replace("-", "") if isinstance(value, str) else value
+        return canonical_name(value)
 
     @model_validator(mode="before")
     @classmethod
