@@ -20,9 +20,10 @@ MODELS = {
     "cpu-tiny-4": "cpu-tiny-4.pt",
     "cpu-tiny-5": "cpu-tiny-5.pt",
     "cpu-tiny-6": "cpu-tiny-6.pt",
+    "cpu-tiny-7": "cpu-tiny-7.pt",
 }
 #: The model used when none is named; ``"pretrained"`` is an alias of it.
-DEFAULT = "cpu-tiny-6"
+DEFAULT = "cpu-tiny-7"
 
 
 def model_path(name: str = DEFAULT) -> Path:
