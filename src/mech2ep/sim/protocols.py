@@ -59,6 +59,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
+from mech2ep.config import canonical_name
 from mech2ep.errors import Mech2epError
 
 #: Paper: focal stimulation interval drawn uniformly from 0.5 to 1.3 s.
@@ -314,7 +315,7 @@ def make_protocol(
         particle more than ``2 s2_radius`` from the S1 site's centre (if none is that far,
         one of those at least ¾ of the largest distance).
     """
-    kind = kind.upper().replace("-", "").replace("_", "")
+    kind = canonical_name(kind).replace("_", "")
     if kind not in ("S1", "S1S2"):
         raise Mech2epError(f"--protocol {kind}: use S1 (focal) or S1S2 (reentry)")
     if not (radius > 0 and s2_radius > 0 and pulse_ms > 0):
