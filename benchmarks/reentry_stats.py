@@ -42,7 +42,7 @@ def spec_for(model: str, variant: str, n: int, dp: float, s2_radius: float | Non
 
     ``raw`` and ``calibrated`` fix ``calibrate_cv`` and keep the spec's legacy settings, so
     their datasets (built before the spec named calibrated models) rerun and extend as built;
-    ``default`` takes the spec's defaults (``DEFAULT_CALIBRATE_CV``, ``DEFAULT_S2_RADIUS``)
+    ``default`` takes the spec's defaults (``default_calibrate_cv(dp)``, ``DEFAULT_S2_RADIUS``)
     unless ``s2_radius`` is given.
     """
     fixed: dict[str, Any] = {"electrophysiology.max_restarts": 3}

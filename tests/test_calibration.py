@@ -87,12 +87,11 @@ def test_a_speed_no_factor_reaches_is_a_one_line_error(monkeypatch: pytest.Monke
         calibration.searched_factor("AP", DP, 0.123)
 
 
-#: (model, dp) rows the table must hold: every model at the CPU datasets' dp 3; AP and MS,
-#: which the dataset spec calibrates at the continuum speed by default, also at the paper's
-#: dp 2 and at dp 6 (quick coarse builds, and the tests' tiny builds, which would otherwise
-#: search).
-TABLE_ROWS = [(m, 3) for m in ("AP", "FK", "MS", "BOCF")] + [
-    (m, dp) for m in ("AP", "MS") for dp in (2, 6)
+#: (model, dp) rows the table must hold: every model at the CPU datasets' dp 3 and the paper's
+#: dp 2 (where the dataset spec calibrates FK too); AP and MS also at dp 6 (quick coarse
+#: builds, and the tests' tiny builds, which would otherwise search).
+TABLE_ROWS = [(m, dp) for m in ("AP", "FK", "MS", "BOCF") for dp in (2, 3)] + [
+    (m, 6) for m in ("AP", "MS")
 ]
 
 
@@ -149,17 +148,18 @@ def test_a_fractional_target_runs_at_that_fraction_of_the_continuum_speed() -> N
         EPConfig(model="AP", cv_fraction=f)
 
 
-def test_the_default_spec_calibrates_from_the_table_at_dp_3() -> None:
-    """Every diffusivity a default-spec draw calibrates at dp 3 (f² × D_iso and f² × D_iso ×
-    D_ratio over Table 3's ranges, f each model's fraction) lies within the table's nodes, so a
-    dataset build with the defaults never searches."""
+@pytest.mark.parametrize("dp", [2.0, 3.0])
+def test_the_default_spec_calibrates_from_the_table(dp: float) -> None:
+    """Every diffusivity a default-spec draw calibrates at dp 2 and 3 (f² × D_iso and f² × D_iso
+    × D_ratio over Table 3's ranges, f each model's fraction at that spacing) lies within the
+    table's nodes, so a dataset build with the defaults never searches."""
     from mech2ep.data.spec import DatasetSpec
 
-    ep = DatasetSpec().electrophysiology
+    ep = DatasetSpec(dp=dp).electrophysiology
     for protocol, models in ep.calibrate_cv.items():
         low, high = ep.d_iso[protocol]
         for model, fraction in models.items():
             for d in (low, high, low * ep.d_ratio[0], high * ep.d_ratio[1]):
-                assert calibration.table_factor(model, DP, fraction**2 * d) is not None, (
+                assert calibration.table_factor(model, dp, fraction**2 * d) is not None, (
                     model, protocol, fraction**2 * d,
                 )  # fmt: skip

@@ -10,7 +10,15 @@ import yaml
 from typer.testing import CliRunner
 
 from mech2ep.cli.main import app
-from mech2ep.data.spec import DatasetSpec, draw, load_spec, parse_spec, spec_hash, spec_to_yaml
+from mech2ep.data.spec import (
+    DatasetSpec,
+    EPSpace,
+    draw,
+    load_spec,
+    parse_spec,
+    spec_hash,
+    spec_to_yaml,
+)
 from mech2ep.errors import Mech2epError
 
 
@@ -133,18 +141,43 @@ def test_cli_spec_prints_default_yaml():
     assert parse_spec(yaml.safe_load(scar.output)) == DatasetSpec(scar=True, n=16)
 
 
-def test_default_s1s2_draws_calibrate_ap_ms_and_bocf_with_40_mm_sites():
-    """The per-model setting measured in hearts at dp 3 (docs/decisions.md): AP and MS S1S2
-    draws at the continuum speed, BOCF at 35 % of it, FK raw, focal draws raw; S2 sites 40 mm."""
-    s = DatasetSpec()
+@pytest.mark.parametrize(
+    ("dp", "fk"),
+    [(3.0, (False, 1.0)), (2.5, (False, 1.0)), (2.0, (True, 0.25)), (1.0, (True, 0.25))],
+)
+def test_default_s1s2_draws_calibrate_by_model_and_spacing_with_40_mm_sites(dp, fk):
+    """The per-model setting measured in hearts (docs/decisions.md): AP and MS S1S2 draws at
+    the continuum speed, BOCF at 35 % of it; FK raw at dp 3 but at 25 % of the continuum
+    speed below 2.5 mm (measured at dp 2); focal draws raw; S2 sites 40 mm."""
+    s = DatasetSpec(dp=dp)
     seen = {}
     for i in range(8):
         ep = draw(s, 0, i).electrophysiology
         seen[(ep.model, ep.protocol)] = (ep.calibrate_cv, ep.cv_fraction, ep.s2_radius)
-    expected = {"AP": (True, 1.0), "MS": (True, 1.0), "BOCF": (True, 0.35), "FK": (False, 1.0)}
+    expected = {"AP": (True, 1.0), "MS": (True, 1.0), "BOCF": (True, 0.35), "FK": fk}
     for model, (calibrated, fraction) in expected.items():
         assert seen[(model, "S1S2")] == (calibrated, fraction, 40.0)
         assert seen[(model, "S1")][0] is False
+
+
+def test_a_spec_keeps_the_calibration_it_states_or_records_whatever_its_spacing():
+    """The spacing picks only the default: a stated setting (even none) stays, and a spec read
+    back from its YAML (which records the setting) means the same at any dp."""
+    stated = parse_spec({"dp": 2.0, "electrophysiology": {"calibrate_cv": {"S1S2": ["AP"]}}})
+    assert stated.electrophysiology.calibrate_cv == {"S1S2": {"AP": 1.0}}
+    assert (
+        parse_spec(
+            {"dp": 2.0, "electrophysiology": {"calibrate_cv": {}}}
+        ).electrophysiology.calibrate_cv
+        == {}
+    )
+    for dp in (2.0, 3.0):
+        spec = DatasetSpec(dp=dp, electrophysiology=EPSpace(models=("FK",)))
+        again = parse_spec(yaml.safe_load(spec_to_yaml(spec)))
+        assert again == spec and spec_hash(again) == spec_hash(spec)
+    # changing dp alone of a written spec does not carry the other spacing's default with it
+    coarse = yaml.safe_load(spec_to_yaml(DatasetSpec(dp=3.0)))
+    assert "FK" not in parse_spec({**coarse, "dp": 2.0}).electrophysiology.calibrate_cv["S1S2"]
     # the field reads names as the other fields do; a fixed value still wins
     t = parse_spec({"electrophysiology": {"calibrate_cv": {"s1-s2": ["fk"], "S1": ["ap"]}}})
     assert t.electrophysiology.calibrate_cv == {"S1S2": {"FK": 1.0}, "S1": {"AP": 1.0}}

@@ -66,21 +66,32 @@ class GeometrySpace(Strict):
 
 
 #: Which models' diffusivities a draw calibrates, per protocol, to which fraction of the
-#: continuum speed, and the S2 site radius (mm), by default: measured in hearts at dp 3
-#: (docs/decisions.md, "Reentry datasets: the spec names the calibrated models"). AP reentry
-#: needs calibration (raw, its wave blocks across the fibres); FK lives raw; MS either way;
-#: BOCF neither raw (blocks) nor at the continuum speed (its wavelength exceeds the heart), but
-#: at 35 % of it; 40 mm S2 sites let the broken front curl into rotors. Focal draws stay raw,
-#: as the shipped models' data.
-DEFAULT_CALIBRATE_CV: dict[Protocol, dict[Model, float]] = {
-    "S1": {},
-    "S1S2": {"AP": 1.0, "MS": 1.0, "BOCF": 0.35},
-}
+#: continuum speed, by default, per band of spacing: ``(smallest dp in mm, setting)``, coarse
+#: first. Measured in hearts (docs/decisions.md, "Reentry datasets: the spec names the
+#: calibrated models" and "FK's default depends on the spacing"). At dp 3: AP reentry needs
+#: calibration (raw, its wave blocks across the fibres); FK lives raw; MS either way; BOCF
+#: neither raw (blocks) nor at the continuum speed (its wavelength exceeds the heart), but at
+#: 35 % of it. At dp 2 FK's raw wave no longer blocks across the fibres and its reentry dies
+#: (0 of 3 draws), at 25 % of the continuum speed 9 of 10 live: spacings below 2.5 mm take
+#: that row. Focal draws stay raw, as the shipped models' data.
+DEFAULT_CALIBRATE_CV_BY_SPACING: tuple[tuple[float, dict[Protocol, dict[Model, float]]], ...] = (
+    (2.5, {"S1": {}, "S1S2": {"AP": 1.0, "MS": 1.0, "BOCF": 0.35}}),
+    (0.0, {"S1": {}, "S1S2": {"AP": 1.0, "MS": 1.0, "BOCF": 0.35, "FK": 0.25}}),
+)
+#: The S2 site radius (mm) by default: 40 mm sites let the broken front curl into rotors.
 DEFAULT_S2_RADIUS = 40.0
 #: What a spec written before those fields existed meant (no calibration, the simulator's
 #: 20 mm S2 site): its dataset keeps reading, hashing and extending as it was built.
 LEGACY_CALIBRATE_CV: dict[Protocol, dict[Model, float]] = {}
 LEGACY_S2_RADIUS = 20.0
+
+
+def default_calibrate_cv(dp: float) -> dict[Protocol, dict[Model, float]]:
+    """The default ``electrophysiology.calibrate_cv`` of a spec at spacing ``dp`` (mm)."""
+    for smallest, setting in DEFAULT_CALIBRATE_CV_BY_SPACING:
+        if dp >= smallest:
+            return {protocol: dict(models) for protocol, models in setting.items()}
+    raise Mech2epError(f"dp {dp:g}: must be > 0")
 
 
 class EPSpace(Strict):
@@ -95,11 +106,12 @@ class EPSpace(Strict):
     xi_h: Pair = Field(default=(0.0, 0.3), description="heterogeneity strength")
     p_scar: Pair = Field(default=(0.0, 0.2), description="scar fraction (used when scar: true)")
     calibrate_cv: dict[Protocol, dict[Model, Annotated[float, Field(gt=0, le=1)]]] = Field(
-        default_factory=lambda: {p: dict(m) for p, m in DEFAULT_CALIBRATE_CV.items()},
+        default_factory=lambda: default_calibrate_cv(3.0),
         description="per protocol, the models whose diffusivities are scaled so that waves run "
         "at a fraction of the continuum speed at dp (electrophysiology.calibrate_cv and "
         "cv_fraction): {model: fraction}, or a list of models for fraction 1; a protocol "
-        "left out calibrates none",
+        "left out calibrates none. Left out of a dataset spec: the default for its dp "
+        "(DEFAULT_CALIBRATE_CV_BY_SPACING)",
     )
     s2_radius: float = Field(
         default=DEFAULT_S2_RADIUS, gt=0, description="S2 site radius of S1S2 draws, mm"
@@ -203,6 +215,24 @@ class DatasetSpec(Strict):
     electrophysiology: EPSpace = Field(default_factory=EPSpace)
     mechanics: MechanicsSpace = Field(default_factory=MechanicsSpace)
     fixed: dict[str, Any] = Field(default_factory=dict)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _calibration_for_spacing(cls, data: Any) -> Any:
+        """A spec that leaves ``electrophysiology.calibrate_cv`` out gets its dp's default."""
+        if not isinstance(data, dict):
+            return data
+        dp = data.get("dp", cls.model_fields["dp"].default)
+        if not isinstance(dp, int | float) or isinstance(dp, bool) or dp <= 0:
+            return data  # the field's own validation names the problem
+        ep = data.get("electrophysiology")
+        if ep is None:
+            ep = {}
+        if isinstance(ep, dict) and "calibrate_cv" not in ep:
+            ep = {**ep, "calibrate_cv": default_calibrate_cv(dp)}
+        elif isinstance(ep, EPSpace) and "calibrate_cv" not in ep.model_fields_set:
+            ep = ep.model_copy(update={"calibrate_cv": default_calibrate_cv(dp)})
+        return {**data, "electrophysiology": ep}
 
     @field_validator("dt_save")
     @classmethod
