@@ -1,0 +1,151 @@
+# Eighth CPU run (issue 18, docs/learning.md "Eighth run"): the seventh run's schedule on its 79
+# training stores plus the template 1-7 stores of specs/cpu-train-bocf-reentry.yaml (5 BOCF
+# S1-S2 with the defaults; its sixth draw died) and specs/cpu-train-focal-scar-b.yaml (6 scarred
+# BOCF/MS S1); validation adds that set's 2 template-8 stores (scarred BOCF S1).
+# cpu-tiny-7's weights (--init, fresh AdamW), cosine 5e-4 -> 0 over 6 epochs of 2,000 samples,
+# seed 3. The rule that decides whether it ships is in learning.md, committed before the run.
+# Use: mech2ep train --config specs/train/cpu-tiny-8.yaml
+data:
+- data/ablation/train-focal/sims/00000.zarr
+- data/ablation/train-focal/sims/00001.zarr
+- data/ablation/train-focal/sims/00002.zarr
+- data/ablation/train-focal/sims/00003.zarr
+- data/ablation/train-focal/sims/00004.zarr
+- data/ablation/train-focal/sims/00005.zarr
+- data/ablation/train-focal/sims/00006.zarr
+- data/ablation/train-focal/sims/00007.zarr
+- data/ablation/train-reentry/sims/00000.zarr
+- data/ablation/train-reentry/sims/00001.zarr
+- data/ablation/train-reentry/sims/00002.zarr
+- data/cpu-train-reentry-ap/sims/00000.zarr
+- data/cpu-train-reentry-ap/sims/00001.zarr
+- data/cpu-train-reentry-ap/sims/00002.zarr
+- data/cpu-train-reentry-ap/sims/00005.zarr
+- data/cpu-train-reentry-ap/sims/00006.zarr
+- data/cpu-train-reentry-ap/sims/00007.zarr
+- data/cpu-train-reentry-b/sims/00000.zarr
+- data/cpu-train-reentry-b/sims/00002.zarr
+- data/cpu-train-reentry-b/sims/00003.zarr
+- data/cpu-train-reentry-b/sims/00004.zarr
+- data/cpu-train-reentry-b/sims/00006.zarr
+- data/cpu-train-reentry-b/sims/00007.zarr
+- data/cpu-train-focal-scar/sims/00000.zarr
+- data/cpu-train-focal-scar/sims/00001.zarr
+- data/cpu-train-focal-scar/sims/00002.zarr
+- data/cpu-train-focal-scar/sims/00003.zarr
+- data/cpu-train-focal-scar/sims/00004.zarr
+- data/cpu-train-focal-scar/sims/00005.zarr
+- data/cpu-train-focal-scar/sims/00006.zarr
+- data/cpu-train-focal-scar/sims/00007.zarr
+- data/cpu-train-reentry-scar/sims/00000.zarr
+- data/cpu-train-reentry-scar/sims/00001.zarr
+- data/cpu-train-reentry-scar/sims/00002.zarr
+- data/cpu-train-reentry-scar/sims/00003.zarr
+- data/cpu-train-reentry-scar/sims/00004.zarr
+- data/cpu-train-reentry-scar/sims/00006.zarr
+- data/cpu-train-reentry-scar/sims/00007.zarr
+- data/cpu-train/sims/00000.zarr
+- data/cpu-train/sims/00002.zarr
+- data/cpu-train/sims/00005.zarr
+- data/cpu-train-focal/sims/00001.zarr
+- data/cpu-train-focal/sims/00002.zarr
+- data/cpu-train-focal/sims/00003.zarr
+- data/cpu-train-focal/sims/00004.zarr
+- data/cpu-train-focal/sims/00006.zarr
+- data/cpu-train-focal/sims/00007.zarr
+- data/cpu-train-focal/sims/00008.zarr
+- data/cpu-train-focal/sims/00009.zarr
+- data/cpu-train-focal/sims/00010.zarr
+- data/cpu-train-focal/sims/00011.zarr
+- data/cpu-train-focal/sims/00012.zarr
+- data/cpu-train-focal/sims/00013.zarr
+- data/cpu-train-focal/sims/00014.zarr
+- data/cpu-train-focal/sims/00015.zarr
+- data/cpu-train-reentry/sims/00000.zarr
+- data/cpu-train-reentry/sims/00004.zarr
+- data/cpu-train-reentry/sims/00005.zarr
+- data/cpu-train-reentry/sims/00006.zarr
+- data/cpu-train-reentry/sims/00008.zarr
+- data/cpu-train-reentry/sims/00010.zarr
+- data/cpu-train-reentry/sims/00011.zarr
+- data/cpu-train-scar/sims/00000.zarr
+- data/cpu-train-scar/sims/00002.zarr
+- data/cpu-train-scar/sims/00003.zarr
+- data/cpu-train-scar/sims/00004.zarr
+- data/cpu-train-scar/sims/00005.zarr
+- data/cpu-train-scar/sims/00006.zarr
+- data/cpu-train-reentry-c/sims/00000.zarr
+- data/cpu-train-reentry-c/sims/00002.zarr
+- data/cpu-train-reentry-c/sims/00003.zarr
+- data/cpu-train-reentry-c/sims/00005.zarr
+- data/cpu-train-reentry-c/sims/00008.zarr
+- data/cpu-train-reentry-c/sims/00009.zarr
+- data/cpu-train-reentry-c/sims/00010.zarr
+- data/cpu-train-reentry-c/sims/00012.zarr
+- data/cpu-train-reentry-c/sims/00013.zarr
+- data/cpu-train-reentry-c/sims/00014.zarr
+- data/cpu-train-reentry-c/sims/00015.zarr
+- data/cpu-train-bocf-reentry/sims/00000.zarr
+- data/cpu-train-bocf-reentry/sims/00001.zarr
+- data/cpu-train-bocf-reentry/sims/00002.zarr
+- data/cpu-train-bocf-reentry/sims/00003.zarr
+- data/cpu-train-bocf-reentry/sims/00005.zarr
+- data/cpu-train-focal-scar-b/sims/00000.zarr
+- data/cpu-train-focal-scar-b/sims/00001.zarr
+- data/cpu-train-focal-scar-b/sims/00002.zarr
+- data/cpu-train-focal-scar-b/sims/00003.zarr
+- data/cpu-train-focal-scar-b/sims/00005.zarr
+- data/cpu-train-focal-scar-b/sims/00007.zarr
+val:
+- data/ablation/val/sims/00000.zarr
+- data/ablation/val/sims/00001.zarr
+- data/ablation/val/sims/00002.zarr
+- data/ablation/val/sims/00003.zarr
+- data/ablation/val-reentry/sims/00000.zarr
+- data/ablation/val-reentry/sims/00001.zarr
+- data/cpu-train-reentry-ap/sims/00003.zarr
+- data/cpu-train-reentry-scar/sims/00005.zarr
+- data/cpu-train/sims/00003.zarr
+- data/cpu-train/sims/00004.zarr
+- data/cpu-train-focal/sims/00000.zarr
+- data/cpu-train-focal/sims/00005.zarr
+- data/cpu-train-reentry/sims/00002.zarr
+- data/cpu-train-reentry/sims/00003.zarr
+- data/cpu-train-reentry-c/sims/00001.zarr
+- data/cpu-train-reentry-c/sims/00006.zarr
+- data/cpu-train-reentry-c/sims/00007.zarr
+- data/cpu-train-focal-scar-b/sims/00004.zarr
+- data/cpu-train-focal-scar-b/sims/00006.zarr
+val_fraction: 0.1
+out: runs/cpu-tiny-8
+size: tiny
+network: null
+voxel_size: null
+displacement: frame
+rate: false
+window: 6
+stride: 1
+epochs: 6
+batch_size: 8
+samples_per_epoch: 2000
+lr: 0.0005
+weight_decay: 0.01
+scheduler: cosine
+augment: true
+augmentation:
+  rotation: false
+  scale:
+  - 0.9
+  - 1.1
+  crop: half-space
+  crop_probability: 0.5
+  crop_min_fraction: 0.5
+  subsample: null
+  noise_positions_mm: 0.1
+  noise_displacements_mm: 0.02
+seed: 3
+device: auto
+amp: true
+workers: 0
+backend: dense
+init: src/mech2ep/pretrained/cpu-tiny-7.pt
