@@ -16,9 +16,10 @@ from mech2ep.nn.model import ModelConfig
 from mech2ep.pretrained import DEFAULT, MODELS, model_path
 
 #: The held-out MAE must be at most this fraction of the mean predictor's (measured on the
-#: test's own simulation: cpu-tiny-7, the default, 0.23 (MAE 0.093 against 0.409); cpu-tiny-6
-#: 0.24 (0.099 against 0.409); cpu-tiny-5 0.25 (0.101 against 0.409); cpu-tiny-4 0.27 (0.110
-#: against 0.410); cpu-tiny-3 0.24; cpu-tiny-2 0.29; docs/model-card.md has the test set).
+#: test's own simulation: cpu-tiny-8, the default, 0.23 (MAE 0.096 against 0.410); cpu-tiny-7
+#: 0.23 (0.093 against 0.409); cpu-tiny-6 0.24 (0.099 against 0.409); cpu-tiny-5 0.25 (0.101
+#: against 0.409); cpu-tiny-4 0.27 (0.110 against 0.410); cpu-tiny-3 0.24; cpu-tiny-2 0.29;
+#: docs/model-card.md has the test set).
 MARGIN = 0.5
 
 

@@ -21,9 +21,10 @@ MODELS = {
     "cpu-tiny-5": "cpu-tiny-5.pt",
     "cpu-tiny-6": "cpu-tiny-6.pt",
     "cpu-tiny-7": "cpu-tiny-7.pt",
+    "cpu-tiny-8": "cpu-tiny-8.pt",
 }
 #: The model used when none is named; ``"pretrained"`` is an alias of it.
-DEFAULT = "cpu-tiny-7"
+DEFAULT = "cpu-tiny-8"
 
 
 def model_path(name: str = DEFAULT) -> Path:
