@@ -178,6 +178,9 @@ def test_a_spec_keeps_the_calibration_it_states_or_records_whatever_its_spacing(
     # changing dp alone of a written spec does not carry the other spacing's default with it
     coarse = yaml.safe_load(spec_to_yaml(DatasetSpec(dp=3.0)))
     assert "FK" not in parse_spec({**coarse, "dp": 2.0}).electrophysiology.calibrate_cv["S1S2"]
+
+
+def test_the_calibrated_models_field_reads_names_and_fractions_and_fixed_still_wins():
     # the field reads names as the other fields do; a fixed value still wins
     t = parse_spec({"electrophysiology": {"calibrate_cv": {"s1-s2": ["fk"], "S1": ["ap"]}}})
     assert t.electrophysiology.calibrate_cv == {"S1S2": {"FK": 1.0}, "S1": {"AP": 1.0}}
