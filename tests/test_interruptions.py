@@ -220,18 +220,21 @@ def test_train_killed_mid_epoch_resumes_bit_identical(tmp_path: Path) -> None:
                 "samples_per_epoch": 400, "augment": False}  # fmt: skip
     train(TrainConfig.model_validate({**settings, "out": str(tmp_path / "whole")}))
 
+    # SIGKILL from inside, after a seeded batch of epoch 2 (a kill after a fraction of epoch
+    # 1's time missed epoch 2 on a machine whose load fell between the epochs)
     run = tmp_path / "killed"
-    proc = _launch(["train", *common, "--out", str(run)])
-    try:
-        _wait_for(lambda: (run / "last.pt").exists(), proc, "the first epoch's checkpoint")
-        # epoch 2 trains as many samples as epoch 1 did (about 50, a few seconds): a seeded
-        # fraction of epoch 1's time lands mid-epoch on a fast machine and a loaded one alike
-        first_epoch_s = read_checkpoint(run / "last.pt")["history"][0]["wall_s"]
-        time.sleep(random.Random(0).uniform(0.15, 0.4) * first_epoch_s)
-        assert proc.poll() is None, "training ended before it was killed"
-        proc.kill()
-    finally:
-        _reap(proc)
+    fraction = random.Random(0).uniform(0.15, 0.85)
+    config = {**settings, "out": str(run)}
+    killer = (
+        "import os, signal\n"
+        "from mech2ep.nn.training import TrainConfig, train\n"
+        "def progress(epoch, done, total, samples):\n"
+        f"    if epoch == 2 and done == max(1, int({fraction} * total)):\n"
+        "        os.kill(os.getpid(), signal.SIGKILL)\n"
+        f"train(TrainConfig.model_validate({config!r}), progress=progress)\n"
+    )
+    killed = subprocess.run([sys.executable, "-c", killer], capture_output=True, text=True)
+    assert killed.returncode == -signal.SIGKILL, killed.stderr
     assert read_checkpoint(run / "last.pt")["epoch"] == 1  # killed in epoch 2
     resumed = mech2ep("train", *common, "--out", str(run), "--resume")
     assert resumed.returncode == 0, resumed.stderr
