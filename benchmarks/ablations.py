@@ -11,7 +11,9 @@ measures the run-to-run spread, so a difference smaller than that is not a findi
         [--samples-per-epoch 1000] [--batch-size 8] [--json docs/results/ablations.json]
 
 ``split.json`` is what ``benchmarks/split_by_template.py --json`` writes. A variant whose run
-directory already holds all its epochs is read, not retrained (the table can be rebuilt).
+directory already holds all its epochs is read, not retrained (the table can be rebuilt). Rows
+already in the JSON for variants not run this time are kept, so the table grows across sessions;
+``--context`` records the conditions of this run's rows (e.g. "nothing else running").
 """
 
 from __future__ import annotations
@@ -59,6 +61,13 @@ VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
     "small": ("the small network", {"size": "small"}),
     "cosine": ("cosine learning-rate schedule", {"scheduler": "cosine"}),
     "lr-3e-3": ("learning rate 0.003", {"lr": 3e-3}),
+    # the one variant that changes the data: every second training store (4 focal, 2
+    # reentrant), the same samples seen; does the number of simulations limit the result?
+    "half-data": ("every second training simulation (6 of 11), the same samples", {"_every": 2}),
+    "rate-seed-1": (
+        "displacement rates with seed 1 (the rate variant's spread)",
+        {"rate": True, "seed": 1},
+    ),
 }
 
 
@@ -89,6 +98,15 @@ def summarise(name: str, rows: list[dict[str, str]]) -> dict[str, Any]:
     }
 
 
+def _earlier_rows(path: Path, split: dict[str, Any]) -> list[dict[str, Any]]:
+    """The rows an earlier run wrote to ``path``, if it used the same stores ([] otherwise)."""
+    if not path.exists():
+        return []
+    earlier = json.loads(path.read_text())
+    same = earlier.get("train") == split["train"] and earlier.get("val") == split["val"]
+    return list(earlier["rows"]) if same else []
+
+
 def markdown(rows: list[dict[str, Any]]) -> str:
     """The rows as a Markdown table (docs/learning.md)."""
     lines = [
@@ -115,6 +133,7 @@ def main() -> None:
     parser.add_argument("--samples-per-epoch", type=int, default=1000)
     parser.add_argument("--batch-size", type=int, default=8)
     parser.add_argument("--json", type=Path, default=Path("docs/results/ablations.json"))
+    parser.add_argument("--context", default="", help="conditions of this run, kept per row")
     parser.add_argument(
         "--markdown", action="store_true", help="print the JSON's table as Markdown and stop"
     )
@@ -136,7 +155,7 @@ def main() -> None:
         "samples_per_epoch": args.samples_per_epoch,
         "seed": 0,
     }
-    table = []
+    table = _earlier_rows(args.json, split)
     print(f"{'variant':12} {'best MAE':>8} {'ep':>2} {'mean':>6} {'ratio':>5} {'samp/s':>6} "
           f"{'wall s':>6}  change")  # fmt: skip
     for name in args.variants:
@@ -144,12 +163,17 @@ def main() -> None:
         rows = read_run(run)
         if len(rows) < args.epochs:
             started = time.perf_counter()
-            config = TrainConfig(**{**base, **VARIANTS[name][1], "out": str(run)})
+            overrides = dict(VARIANTS[name][1])
+            every = overrides.pop("_every", 1)
+            data = base["data"][::every]
+            config = TrainConfig(**{**base, **overrides, "data": data, "out": str(run)})
             train(config, resume=bool(rows))
             rows = read_run(run)
             print(f"  ({name}: {time.perf_counter() - started:.0f} s)", flush=True)
         row = summarise(name, rows[: args.epochs])
-        table.append(row)
+        if args.context:
+            row["context"] = args.context
+        table = [r for r in table if r["variant"] != name] + [row]
         print(
             f"{name:12} {row['best_val_mae']:8.4f} {row['best_epoch']:2} "
             f"{row['val_mae_mean']:6.3f} {row['ratio']:5.2f} {row['samples_per_s']:6.2f} "
