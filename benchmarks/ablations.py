@@ -62,8 +62,11 @@ VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
     "cosine": ("cosine learning-rate schedule", {"scheduler": "cosine"}),
     "lr-3e-3": ("learning rate 0.003", {"lr": 3e-3}),
     # the one variant that changes the data: every second training store (4 focal, 2
-    # reentrant), the same samples seen; does the number of simulations limit the result?
-    "half-data": ("every second training simulation (6 of 11), the same samples", {"_every": 2}),
+    # reentrant); an epoch is at most every window once, so it sees 812 samples, not 1,000
+    "half-data": (
+        "every second training simulation (6 of 11; 812 windows, so 812 samples an epoch)",
+        {"_every": 2},
+    ),
     "rate-seed-1": (
         "displacement rates with seed 1 (the rate variant's spread)",
         {"rate": True, "seed": 1},
@@ -116,8 +119,9 @@ def markdown(rows: list[dict[str, Any]]) -> str:
     ]
     for r in rows:
         epochs = ", ".join(f"{v:.3f}" for v in r["val_mae_by_epoch"])
+        change = f"{r['change']} ({r['context']})" if r.get("context") else r["change"]
         lines.append(
-            f"| {r['variant']} | {r['change']} | {epochs} | **{r['best_val_mae']:.3f}** "
+            f"| {r['variant']} | {change} | {epochs} | **{r['best_val_mae']:.3f}** "
             f"({r['best_epoch']}) | {r['val_mae_mean']:.3f} | {r['ratio']:.2f} | "
             f"{r['samples_per_s']:.1f} |"
         )
