@@ -45,7 +45,7 @@ def _only(**on: Any) -> dict[str, Any]:
 VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
     "baseline": ("tiny, no augmentation, frame-to-frame, voxel = dp, constant lr", {}),
     "seed-1": ("the baseline with seed 1 (run-to-run spread)", {"seed": 1}),
-    "augment": ("every default transform on", {"augment": True}),
+    "augment": ("every transform on, rotation included", {"augment": True, "augmentation": {}}),
     "rotation": ("random rotation only", _only(rotation=True)),
     "scale": ("scale 0.9–1.1 only", _only(scale=(0.9, 1.1))),
     "crop": ("half-space crop (p 0.5) only", _only(crop="half-space")),

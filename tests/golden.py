@@ -89,6 +89,7 @@ def compute(workdir: Path) -> dict[str, Any]:
                 "batch_size": 2,
                 "samples_per_epoch": 4,
                 "seed": 1,
+                "augmentation": {},  # every transform, as when the fingerprints were recorded
             }
         )
     )

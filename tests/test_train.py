@@ -51,6 +51,17 @@ def test_same_seed_same_run_and_resume_continues_exactly(wave_data: Path, tmp_pa
         assert torch.equal(p, q), name
 
 
+def test_default_augmentation_is_all_but_rotation_and_empty_means_all(tmp_path: Path) -> None:
+    default = _config(tmp_path, tmp_path / "r").augmentation_object()
+    assert default is not None and default.rotation is False
+    assert default.scale == (0.9, 1.1) and default.crop == "half-space"
+    assert default.subsample == "random" and default.noise_positions_mm > 0
+    # configs saved before the default changed hold {}: they keep meaning every transform
+    saved = _config(tmp_path, tmp_path / "r", augmentation={}).augmentation_object()
+    assert saved is not None and saved.rotation is True
+    assert _config(tmp_path, tmp_path / "r", augment=False).augmentation_object() is None
+
+
 def test_run_directory_holds_checkpoints_metrics_and_config(
     wave_data: Path, tmp_path: Path
 ) -> None:

@@ -165,7 +165,9 @@ def info_command(
 @dataset_app.command("samples")
 def samples_command(
     directory: Path = typer.Argument(..., help="Dataset directory (from `dataset build`)."),
-    png: Path = typer.Option(..., "--png", help="Output PNG of a few augmented samples."),
+    png: Path = typer.Option(
+        ..., "--png", help="Output PNG of a few samples, augmented as `mech2ep train` does."
+    ),
     n: int = typer.Option(4, "--n", help="Number of samples to draw."),
     seed: int = typer.Option(0, "--seed", "-s", help="Seed of the augmentation draws."),
     plain: bool = typer.Option(False, "--plain", help="Without augmentation."),
@@ -173,7 +175,7 @@ def samples_command(
     """Render a few (augmented) training samples: displacement arrows, target voltage."""
     from mech2ep.analysis.samples_figure import render_samples
     from mech2ep.analysis.scene import check_png_path
-    from mech2ep.data.augment import Augmentation
+    from mech2ep.data.augment import TRAINING_DEFAULT, Augmentation
     from mech2ep.data.samples import SampleDataset
     from mech2ep.errors import Mech2epError
 
@@ -182,7 +184,7 @@ def samples_command(
     stores: list[Any] = sorted((directory / "sims").glob("*.zarr"))
     if not stores:
         raise Mech2epError(f"{directory}: no simulation stores under sims/ (build it first)")
-    augment = None if plain else Augmentation()
+    augment = None if plain else Augmentation(**TRAINING_DEFAULT)
     dataset = SampleDataset(stores, augment=augment, seed=seed)
     if len(dataset) == 0:
         raise Mech2epError(f"{directory}: no store has 6 frames (the window of a sample)")

@@ -16,16 +16,28 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
 from mech2ep.errors import Mech2epError
 
-__all__ = ["Augmentation", "Augmented", "apply_augmentation", "random_rotation"]
+__all__ = [
+    "TRAINING_DEFAULT",
+    "Augmentation",
+    "Augmented",
+    "apply_augmentation",
+    "random_rotation",
+]
 
 Array = NDArray[np.float64]
+
+#: What ``mech2ep train`` passes to :class:`Augmentation` unless told otherwise: every transform
+#: but rotation. Measured (docs/learning.md, ablations): random rotation alone cost 0.03-0.05 MAE
+#: at 3,000 samples while every simulated heart comes in its template's orientation; scale,
+#: crop, subsampling and noise alone cost nothing measurable (docs/decisions.md).
+TRAINING_DEFAULT: dict[str, Any] = {"rotation": False}
 
 
 @dataclass(frozen=True)

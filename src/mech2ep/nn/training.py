@@ -33,7 +33,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from mech2ep._atomic import atomic_path
 from mech2ep.config import read_yaml, validate
-from mech2ep.data.augment import Augmentation
+from mech2ep.data.augment import TRAINING_DEFAULT, Augmentation
 from mech2ep.data.samples import Batch, SampleDataset, collate, split_by_simulation
 from mech2ep.data.store import open_store
 from mech2ep.errors import Mech2epError
@@ -92,7 +92,10 @@ class TrainConfig(BaseModel):
     weight_decay: float = Field(default=0.01, ge=0)
     scheduler: Literal["constant", "cosine"] = "constant"
     augment: bool = True
-    augmentation: dict[str, Any] = Field(default_factory=dict, description="Augmentation args")
+    augmentation: dict[str, Any] = Field(
+        default_factory=lambda: dict(TRAINING_DEFAULT),
+        description="Augmentation args (default: all but rotation; {} = every transform)",
+    )
     seed: int = 0
     device: str = "auto"
     amp: bool = Field(default=True, description="bfloat16 autocast on CUDA (ignored on the CPU)")
