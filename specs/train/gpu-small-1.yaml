@@ -1,0 +1,151 @@
+# The next run named in docs/learning.md ("What limits learning here"), for a GPU: cpu-tiny-5's
+# recipe (from scratch, constant lr 1e-3, batch 8, 20 epochs of 2,000 samples: 40,000, past
+# where tiny reached its plateau) with the small network (6.8 M parameters), on cpu-tiny-8's 90
+# training and 19 validation stores with its augmentation (scale, crop, noise), seed 0. Anneal as
+# the sixth run did (cosine 5e-4 -> 0 over 6 epochs, --init runs/gpu-small-1/best.pt) and score
+# both by the eighth run's rule against cpu-tiny-8. About 6 hours on two CPU cores; not run yet.
+# Use: mech2ep train --config specs/train/gpu-small-1.yaml
+data:
+- data/ablation/train-focal/sims/00000.zarr
+- data/ablation/train-focal/sims/00001.zarr
+- data/ablation/train-focal/sims/00002.zarr
+- data/ablation/train-focal/sims/00003.zarr
+- data/ablation/train-focal/sims/00004.zarr
+- data/ablation/train-focal/sims/00005.zarr
+- data/ablation/train-focal/sims/00006.zarr
+- data/ablation/train-focal/sims/00007.zarr
+- data/ablation/train-reentry/sims/00000.zarr
+- data/ablation/train-reentry/sims/00001.zarr
+- data/ablation/train-reentry/sims/00002.zarr
+- data/cpu-train-reentry-ap/sims/00000.zarr
+- data/cpu-train-reentry-ap/sims/00001.zarr
+- data/cpu-train-reentry-ap/sims/00002.zarr
+- data/cpu-train-reentry-ap/sims/00005.zarr
+- data/cpu-train-reentry-ap/sims/00006.zarr
+- data/cpu-train-reentry-ap/sims/00007.zarr
+- data/cpu-train-reentry-b/sims/00000.zarr
+- data/cpu-train-reentry-b/sims/00002.zarr
+- data/cpu-train-reentry-b/sims/00003.zarr
+- data/cpu-train-reentry-b/sims/00004.zarr
+- data/cpu-train-reentry-b/sims/00006.zarr
+- data/cpu-train-reentry-b/sims/00007.zarr
+- data/cpu-train-focal-scar/sims/00000.zarr
+- data/cpu-train-focal-scar/sims/00001.zarr
+- data/cpu-train-focal-scar/sims/00002.zarr
+- data/cpu-train-focal-scar/sims/00003.zarr
+- data/cpu-train-focal-scar/sims/00004.zarr
+- data/cpu-train-focal-scar/sims/00005.zarr
+- data/cpu-train-focal-scar/sims/00006.zarr
+- data/cpu-train-focal-scar/sims/00007.zarr
+- data/cpu-train-reentry-scar/sims/00000.zarr
+- data/cpu-train-reentry-scar/sims/00001.zarr
+- data/cpu-train-reentry-scar/sims/00002.zarr
+- data/cpu-train-reentry-scar/sims/00003.zarr
+- data/cpu-train-reentry-scar/sims/00004.zarr
+- data/cpu-train-reentry-scar/sims/00006.zarr
+- data/cpu-train-reentry-scar/sims/00007.zarr
+- data/cpu-train/sims/00000.zarr
+- data/cpu-train/sims/00002.zarr
+- data/cpu-train/sims/00005.zarr
+- data/cpu-train-focal/sims/00001.zarr
+- data/cpu-train-focal/sims/00002.zarr
+- data/cpu-train-focal/sims/00003.zarr
+- data/cpu-train-focal/sims/00004.zarr
+- data/cpu-train-focal/sims/00006.zarr
+- data/cpu-train-focal/sims/00007.zarr
+- data/cpu-train-focal/sims/00008.zarr
+- data/cpu-train-focal/sims/00009.zarr
+- data/cpu-train-focal/sims/00010.zarr
+- data/cpu-train-focal/sims/00011.zarr
+- data/cpu-train-focal/sims/00012.zarr
+- data/cpu-train-focal/sims/00013.zarr
+- data/cpu-train-focal/sims/00014.zarr
+- data/cpu-train-focal/sims/00015.zarr
+- data/cpu-train-reentry/sims/00000.zarr
+- data/cpu-train-reentry/sims/00004.zarr
+- data/cpu-train-reentry/sims/00005.zarr
+- data/cpu-train-reentry/sims/00006.zarr
+- data/cpu-train-reentry/sims/00008.zarr
+- data/cpu-train-reentry/sims/00010.zarr
+- data/cpu-train-reentry/sims/00011.zarr
+- data/cpu-train-scar/sims/00000.zarr
+- data/cpu-train-scar/sims/00002.zarr
+- data/cpu-train-scar/sims/00003.zarr
+- data/cpu-train-scar/sims/00004.zarr
+- data/cpu-train-scar/sims/00005.zarr
+- data/cpu-train-scar/sims/00006.zarr
+- data/cpu-train-reentry-c/sims/00000.zarr
+- data/cpu-train-reentry-c/sims/00002.zarr
+- data/cpu-train-reentry-c/sims/00003.zarr
+- data/cpu-train-reentry-c/sims/00005.zarr
+- data/cpu-train-reentry-c/sims/00008.zarr
+- data/cpu-train-reentry-c/sims/00009.zarr
+- data/cpu-train-reentry-c/sims/00010.zarr
+- data/cpu-train-reentry-c/sims/00012.zarr
+- data/cpu-train-reentry-c/sims/00013.zarr
+- data/cpu-train-reentry-c/sims/00014.zarr
+- data/cpu-train-reentry-c/sims/00015.zarr
+- data/cpu-train-bocf-reentry/sims/00000.zarr
+- data/cpu-train-bocf-reentry/sims/00001.zarr
+- data/cpu-train-bocf-reentry/sims/00002.zarr
+- data/cpu-train-bocf-reentry/sims/00003.zarr
+- data/cpu-train-bocf-reentry/sims/00005.zarr
+- data/cpu-train-focal-scar-b/sims/00000.zarr
+- data/cpu-train-focal-scar-b/sims/00001.zarr
+- data/cpu-train-focal-scar-b/sims/00002.zarr
+- data/cpu-train-focal-scar-b/sims/00003.zarr
+- data/cpu-train-focal-scar-b/sims/00005.zarr
+- data/cpu-train-focal-scar-b/sims/00007.zarr
+val:
+- data/ablation/val/sims/00000.zarr
+- data/ablation/val/sims/00001.zarr
+- data/ablation/val/sims/00002.zarr
+- data/ablation/val/sims/00003.zarr
+- data/ablation/val-reentry/sims/00000.zarr
+- data/ablation/val-reentry/sims/00001.zarr
+- data/cpu-train-reentry-ap/sims/00003.zarr
+- data/cpu-train-reentry-scar/sims/00005.zarr
+- data/cpu-train/sims/00003.zarr
+- data/cpu-train/sims/00004.zarr
+- data/cpu-train-focal/sims/00000.zarr
+- data/cpu-train-focal/sims/00005.zarr
+- data/cpu-train-reentry/sims/00002.zarr
+- data/cpu-train-reentry/sims/00003.zarr
+- data/cpu-train-reentry-c/sims/00001.zarr
+- data/cpu-train-reentry-c/sims/00006.zarr
+- data/cpu-train-reentry-c/sims/00007.zarr
+- data/cpu-train-focal-scar-b/sims/00004.zarr
+- data/cpu-train-focal-scar-b/sims/00006.zarr
+val_fraction: 0.1
+out: runs/gpu-small-1
+size: small
+network: null
+voxel_size: null
+displacement: frame
+rate: false
+window: 6
+stride: 1
+epochs: 20
+batch_size: 8
+samples_per_epoch: 2000
+lr: 0.001
+weight_decay: 0.01
+scheduler: constant
+augment: true
+augmentation:
+  rotation: false
+  scale:
+  - 0.9
+  - 1.1
+  crop: half-space
+  crop_probability: 0.5
+  crop_min_fraction: 0.5
+  subsample: null
+  noise_positions_mm: 0.1
+  noise_displacements_mm: 0.02
+seed: 0
+device: auto
+amp: true
+workers: 0
+backend: sparse
+init: null
