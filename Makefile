@@ -20,7 +20,7 @@ VENV ?= $(if $(filter-out 3.11,$(PYTHON_VERSION)),.venv-$(PYTHON_VERSION),.venv)
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install demo test lint typecheck bench clean
+.PHONY: install demo test golden-record golden-exact lint typecheck bench clean
 
 install: $(STAMP)
 
@@ -52,6 +52,17 @@ demo: install
 TEST_WORKERS ?= auto
 test: install
 	$(BIN)/python -m pytest -n $(TEST_WORKERS) --dist loadscope
+
+# The refactoring guard byte for byte: record on this machine before a change that must not
+# change one bit, then compare after it (docs/architecture.md). `make test` compares the
+# committed record to a tolerance instead, on any machine.
+GOLDEN_LOCAL := .cache/golden-local.json
+golden-record: install
+	$(BIN)/python tests/golden.py --write $(GOLDEN_LOCAL)
+
+golden-exact: install
+	@test -f $(GOLDEN_LOCAL) || { echo "error: $(GOLDEN_LOCAL) missing: run make golden-record before the change"; exit 1; }
+	MECH2EP_GOLDEN_EXACT=1 MECH2EP_GOLDEN_FILE=$(GOLDEN_LOCAL) $(BIN)/python -m pytest -p no:xdist tests/test_golden.py
 
 lint: install
 	$(BIN)/ruff check src tests benchmarks
