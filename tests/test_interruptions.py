@@ -1,5 +1,7 @@
-"""Interruptions (issue 15.6): SIGKILL of a dataset build's client or workers at seeded random
-moments, two clients on one directory, SIGKILL of `train` mid-epoch and of `simulate`.
+"""Interruptions (issue 15.6): SIGKILL of a dataset build's client or workers at seeded points
+of its progress (issue 30: not after seeded wall-clock delays, which hit other points on a
+faster or slower machine), two clients on one directory, SIGKILL of `train` mid-epoch and
+of `simulate`.
 
 Every process runs in its own session, so whatever it leaves alive is found and killed at the
 end; the tests check that a killed client's workers exit on their own.
@@ -146,34 +148,67 @@ def reference(spec_file: Path, tmp_path_factory: pytest.TempPathFactory) -> dict
     return state
 
 
+def _temporaries(out: Path) -> set[str]:
+    return {p.name for p in out.glob("sims/.*")}
+
+
+def _finals(out: Path) -> set[str]:
+    return {p.name for p in out.glob("sims/[0-9]*.zarr")}
+
+
+def _event(out: Path, kind: str) -> Callable[[], bool]:
+    """A condition that becomes true at a point of the build's own progress, counted from
+    now (never from the wall clock, which runs at the machine's speed): ``started`` a new
+    simulation's temporary store appears; ``frames`` some temporary store holds recorded
+    frames (a simulation in mid-run); ``completed`` another store gets its final name."""
+    before_temporary, before_final = _temporaries(out), _finals(out)
+    if kind == "started":
+        return lambda: bool(_temporaries(out) - before_temporary)
+    if kind == "frames":
+        return lambda: any(any(t.glob("frames/*/c/*")) for t in out.glob("sims/.*"))
+    assert kind == "completed", kind
+    return lambda: bool(_finals(out) - before_final)
+
+
+EVENTS = ("started", "frames", "completed")
+
+
 @pytest.mark.parametrize(
     "kills",
-    [pytest.param(2, id="2-kills"), pytest.param(10, id="10-kills", marks=pytest.mark.slow)],
+    [pytest.param(3, id="3-kills"), pytest.param(10, id="10-kills", marks=pytest.mark.slow)],
 )
-def test_sigkill_at_random_moments_loses_nothing(
+def test_sigkill_at_seeded_points_loses_nothing(
     kills: int, spec_file: Path, reference: dict, tmp_path: Path
 ) -> None:
-    """Kill the client or one of its workers at seeded moments, resume each time: no corrupt
-    store, no completed simulation redone, no duplicate, the final dataset equal to an
-    uninterrupted build's (manifest parameters and array checksums)."""
+    """Kill the client or one of its workers at seeded points of the build's progress
+    (:func:`_event`), resume each time: no corrupt store, no completed simulation redone, no
+    duplicate, the final dataset equal to an uninterrupted build's (manifest parameters and
+    array checksums)."""
     out = tmp_path / "ds"
     args = ["dataset", "build", "--spec", str(spec_file), "--out", str(out), *TINY]
     rng = random.Random(kills)
     history = []
-    for _ in range(kills):
+    for k in range(kills):
         kept = _check_no_damage(out)
+        # the first kill is always mid-simulation, so every run has one of that kind
+        event, victim = (
+            EVENTS[1] if k == 0 else rng.choice(EVENTS),
+            rng.choice(["client", "worker"]),
+        )
+        happened = _event(out, event)  # counted from before the launch
         proc = _launch(args)
-        delay, victim = rng.uniform(0.5, 8.0), rng.choice(["client", "worker"])
-        deadline = time.monotonic() + delay
-        while proc.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.02)
+        while proc.poll() is None and not happened():
+            time.sleep(0.005)
         workers = _workers(proc) if victim == "worker" else []
+        killed = "nothing (the build finished first)"
         if proc.poll() is None:
             (workers[0] if workers else psutil.Process(proc.pid)).kill()
-        history.append((round(delay, 2), victim if workers or victim == "client" else "client"))
+            killed = "worker" if workers else "client"
+        history.append((event, killed))
         assert _reap(proc), "processes of a killed build were still running 15 s later"
         after = _check_no_damage(out)
         assert {k: after[k] for k in kept} == kept  # completed stores stay, untouched
+    assert history[0][1] != "nothing (the build finished first)", history
 
     for _ in range(2):  # failed rows (a worker killed three times) are retried by a rerun
         final = subprocess.run([*CLI, *args], capture_output=True, text=True, timeout=600)
@@ -204,10 +239,8 @@ def test_a_second_client_is_refused_and_a_killed_one_leaves_no_lock(tmp_path: Pa
         first.kill()
     finally:
         _reap(first)
-    started = time.monotonic()
-    with build_lock(out):  # the kernel dropped the killed client's lock
+    with build_lock(out):  # non-blocking: it raises if the killed client still held it
         pass
-    assert time.monotonic() - started < 1.0
 
 
 def test_train_killed_mid_epoch_resumes_bit_identical(tmp_path: Path) -> None:

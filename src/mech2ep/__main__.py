@@ -2,4 +2,5 @@
 
 from mech2ep.cli.main import run
 
-run()
+if __name__ == "__main__":  # not on import (pytest's doctest collection imports every module)
+    run()
