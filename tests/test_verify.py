@@ -8,14 +8,22 @@ import json
 import math
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from cli_run import mech2ep_in_process
 from mech2ep.cli.verify import print_report
 from mech2ep.verify import Check, EPReport, Section
-from mech2ep.verify.ep import analytic_speed, asymptotic_range, extrapolate, single_cell
+from mech2ep.verify.ep import (
+    TOLERANCES,
+    analytic_speed,
+    asymptotic_range,
+    extrapolate,
+    single_cell,
+)
 from mech2ep.verify.results import (
     ExtrapolatedCV,
     ModelEP,
@@ -65,14 +73,28 @@ def test_verify_ep_quick_writes_the_documented_json(tmp_path) -> None:
     )
     ap_reentry = doc["reentry"]["AP"]
     assert ap_reentry["alive_at_end"] and ap_reentry["reentrant"], ap_reentry
+    # the verdicts: every case and every check passes (AP is resolved at dp 0.5 mm)
+    assert doc["passed"] is True and doc["checks"] == {"AP": True, "tissue": True, "reentry": True}
+    assert all(c["passed"] is True for c in doc["check_results"]), doc["check_results"]
+    assert doc["tolerances"] == json.loads(json.dumps(TOLERANCES.as_dict()))
+    assert "all checks passed" in result.stdout and "FAIL" not in result.stdout
 
 
 def test_single_cell_beat_from_rest() -> None:
-    """Rest 0, peak ≈ 1 in normalised voltage, and an APD90 in the physiological range."""
+    """Peak ≈ 1 in normalised voltage and an APD90 in each model's range (verify ep's
+    tolerances)."""
     for name in ("AP", "FK", "MS", "BOCF"):
         beat = single_cell(name)
-        assert abs(beat.peak - 1.0) < 0.05, (name, beat)
-        assert 150.0 < beat.apd90_ms < 450.0, (name, beat)
+        assert abs(beat.peak - 1.0) < TOLERANCES.peak_abs, (name, beat)
+        low, high = TOLERANCES.apd90_range(name)
+        assert low <= beat.apd90_ms <= high, (name, beat)
+
+
+def test_ms_apd_floor_is_its_closed_form() -> None:
+    """The floor of MS's APD90 range is τ_close ln(τ_out/(4 τ_in)) with Table 1's τ_close 150,
+    τ_out 6, τ_in 0.3 ms (Mitchell & Schaeffer 2003): 150 ln 5 ms."""
+    assert TOLERANCES.apd90_range("MS")[0] == pytest.approx(150.0 * math.log(5.0), abs=0.05)
+    assert TOLERANCES.apd90_range("ms") == TOLERANCES.apd90_range("MS")
 
 
 def test_extrapolation_recovers_a_known_limit() -> None:
@@ -108,6 +130,9 @@ def test_an_unconverged_speed_is_reported_at_the_finest_spacing_not_extrapolated
     assert names["CV along, dp → 0 vs 1-D cable"].value == 1.04
     across = names["CV across, dp 0.25 (not converged) vs 1-D cable"]
     assert across.value == 0.655 and across.error == pytest.approx(0.655 / 0.757 - 1)
+    assert across.passed is None and across.requirement == "not converged"  # fails nothing
+    assert names["CV along, dp → 0 vs 1-D cable"].passed is True
+    assert section.passed is True
     assert section.tables[0].rows[-1] == ("→ 0", 1.04, "not converged")
     doc = ModelEP("BOCF", cell, rows, ext, ReferenceCV(1.02, 0.757)).as_dict()
     assert doc["cv_extrapolated"]["converged_across"] is False  # the JSON tells them apart
@@ -130,8 +155,8 @@ def _report(cycle: float | None = 700.0) -> EPReport:
         ExtrapolatedCV(0.183, 0.103, 2.0),
         ReferenceCV(0.182, 0.105, 0.183, 0.106),
     )
-    fk = ModelEP("FK", model.single_cell, rows, model.cv_extrapolated, ReferenceCV(0.5, 0.25))
-    tissue = TissueStatistics(5000, 0.1, 0.1001, 1.7e-4, 0.3, 0.997, 0.77, 1.2, 1.0)
+    fk = ModelEP("FK", model.single_cell, rows, model.cv_extrapolated, ReferenceCV(0.182, 0.105))
+    tissue = TissueStatistics(5000, 0.1, 0.1001, 1.7e-4, 0.3, 0.997, 0.77, 1.2, 1.0, 0.078)
     reentry = Reentry("AP", 60.0, 10.0, 2000.0, (709.6,), 0, True, True, cycle, 4.5)
     return EPReport(True, (1.0, 0.5), 0.1, 3.0, (model, fk), tissue, (reentry,))
 
@@ -139,7 +164,16 @@ def _report(cycle: float | None = 700.0) -> EPReport:
 def test_ep_report_document_has_the_documented_keys_in_order() -> None:
     """The JSON of the typed report: keys, order and values as ``verify ep`` writes them."""
     doc = json.loads(_report().to_json())
-    assert list(doc) == ["models", "settings", "tissue", "reentry"]
+    assert list(doc) == [
+        "models",
+        "settings",
+        "tissue",
+        "reentry",
+        "tolerances",
+        "check_results",
+        "checks",
+        "passed",
+    ]
     assert doc["settings"] == {"quick": True, "dp_mm": [1.0, 0.5]}
     ap = doc["models"]["AP"]
     assert list(ap) == [
@@ -171,15 +205,144 @@ def test_ep_report_document_has_the_documented_keys_in_order() -> None:
     assert json.loads(_report(cycle=None).to_json())["reentry"]["AP"]["cycle_length_ms"] is None
 
 
-def test_ep_report_judges_nothing_and_prints(capsys) -> None:
-    """verify ep reports comparisons without a verdict (exit status 0 whatever they are)."""
+def test_ep_report_judges_every_case_and_prints(capsys) -> None:
+    """Every check of the hand-made report is judged and passes; the table says so, and the
+    JSON's verdicts are the table's."""
     report = _report()
-    assert report.passed is None
-    assert all(c.passed is None for s in report.sections() for c in s.checks)
+    assert report.passed is True
+    assert report.checks == {"AP": True, "FK": True, "tissue": True, "reentry": True}
+    checks = [c for s in report.sections() for c in s.checks]
+    assert checks and all(c.passed is True for c in checks)
+    doc = report.as_dict()
+    assert [c["passed"] for c in doc["check_results"]] == [c.passed for c in checks]
+    assert doc["checks"] == report.checks and doc["passed"] is True
     print_report(report)
     out = capsys.readouterr().out
     assert "Electrophysiology verification" in out and "scar fraction" in out
-    assert "checks passed" not in out and "FAIL" not in out
+    assert "all checks passed" in out and "FAIL" not in out
+
+
+def _converged(along: float, cable: float = 0.182) -> ModelEP:
+    """AP with three spacings in the asymptotic range whose dp → 0 along-fibre speed is
+    ``along`` (mm/ms), 0.1 % above the finest spacing's, against a cable of ``cable``."""
+    rows = tuple(
+        PlanarCV("AP", dp, 0.1, 3.0, along * (1 - 4e-3 * dp**2), 0.105 * (1 - 4e-3 * dp**2))
+        for dp in (1.0, 0.5, 0.25)
+    )
+    ext = ExtrapolatedCV(along, 0.105, 2.0, 2.0, converged_along=True, converged_across=True)
+    cell = SingleCell(rest_u=0.0, peak=0.999, apd90_ms=260.0, dt_ms=0.2)
+    return ModelEP("AP", cell, rows, ext, ReferenceCV(cable, 0.105, 0.183, 0.106))
+
+
+def _off(report: EPReport, case: str) -> EPReport:
+    """``report`` with one value of ``case`` outside its tolerance."""
+    model = report.models[0]
+    if case == "peak":
+        cell = replace(model.single_cell, peak=1.0 + 2 * TOLERANCES.peak_abs)
+        return replace(report, models=(replace(model, single_cell=cell), *report.models[1:]))
+    if case == "apd90":
+        cell = replace(model.single_cell, apd90_ms=TOLERANCES.apd90_range("AP")[1] + 1.0)
+        return replace(report, models=(replace(model, single_cell=cell), *report.models[1:]))
+    if case == "cv":  # converged, 5 % above the cable: outside 2 % + 0.25 × 0.1 %
+        return replace(report, models=(_converged(1.05 * 0.182), *report.models[1:]))
+    if case == "cv_quick":  # two spacings, FK: 7 % off, outside 2 % + 2 × |v₀ − v_0.5|/v₀ = 5.3 %
+        fk = report.models[1]
+        ref = replace(fk.reference_cv, cable_along_mm_per_ms=0.183 / 1.07)
+        return replace(report, models=(model, replace(fk, reference_cv=ref)))
+    if case == "cable":  # the reference itself 2 % off the closed form
+        ref = replace(model.reference_cv, analytic_along_mm_per_ms=0.182 * 1.02)
+        return replace(report, models=(replace(model, reference_cv=ref), *report.models[1:]))
+    if case == "scar":  # two particles' worth above its target
+        tissue = replace(report.tissue, p_scar=0.1 + 2 * report.tissue.one_particle)
+        return replace(report, tissue=tissue)
+    if case == "heterogeneity":  # mean c 0.03 off 1 (tolerance 0.065 × ξ_h = 0.0195)
+        return replace(report, tissue=replace(report.tissue, diffusion_scale_mean=1.03))
+    if case == "scale_range":  # c below 1 − ξ_h, which clipping makes impossible
+        return replace(report, tissue=replace(report.tissue, diffusion_scale_min=0.69))
+    if case == "std":  # std(c)/ξ_h 0.4: the noise's std is 0.26
+        return replace(report, tissue=replace(report.tissue, diffusion_scale_std=0.12))
+    if case == "reentry":
+        dead = replace(report.reentry[0], alive_at_end=False)
+        return replace(report, reentry=(dead,))
+    raise AssertionError(case)
+
+
+CASES = {
+    "peak": "AP",
+    "apd90": "AP",
+    "cv": "AP",
+    "cv_quick": "FK",
+    "cable": "AP",
+    "scar": "tissue",
+    "heterogeneity": "tissue",
+    "scale_range": "tissue",
+    "std": "tissue",
+    "reentry": "reentry",
+}
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_a_value_outside_its_tolerance_fails_its_case_alone(case: str) -> None:
+    """One value off its tolerance: its case fails, the others still pass, the report fails."""
+    report = _off(_report(), case)
+    assert report.passed is False
+    failed = {k for k, v in report.checks.items() if v is False}
+    assert failed == {CASES[case]}, report.checks
+    assert report.as_dict()["passed"] is False
+
+
+def test_speed_tolerance_is_the_reference_plus_the_extrapolations_uncertainty() -> None:
+    """Roache's factors: (F_s − 1)·|v₀ − v_finest|/v₀ is added to the 2 % of the cable, with
+    F_s = 1.25 for three spacings in range and 3 for two (order assumed)."""
+    three = {c.name: c for c in _converged(0.18).section().checks}
+    along = three["CV along, dp → 0 vs 1-D cable"]
+    finest = 0.18 * (1 - 4e-3 * 0.25**2)
+    assert along.tolerance == pytest.approx(0.02 + 0.25 * (0.18 - finest) / 0.18, rel=1e-12)
+    two = {c.name: c for c in _report().models[0].section().checks}
+    along = two["CV along, dp → 0 vs 1-D cable"]  # v₀ 0.183, v_0.5 0.18
+    assert along.tolerance == pytest.approx(0.02 + 2 * (0.183 - 0.18) / 0.183, rel=1e-12)
+    assert two["CV along, dp → 0 vs analytic"].tolerance == pytest.approx(
+        0.03 + 2 * (0.183 - 0.18) / 0.183, rel=1e-12
+    )
+
+
+def test_a_speed_not_converged_fails_nothing_but_a_blocked_wave_fails() -> None:
+    """Outside the asymptotic range a speed 13 % off the cable is reported with no verdict
+    and the report passes; a wave that did not cross the finest slab (NaN) fails."""
+    model = _converged(0.182)
+    speeds = (0.27, 0.507, 0.655)
+    rows = tuple(replace(r, across_mm_per_ms=a) for r, a in zip(model.cv, speeds, strict=True))
+    ext = replace(model.cv_extrapolated, across_mm_per_ms=0.895, converged_across=False)
+    ref = replace(model.reference_cv, cable_across_mm_per_ms=0.757, analytic_across_mm_per_ms=None)
+    unconverged = replace(model, cv=rows, cv_extrapolated=ext, reference_cv=ref)
+    report = replace(_report(), models=(unconverged,))
+    across = [c for c in report.sections()[0].checks if c.name.startswith("CV across")]
+    assert [c.passed for c in across] == [None] and across[0].value == 0.655
+    assert report.passed is True and report.checks["AP"] is True
+    blocked = (*rows[:2], replace(rows[2], across_mm_per_ms=math.nan))
+    failing = replace(report, models=(replace(unconverged, cv=blocked),))
+    assert failing.passed is False and failing.checks["AP"] is False
+
+
+def test_verify_ep_exit_status_follows_the_verdict(monkeypatch, tmp_path) -> None:
+    """The command exits 0 for a passing report and 1, with the failing check shown and the
+    JSON saying so, for one value off its tolerance (the report builder replaced in-process)."""
+    import mech2ep.verify
+
+    reports = {"pass": _report(), "fail": _off(_report(), "cv")}
+    for verdict, report in reports.items():
+        monkeypatch.setattr(mech2ep.verify, "verify_ep", lambda report=report, **_: report)
+        out = tmp_path / f"{verdict}.json"
+        result = mech2ep_in_process("verify", "ep", "--quick", "--json", str(out))
+        doc = json.loads(out.read_text())
+        if verdict == "pass":
+            assert result.returncode == 0, result.stdout + result.stderr
+            assert "all checks passed" in result.stdout and doc["passed"] is True
+        else:
+            assert result.returncode == 1, result.stdout + result.stderr
+            assert "FAIL" in result.stdout and "SOME CHECKS FAILED" in result.stdout
+            assert doc["passed"] is False and doc["checks"]["AP"] is False
+            assert "Traceback" not in result.stderr
 
 
 def test_checks_decide_the_way_their_tolerance_reads() -> None:
@@ -192,6 +355,7 @@ def test_checks_decide_the_way_their_tolerance_reads() -> None:
     assert Check.within("x", math.nan, (5.0, 150.0)).passed is False
     assert Check.holds("x", False, "settled").passed is False
     assert Check.reported("x", 1.0, 1.0).passed is None
+    assert Check.reported("x", 1.0, 1.0, requirement="not converged").requirement
 
 
 def test_worst_stands_for_all() -> None:

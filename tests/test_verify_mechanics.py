@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import json
+import re
+from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -131,26 +134,86 @@ def test_beam_material_has_the_stated_elastic_constants() -> None:
     assert p[0, 0, 0] / eps == pytest.approx(lame + 2 * law.a, rel=1e-5)
 
 
+#: docs/mechanics.md's verification table: the start of a row's first cell → the tolerance
+#: that row states.
+DOCUMENTED_ROWS = {
+    "patch test, max ‖F−A‖": "patch_F_rel_error",
+    "patch test, interior": "patch_net_force_rel",
+    "uniaxial fibre stretch": "uniaxial_rel",
+    "simple shear": "shear_rel",
+    "cantilever extrapolated": "cantilever_extrapolated_rel",
+    "active bar": "active_bar_rel",
+}
+
+
 def test_tolerances_are_the_documented_ones() -> None:
-    """The tolerances the JSON states (ranges as pairs)."""
-    assert TOLERANCES.as_dict() == {
-        "patch_F_rel_error": 1e-12,
-        "patch_net_force_rel": 1e-10,
-        "uniaxial_rel": 1e-3,
-        "shear_rel": 1e-9,
-        "cantilever_extrapolated_rel": 0.05,
-        "active_bar_rel": 0.01,
-        "heart_delay_ms": (5.0, 150.0),
-        "heart_peak_displacement_mm": (0.5, 30.0),
-        "heart_peak_fiber_strain": (0.02, 0.4),
-    }
+    """The tolerance column of docs/mechanics.md's verification table ("< 1e-12", "< 5 %")
+    states the tolerances the code applies (the heart's ranges are not in that table)."""
+    text = (Path(__file__).resolve().parents[1] / "docs" / "mechanics.md").read_text()
+    table = text[text.index("## Verification") :]
+    stated: dict[str, float] = {}
+    for line in table.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        field = next((f for k, f in DOCUMENTED_ROWS.items() if cells[0].startswith(k)), None)
+        if field is None or field in stated:
+            continue
+        found = re.fullmatch(r"< ([0-9.e+-]+)( %)?", cells[-1])
+        assert found, (field, cells[-1])
+        stated[field] = float(found[1]) / (100 if found[2] else 1)
+    assert set(stated) == set(DOCUMENTED_ROWS.values())
+    for field, value in stated.items():
+        assert getattr(TOLERANCES, field) == pytest.approx(value, rel=1e-12), field
+
+
+def _moved(report: MechanicsReport, field: str, value: float) -> MechanicsReport:
+    """``report`` with the quantity that tolerance ``field`` bounds set to ``value``."""
+    if field.startswith("patch_"):
+        name = "F_rel_error" if field == "patch_F_rel_error" else "net_force_rel"
+        return replace(report, patch_test=replace(report.patch_test, **{name: value}))
+    if field == "uniaxial_rel":
+        first = replace(report.uniaxial_fiber[0], rel_error=value)
+        return replace(report, uniaxial_fiber=(first, *report.uniaxial_fiber[1:]))
+    if field == "shear_rel":
+        return replace(report, shear=(replace(report.shear[0], rel_error=value), *report.shear[1:]))
+    if field == "cantilever_extrapolated_rel":
+        ext = replace(report.cantilever_extrapolated, rel_error=value)
+        return replace(report, cantilever_extrapolated=ext)
+    if field == "active_bar_rel":
+        return replace(report, active_bar=replace(report.active_bar, rel_error=value))
+    name = {
+        "heart_delay_ms": "activation_contraction_delay_ms",
+        "heart_peak_displacement_mm": "peak_displacement_mm",
+        "heart_peak_fiber_strain": "peak_fiber_strain",
+    }[field]
+    return replace(report, heart=replace(report.heart, **{name: value}))
+
+
+def test_stated_tolerances_are_the_ones_applied(quick) -> None:
+    """The JSON states the code's tolerances, and each is the one its case applies: a value
+    1 % inside it passes, 1 % outside fails that case alone (a check holding a number of its
+    own, or the wrong one, fails here)."""
+    from mech2ep.verify import results
+
+    _, _, doc = quick
+    assert doc["tolerances"] == json.loads(json.dumps(TOLERANCES.as_dict()))
+    report = _report_from(doc, results)
+    assert report.passed
+    for field, tol in doc["tolerances"].items():
+        case = next(c for c in doc["checks"] if field.startswith(c.split("_")[0]))
+        if isinstance(tol, list):
+            inside, outside = (tol[0], tol[1]), (0.99 * tol[0], 1.01 * tol[1])
+        else:
+            inside, outside = (0.99 * tol,), (1.01 * tol,)
+        for value in inside:
+            assert _moved(report, field, value).checks[case], (field, value)
+        for value in outside:
+            verdicts = _moved(report, field, value).checks
+            assert verdicts == {**doc["checks"], case: False}, (field, value, verdicts)
 
 
 def test_document_verdicts_follow_the_checks(quick) -> None:
     """Rebuilt from its JSON, a report judges as the CLI did; a case off its tolerance fails
     alone, and the document then says so."""
-    from dataclasses import replace
-
     from mech2ep.cli.verify import _finish as finish
     from mech2ep.verify import results
 

@@ -30,12 +30,18 @@ def verify_ep_command(
         [], "--model", help="Only these models (repeatable; default all four)."
     ),
 ) -> None:
-    """Single cell, planar conduction velocity vs 1-D cable and analytic speed, tissue stats."""
+    """Single cell, planar conduction velocity vs 1-D cable and analytic speed, tissue stats.
+
+    Exit status 1 if a check fails (a speed not converged is reported, not failed).
+    """
     from rich.console import Console
 
+    from mech2ep.cli.checks import check_output
     from mech2ep.sim.ionic import get_model
     from mech2ep.verify import verify_ep
 
+    if json_path is not None:  # a bad place fails now, not after the verification
+        check_output(json_path, what="--json", overwrite=None)
     names = tuple(get_model(m).name for m in model) or ("AP", "FK", "MS", "BOCF")
     with Console(stderr=True).status("verifying") as status:
         report = verify_ep(quick=quick, models=names, progress=lambda msg: status.update(msg))
@@ -59,8 +65,11 @@ def verify_mechanics_command(
     """
     from rich.console import Console
 
+    from mech2ep.cli.checks import check_output
     from mech2ep.verify import verify_mechanics
 
+    if json_path is not None:  # a bad place fails now, not after the verification
+        check_output(json_path, what="--json", overwrite=None)
     with Console(stderr=True).status("verifying") as status:
         report = verify_mechanics(quick=quick, progress=lambda msg: status.update(msg))
     _finish(report, json_path)
@@ -138,10 +147,11 @@ def _cell(value: Cell, unit: str = "") -> str:
 
 
 def _tolerance(check: Check) -> str:
-    """What the check asks: ``< tol`` (of |error|, or of the value), a range, or words."""
+    """What the check asks: ``< tol`` (of |error|, or of the value; 3 significant digits), a
+    range, or words."""
     tol = check.tolerance
     if isinstance(tol, tuple):
-        return f"{tol[0]:g} – {tol[1]:g}"
+        return f"{tol[0]:.4g} – {tol[1]:.4g}"
     if tol is not None:
-        return f"< {tol:g}"
+        return f"< {tol:.3g}"
     return check.requirement

@@ -17,6 +17,7 @@ from mech2ep.verify.mechanics import verify_mechanics
 from mech2ep.verify.results import (
     Check,
     EPReport,
+    EPTolerances,
     MechanicsReport,
     MechanicsTolerances,
     Report,
@@ -27,6 +28,7 @@ from mech2ep.verify.results import (
 __all__ = [
     "Check",
     "EPReport",
+    "EPTolerances",
     "MechanicsReport",
     "MechanicsTolerances",
     "Report",

@@ -7,6 +7,10 @@
 - scar fraction and heterogeneity statistics against their targets on a heart;
 - sustained S1–S2 reentry in a slab.
 
+Each comparison is judged against :data:`TOLERANCES` (their reasons are in
+:class:`~mech2ep.verify.results.EPTolerances`); a speed whose spacings are not in the asymptotic
+range is reported at the finest spacing without a verdict, so it fails nothing.
+
 Units: mm, ms, mm²/ms; voltage normalised to [0, 1]. Results are the typed records of
 :mod:`mech2ep.verify.results`; the settings and figures are in docs/electrophysiology.md.
 """
@@ -30,6 +34,7 @@ from mech2ep.sim.conduction import (
 from mech2ep.sim.ep import EPSimulation
 from mech2ep.verify.results import (
     EPReport,
+    EPTolerances,
     ExtrapolatedCV,
     ModelEP,
     PlanarCV,
@@ -38,6 +43,9 @@ from mech2ep.verify.results import (
     SingleCell,
     TissueStatistics,
 )
+
+#: Pass/fail tolerances, stated in the JSON document (each one's reason: EPTolerances).
+TOLERANCES = EPTolerances()
 
 #: Slabs in which S1–S2 sustains reentry (docs/electrophysiology.md): size (mm), S2 radius (mm).
 REENTRY_SLABS = {"AP": (60.0, 10.0), "MS": (80.0, 20.0)}
@@ -104,7 +112,8 @@ def single_cell(model: str, duration: float = 1000.0) -> SingleCell:
 
 
 def tissue_statistics(seed: int = 0, xi_h: float = 0.3, p_scar: float = 0.1) -> TissueStatistics:
-    """Scar fraction and heterogeneity moments on template 1 at dp = 3 mm vs their targets."""
+    """Scar fraction and heterogeneity moments (mean, range, std of the particles' scales) on
+    template 1 at dp = 3 mm vs their targets."""
     from mech2ep.geometry import make_heart
     from mech2ep.sim.heterogeneity import make_heterogeneity
 
@@ -121,6 +130,7 @@ def tissue_statistics(seed: int = 0, xi_h: float = 0.3, p_scar: float = 0.1) -> 
         diffusion_scale_min=float(het.diffusion_scale.min()),
         diffusion_scale_max=float(het.diffusion_scale.max()),
         gate_scale_mean=float(het.gate_scale.mean()),
+        diffusion_scale_std=float(het.diffusion_scale.std()),
     )
 
 
@@ -212,7 +222,8 @@ def verify_ep(
     progress: Callable[[str], None] | None = None,
 ) -> EPReport:
     """Run the electrophysiology checks (D_iso in mm²/ms, ``d_ratio`` the fibre/cross-fibre
-    ratio); :meth:`EPReport.as_dict` is the JSON document of ``verify ep``.
+    ratio), judged against :data:`TOLERANCES`; :meth:`EPReport.as_dict` is the JSON document
+    of ``verify ep``.
 
     ``quick`` uses spacings 1 and 0.5 mm (the extrapolation then assumes second order) and
     one reentry case (AP); the full run adds 0.25 mm and MS's reentry. ``progress`` is called
@@ -271,4 +282,5 @@ def verify_ep(
         models=tuple(entries),
         tissue=tissue,
         reentry=tuple(reentry),
+        tolerances=TOLERANCES,
     )

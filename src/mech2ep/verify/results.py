@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any, Protocol
@@ -98,9 +99,10 @@ class Check:
         reference: float | None = None,
         error: float | None = None,
         unit: str = "",
+        requirement: str = "",
     ) -> Check:
-        """A comparison shown without a verdict."""
-        return cls(name, value, reference, None, unit, None, error)
+        """A comparison shown without a verdict; ``requirement`` says why there is none."""
+        return cls(name, value, reference, None, unit, None, error, requirement)
 
 
 def worst(checks: Sequence[Check], summary: str) -> Check:
@@ -176,6 +178,81 @@ def _to_json(doc: Mapping[str, Any]) -> str:
 
 
 # ---- electrophysiology --------------------------------------------------------------------
+def _ms_apd_floor_ms() -> float:
+    """MS's APD from rest without the slow passage, τ_close ln(τ_out/(4 τ_in)) (ms): the
+    plateau (the upper root of h u(1 − u) = τ_in/τ_out) exists while the closing gate
+    h = e^(−t/τ_close) stays above 4 τ_in/τ_out, so APD90 cannot be shorter (docs/models.md)."""
+    from mech2ep.sim.ionic.mitchell_schaeffer import MSParams
+
+    p = MSParams()
+    return p.tau_close * math.log(p.tau_out / (4.0 * p.tau_in))
+
+
+#: APD90 (ms) of a ventricular action potential at rest: human ventricular APD90 at slow
+#: rates is about 250–350 ms, and 50 ms either side admits the sets not fitted to human cells.
+PHYSIOLOGICAL_APD90_MS = (200.0, 400.0)
+
+
+def _apd90_ranges() -> dict[str, tuple[float, float]]:
+    """Per-model APD90 ranges (ms): the physiological one, MS's floor from its closed form."""
+    low, high = PHYSIOLOGICAL_APD90_MS
+    return {
+        "AP": (low, high),
+        "FK": (low, high),
+        "MS": (round(_ms_apd_floor_ms(), 1), high),
+        "BOCF": (low, high),
+    }
+
+
+@dataclass(frozen=True)
+class EPTolerances(Record):
+    """Pass/fail tolerances of ``verify ep``, stated in its JSON document (their measurements:
+    docs/electrophysiology.md, "Tolerances and exit status").
+
+    Relative ones are dimensionless; ranges are (low, high) in the unit their name says. A
+    planar speed is held to ``cv_*_rel`` plus its extrapolation's uncertainty, (F_s − 1)·|v₀ −
+    v_finest|/v₀ with Roache's safety factor F_s (the grid convergence index); a speed outside
+    the asymptotic range gets no verdict.
+    """
+
+    # single cell: max_dt keeps a resting cell's peak within 1 % of a converged step
+    # (docs/ionic.md) and the converged peak lies 0.2 % from the u the voltage maps to 1
+    peak_abs: float = 0.02
+    # APD90 from rest: physiological ranges (PHYSIOLOGICAL_APD90_MS); MS's floor is its
+    # closed-form plateau length τ_close ln(τ_out/(4 τ_in)) = 241.4 ms
+    apd90_ms: Mapping[str, tuple[float, float]] = field(default_factory=_apd90_ranges)
+    # slab vs 1-D cable: what extrapolating in dp leaves, the slab's fixed 0.05 ms step
+    # (halving it moves the dp 0.5 speed by 0.03 % AP, 0.16 % MS, 0.40 % FK, 0.73 % BOCF:
+    # ≤ 1.5 % at first order) and the cable's dx (halving it: ≤ 0.03 %)
+    cv_cable_rel: float = 0.02
+    # slab vs the closed form: the cable's 2 % plus the closed form's own 1 % (next field)
+    cv_analytic_rel: float = 0.03
+    # the cable vs the closed form, which freezes the recovery variable ahead of the front:
+    # the cable, converged in dx, sits 0.55 % below it for AP and MS
+    cable_vs_analytic_rel: float = 0.01
+    # Roache's safety factors: three spacings in the asymptotic range (observed order), two
+    # spacings (order assumed, so (F_s − 1) = 2 covers an order anywhere in [1, ∞))
+    gci_safety_three_spacings: float = 1.25
+    gci_safety_two_spacings: float = 3.0
+    # scar: thresholding by volume lands in [p_scar, p_scar + one particle's volume fraction)
+    scar_particles: float = 1.0
+    # mean of c = 1 + ξ_h ξ and of the gate scale: 5 σ of the per-draw mean over 20 draws
+    # (σ = 0.0038 at ξ_h 0.3, so 0.0127 ξ_h; docs/heterogeneity.md)
+    heterogeneity_mean_per_xi_h: float = 0.065
+    # std(c)/ξ_h: the noise's std 0.26; 0.249–0.276 over 20 draws on a heart
+    heterogeneity_std_per_xi_h: tuple[float, float] = (0.2, 0.32)
+
+    def apd90_range(self, model: str) -> tuple[float, float]:
+        """The APD90 range (ms) of ``model``; the physiological one for a model not listed."""
+        return self.apd90_ms.get(model.upper(), PHYSIOLOGICAL_APD90_MS)
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready fields (``apd90_ms`` by model)."""
+        row = asdict(self)
+        row["apd90_ms"] = {k: list(v) for k, v in self.apd90_ms.items()}
+        return row
+
+
 @dataclass(frozen=True)
 class SingleCell(Record):
     """One beat from rest: resting u, peak normalised voltage, APD90 (ms), step (ms)."""
@@ -267,32 +344,25 @@ class ModelEP:
             },
         }
 
-    def section(self) -> Section:
-        """Single cell, planar waves by spacing, and their comparisons with the references."""
-        ext, ref = self.cv_extrapolated, self.reference_cv
-        speed = "mm/ms"
-        finest = min(self.cv, key=lambda r: r.dp_mm)
-        checks = []
-        for direction, limit, at_finest, converged, cable, exact in (
-            ("along", ext.along_mm_per_ms, finest.along_mm_per_ms, ext.converged_along,
-             ref.cable_along_mm_per_ms, ref.analytic_along_mm_per_ms),
-            ("across", ext.across_mm_per_ms, finest.across_mm_per_ms, ext.converged_across,
-             ref.cable_across_mm_per_ms, ref.analytic_across_mm_per_ms),
+    def section(self, tol: EPTolerances | None = None) -> Section:
+        """Single cell, planar waves by spacing, and their comparisons with the references,
+        judged against ``tol`` (the defaults where None)."""
+        tol = tol or EPTolerances()
+        ext, ref, cell = self.cv_extrapolated, self.reference_cv, self.single_cell
+        apd = tol.apd90_range(self.model)
+        checks = [
+            Check.deviation(
+                "peak of one beat from rest", cell.peak, 1.0, cell.peak - 1, tol.peak_abs
+            ),
+            Check.within("APD90 of one beat from rest", cell.apd90_ms, apd, "ms"),
+        ]
+        for direction, limit, converged, cable, exact in (
+            ("along", ext.along_mm_per_ms, ext.converged_along, ref.cable_along_mm_per_ms,
+             ref.analytic_along_mm_per_ms),
+            ("across", ext.across_mm_per_ms, ext.converged_across, ref.cable_across_mm_per_ms,
+             ref.analytic_across_mm_per_ms),
         ):  # fmt: skip
-            # not in the asymptotic range: no extrapolated number, the finest spacing's speed
-            value = at_finest if converged is False else limit
-            where = f"dp {finest.dp_mm:g} (not converged)" if converged is False else "dp → 0"
-            for name, reference in (("1-D cable", cable), ("analytic", exact)):
-                if reference is not None:
-                    checks.append(
-                        Check.reported(
-                            f"CV {direction}, {where} vs {name}",
-                            value,
-                            reference,
-                            value / reference - 1,
-                            speed,
-                        )
-                    )
+            checks += self._speed_checks(direction, limit, converged, cable, exact, tol)
         rows: list[tuple[Cell, ...]] = [
             (r.dp_mm, r.along_mm_per_ms, r.across_mm_per_ms) for r in self.cv
         ]
@@ -303,7 +373,6 @@ class ModelEP:
                 ext.across_mm_per_ms if ext.converged_across is not False else "not converged",
             )
         )
-        cell = self.single_cell
         return Section(
             self.model,
             self.model,
@@ -320,6 +389,60 @@ class ModelEP:
                 f"APD90 {cell.apd90_ms:.1f} ms (dt {cell.dt_ms:g} ms)",
             ),
         )
+
+    def _speed_checks(
+        self,
+        direction: str,
+        limit: float,
+        converged: bool | None,
+        cable: float,
+        exact: float | None,
+        tol: EPTolerances,
+    ) -> list[Check]:
+        """One direction's speed (mm/ms) against the cable and the closed form, and the cable
+        against the closed form.
+
+        Converged (or two spacings, order assumed): the dp → 0 speed, within the reference's
+        tolerance plus the extrapolation's uncertainty (F_s − 1)·|v₀ − v_finest|/v₀. Not in
+        the asymptotic range: the finest spacing's speed, reported without a verdict (a wave
+        that did not cross the slab there still fails).
+        """
+        finest = min(self.cv, key=lambda r: r.dp_mm)
+        at_finest = finest.along_mm_per_ms if direction == "along" else finest.across_mm_per_ms
+        unconverged = converged is False and math.isfinite(at_finest)
+        value = at_finest if converged is False else limit
+        where = f"dp {finest.dp_mm:g} (not converged)" if converged is False else "dp → 0"
+        safety = tol.gci_safety_two_spacings if converged is None else tol.gci_safety_three_spacings
+        band = (safety - 1.0) * abs(limit - at_finest) / abs(limit) if limit else math.nan
+        checks = []
+        for name, reference, allowed in (
+            ("1-D cable", cable, tol.cv_cable_rel),
+            ("analytic", exact, tol.cv_analytic_rel),
+        ):
+            if reference is None:
+                continue
+            label = f"CV {direction}, {where} vs {name}"
+            error = value / reference - 1
+            if unconverged:
+                checks.append(
+                    Check.reported(label, value, reference, error, "mm/ms", "not converged")
+                )
+            else:
+                checks.append(
+                    Check.deviation(label, value, reference, error, allowed + band, "mm/ms")
+                )
+        if exact is not None:
+            checks.append(
+                Check.deviation(
+                    f"1-D cable {direction} vs analytic",
+                    cable,
+                    exact,
+                    cable / exact - 1,
+                    tol.cable_vs_analytic_rel,
+                    "mm/ms",
+                )
+            )
+        return checks
 
 
 def _orders(ext: ExtrapolatedCV) -> str:
@@ -345,20 +468,55 @@ class TissueStatistics(Record):
     diffusion_scale_min: float
     diffusion_scale_max: float
     gate_scale_mean: float
+    diffusion_scale_std: float | None = None
 
-    def section(self) -> Section:
-        """Scar fraction against its target (one particle's share is the resolution)."""
+    def section(self, tol: EPTolerances | None = None) -> Section:
+        """Scar fraction against its target (one particle's share is the resolution), and the
+        moments of c = 1 + ξ_h ξ and of the gate scale against the noise's."""
+        tol = tol or EPTolerances()
+        xi = self.xi_h
+        mean_tol = tol.heterogeneity_mean_per_xi_h * xi
+        bounds = (1.0 - xi, 1.0 + xi)
+        checks = [
+            Check.deviation(
+                "scar fraction (volume)",
+                self.p_scar,
+                self.p_scar_target,
+                self.p_scar - self.p_scar_target,
+                tol.scar_particles * self.one_particle,
+            )
+        ]
+        if xi > 0:
+            checks += [
+                Check.deviation(
+                    "diffusion scale mean",
+                    self.diffusion_scale_mean,
+                    1.0,
+                    self.diffusion_scale_mean - 1.0,
+                    mean_tol,
+                ),
+                Check.within("diffusion scale min", self.diffusion_scale_min, bounds),
+                Check.within("diffusion scale max", self.diffusion_scale_max, bounds),
+                Check.deviation(
+                    "gate scale mean",
+                    self.gate_scale_mean,
+                    1.0,
+                    self.gate_scale_mean - 1.0,
+                    mean_tol,
+                ),
+            ]
+            if self.diffusion_scale_std is not None:
+                checks.append(
+                    Check.within(
+                        "diffusion scale std / ξ_h",
+                        self.diffusion_scale_std / xi,
+                        tol.heterogeneity_std_per_xi_h,
+                    )
+                )
         return Section(
             "tissue",
             f"tissue ({self.particles} particles)",
-            (
-                Check.reported(
-                    "scar fraction (volume)",
-                    self.p_scar,
-                    self.p_scar_target,
-                    self.p_scar - self.p_scar_target,
-                ),
-            ),
+            tuple(checks),
             notes=(
                 f"tissue: one particle is {self.one_particle:.1e} of the volume; diffusion "
                 f"scale mean {self.diffusion_scale_mean:.3f} in [{self.diffusion_scale_min:.3f}, "
@@ -389,13 +547,28 @@ class Reentry:
         row["s2_ms"] = list(self.s2_ms)
         return row
 
+    def checks(self) -> tuple[Check, Check]:
+        """Alive in the last 200 ms, and re-entrant (no tolerance: either holds or not)."""
+        return (
+            Check.holds(
+                f"{self.model}: alive at the end", self.alive_at_end, "excited, last 200 ms"
+            ),
+            Check.holds(
+                f"{self.model}: re-entrant (cycle length)",
+                self.reentrant,
+                "2nd activation after S2",
+                self.cycle_length_ms,
+                "ms",
+            ),
+        )
+
 
 @dataclass(frozen=True)
 class EPReport:
     """The document of ``mech2ep verify ep``: per model, tissue statistics, reentry.
 
-    It judges nothing (``passed`` is None): the comparisons are reported, and the tests hold
-    them to tolerances.
+    ``passed`` is False when a check falls outside its tolerance; a speed outside the
+    asymptotic range is reported without a verdict and fails nothing.
     """
 
     quick: bool
@@ -405,6 +578,7 @@ class EPReport:
     models: tuple[ModelEP, ...]
     tissue: TissueStatistics
     reentry: tuple[Reentry, ...] = ()
+    tolerances: EPTolerances = field(default_factory=EPTolerances)
 
     @property
     def title(self) -> str:
@@ -415,14 +589,22 @@ class EPReport:
         )
 
     @property
+    def checks(self) -> dict[str, bool | None]:
+        """Each case's verdict by its key (a model, ``tissue``, ``reentry``); None where the
+        case judged nothing."""
+        return {s.name: s.passed for s in self.sections() if s.checks}
+
+    @property
     def passed(self) -> bool | None:
-        """None: ``verify ep`` reports comparisons without a verdict."""
-        return None
+        """No judged check fails; None where nothing was judged."""
+        verdicts = [v for v in self.checks.values() if v is not None]
+        return all(verdicts) if verdicts else None
 
     def sections(self) -> tuple[Section, ...]:
-        """Each model, then the tissue statistics, then the reentry runs."""
-        out = [m.section() for m in self.models]
-        out.append(self.tissue.section())
+        """Each model, then the tissue statistics, the reentry runs and the tolerances."""
+        tol = self.tolerances
+        out = [m.section(tol) for m in self.models]
+        out.append(self.tissue.section(tol))
         if self.reentry:
             rows = tuple(
                 (
@@ -448,17 +630,65 @@ class EPReport:
                 "restarts",
             )
             out.append(
-                Section("reentry", "reentry", tables=(Table("S1–S2 reentry", columns, rows),))
+                Section(
+                    "reentry",
+                    "reentry",
+                    tuple(c for r in self.reentry for c in r.checks()),
+                    (Table("S1–S2 reentry", columns, rows),),
+                )
             )
+        spacings = "two" if len(self.dp_mm) < 3 else "three"
+        safety = (
+            tol.gci_safety_two_spacings if len(self.dp_mm) < 3 else tol.gci_safety_three_spacings
+        )
+        out.append(
+            Section(
+                "tolerances",
+                "tolerances",
+                notes=(
+                    f"tolerances: CV within {tol.cv_cable_rel:.0%} of the cable "
+                    f"({tol.cv_analytic_rel:.0%} of the closed form) plus "
+                    f"{safety - 1:g} × |v₀ − v_finest|/v₀ (safety factor {safety:g}, "
+                    f"{spacings} spacings); not converged: reported, not judged",
+                ),
+            )
+        )
         return tuple(out)
 
+    def check_results(self) -> list[dict[str, Any]]:
+        """Every check as the table shows it: case, quantity, value, reference, error,
+        tolerance, unit, requirement, passed (None: reported without a verdict)."""
+        out = []
+        for section in self.sections():
+            for c in section.checks:
+                tolerance = list(c.tolerance) if isinstance(c.tolerance, tuple) else c.tolerance
+                out.append(
+                    {
+                        "case": section.name,
+                        "quantity": c.name,
+                        "value": c.value,
+                        "reference": c.reference,
+                        "error": c.error,
+                        "tolerance": tolerance,
+                        "unit": c.unit,
+                        "requirement": c.requirement,
+                        "passed": c.passed,
+                    }
+                )
+        return out
+
     def as_dict(self) -> dict[str, Any]:
-        """The JSON document of ``verify ep``."""
+        """The JSON document of ``verify ep``: the measurements, then the tolerances and the
+        verdicts (added after the measurements, whose keys are unchanged)."""
         return {
             "models": {m.model: m.as_dict() for m in self.models},
             "settings": {"quick": self.quick, "dp_mm": list(self.dp_mm)},
             "tissue": self.tissue.as_dict(),
             "reentry": {r.model: r.as_dict() for r in self.reentry},
+            "tolerances": self.tolerances.as_dict(),
+            "check_results": self.check_results(),
+            "checks": self.checks,
+            "passed": self.passed,
         }
 
     def to_json(self) -> str:
