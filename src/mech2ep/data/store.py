@@ -13,12 +13,16 @@
 Attributes hold the full configuration, seed, package version, status and wall time. A store
 is written under a temporary name beside its final one and renamed when complete, so a reader
 never sees half a simulation; an existing store is replaced only when asked to, and only once
-the new one is complete.
+the new one is complete. The root attributes also record the size and CRC-32 of every file
+of the finished store (:mod:`mech2ep.data.integrity`): :func:`open_store` refuses a store
+with a recorded file missing or of another size, and a chunk that fails to decode is one line
+naming the store, the array and the chunk.
 """
 
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import shutil
 import tempfile
@@ -31,6 +35,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from mech2ep.data.integrity import RECORD_KEY, check_on_open, make_record, read_failure
+from mech2ep.data.remote import first_line
 from mech2ep.errors import Mech2epError
 
 REFERENCE_ARRAYS = ("positions", "fiber", "sheet", "scar", "region")
@@ -195,7 +201,8 @@ class StoreWriter:
             self.finish()
 
     def finish(self, **extra: Any) -> Path:
-        """Record status and wall time, then move the store to its final name (once)."""
+        """Record status, wall time and what the store holds (the integrity record: size and
+        CRC-32 of each file), then move the store to its final name (once)."""
         if self.finished is not None:
             return self.finished
         if self.written != self.n_frames:
@@ -210,6 +217,7 @@ class StoreWriter:
                     **extra,
                     "status": "complete",
                     "wall_s": round(time.perf_counter() - self.started, 3),
+                    RECORD_KEY: make_record(self.temp),
                 }
             )
         old = None
@@ -224,29 +232,44 @@ class StoreWriter:
 
 
 class SimulationStore:
-    """Read access to a complete store (local path or fsspec URL)."""
+    """Read access to a complete store (local path or fsspec URL).
 
-    def __init__(self, group: Any, where: str) -> None:
+    ``recorded`` tells whether the store has an integrity record (False: written before
+    records were kept, "unverified"). A read that fails (a damaged chunk) is one
+    :class:`Mech2epError` naming the store, the array and the chunk.
+    """
+
+    def __init__(self, group: Any, where: str, *, recorded: bool = False) -> None:
         self.group = group
         self.where = where
+        self.recorded = recorded
 
     @property
     def attrs(self) -> dict[str, Any]:
-        """Configuration and provenance."""
-        return dict(self.group.attrs)
+        """Configuration and provenance (the integrity record left out)."""
+        return {k: v for k, v in self.group.attrs.items() if k != RECORD_KEY}
+
+    def _read(self, name: str, selection: Any = Ellipsis) -> NDArray[Any]:
+        """``name``'s values at ``selection``; a read error → one line naming the chunk."""
+        try:
+            return np.asarray(self.group[name][selection])
+        except (Mech2epError, IndexError):  # IndexError: a frame outside the store
+            raise
+        except Exception as exc:
+            raise Mech2epError(read_failure(self.where, self.group, name, exc)) from None
 
     def reference(self, name: str) -> NDArray[Any]:
         """A reference array (positions, fiber, sheet, scar, region)."""
-        return np.asarray(self.group[f"reference/{name}"][...])
+        return self._read(f"reference/{name}")
 
     @property
     def time(self) -> NDArray[np.float32]:
         """(T,) frame times, ms."""
-        return np.asarray(self.group["frames/time"][...])
+        return self._read("frames/time")
 
     def voltage(self, frames: slice | int = slice(None)) -> NDArray[np.float16]:
         """Normalised voltage, (T, N) or one frame."""
-        return np.asarray(self.group["frames/voltage"][frames])
+        return self._read("frames/voltage", frames)
 
     @property
     def has_positions(self) -> bool:
@@ -262,7 +285,7 @@ class SimulationStore:
             raise Mech2epError(
                 f"{self.where}: the store has no deformed positions (a run without mechanics)"
             )
-        return np.asarray(self.group["frames/positions"][frames])
+        return self._read("frames/positions", frames)
 
     def frames_array(self, name: str, frames: slice | int = slice(None)) -> NDArray[Any]:
         """Any per-frame array ``frames/<name>`` (e.g. ``voltage_pred``), all frames or one.
@@ -271,23 +294,32 @@ class SimulationStore:
         """
         if name not in self.group["frames"]:
             raise Mech2epError(f"{self.where}: the store has no array frames/{name}")
-        return np.asarray(self.group[f"frames/{name}"][frames])
+        return self._read(f"frames/{name}", frames)
 
 
 def open_store(path: str | Path) -> SimulationStore:
-    """Open a complete simulation store for reading; a half-written one is refused."""
+    """Open a complete simulation store for reading; a half-written one is refused, and so is
+    a damaged one: a recorded file missing or of another size, metadata that is not valid
+    JSON, a dtype other than numbers or a codec a store never uses (see
+    :mod:`mech2ep.data.integrity`; one ``stat`` per file locally, one listing for a URL)."""
     import zarr
 
     try:
         group = zarr.open_group(str(path), mode="r")
-    except Exception:
-        raise Mech2epError(f"{path}: not a simulation store") from None
-    if group.attrs.get("status") != "complete":
-        raise Mech2epError(
-            f"{path}: the store is incomplete (status {group.attrs.get('status')!r})"
-        )
-    _check_numeric(group, path)
-    return SimulationStore(group, str(path))
+        attrs = dict(group.attrs)
+    except Exception as exc:
+        why = " (its zarr.json is not valid JSON)" if isinstance(exc, json.JSONDecodeError) else ""
+        raise Mech2epError(f"{path}: not a simulation store{why}") from None
+    if attrs.get("status") != "complete":
+        raise Mech2epError(f"{path}: the store is incomplete (status {attrs.get('status')!r})")
+    recorded = check_on_open(path, attrs)
+    try:
+        _check_numeric(group, path)
+    except Mech2epError:
+        raise
+    except Exception as exc:
+        raise Mech2epError(f"{path}: cannot be read ({first_line(exc)})") from None
+    return SimulationStore(group, str(path), recorded=recorded)
 
 
 #: The dtype kinds a store's arrays may have: bool, signed and unsigned integers, floats.
