@@ -139,6 +139,7 @@ def test_worker_exception_is_a_failed_row_then_retried(tmp_path, monkeypatch):
         failed = json.loads((out / row_name(1)).read_text())
         assert failed["status"] == "failed"
         assert failed["error"] == "RuntimeError: worker exploded"
+        assert failed["failure"] == "deterministic"  # the task raised: a rerun repeats it
         assert not (out / store_name(1)).exists()
         assert dataset_info(out)["failures"] == [{"index": 1, "error": failed["error"]}]
         kept = _manifest_state(out)["00000.json"]
@@ -191,6 +192,7 @@ def test_a_worker_process_crash_fails_that_task_only(tmp_path):
     assert (summary.completed, summary.failed) == (1, 1)
     row = json.loads((out / row_name(1)).read_text())
     assert row["status"] == "failed" and "KilledWorker" in row["error"]
+    assert row["failure"] == "transient"  # the worker died: a rerun may succeed
     assert "\n" not in row["error"]
     assert not (out / store_name(1)).exists()
     assert json.loads((out / row_name(0)).read_text())["status"] == "complete"
@@ -202,7 +204,8 @@ def test_sigterm_of_the_client_leaves_only_complete_stores(tmp_path):
     """SIGTERM: futures cancelled, cluster closed, temporary stores removed, exit 130."""
     out = tmp_path / "ds"
     command = [sys.executable, "-m", "mech2ep", "dataset", "build", "--out", str(out)]
-    command += ["--n", "4", "--dp", "6", "--duration", "40", "--workers", "2"]
+    # n 3: draw 3 (FK reentry) asks for a calibrated speed dp 6 cannot reach, refused up front
+    command += ["--n", "3", "--dp", "6", "--duration", "40", "--workers", "2"]
     proc = subprocess.Popen(
         command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True
     )

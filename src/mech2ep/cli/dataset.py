@@ -1,4 +1,5 @@
-"""``mech2ep dataset build | spec | info``: the paper's parameter space, built on Dask."""
+"""``mech2ep dataset build | spec | info | samples | verify``: the paper's parameter space, built
+on Dask, and its stores checked."""
 
 from __future__ import annotations
 
@@ -44,30 +45,29 @@ def build_command(
     device: str = typer.Option(
         "auto", "--device", help="Simulation device: auto, numpy, cpu, cuda (see simulate)."
     ),
+    allow_failures: bool = typer.Option(
+        False,
+        "--allow-failures",
+        help="Exit 0 even if some simulations failed (they stay recorded as failed).",
+    ),
 ) -> None:
-    """Simulate every index not yet complete; rerun the same command to resume."""
+    """Simulate every index not yet complete; rerun the same command to resume.
+
+    Exits 1 when a simulation failed, unless --allow-failures.
+    """
     from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
     from rich.table import Table
 
+    from mech2ep.cli.checks import check_output
     from mech2ep.data.build import build_dataset
+    from mech2ep.data.remote import is_url
     from mech2ep.data.spec import load_spec
 
+    if not is_url(out):  # a folder to create or resume: not a file, not under one, writable
+        check_output(out, what="--out", overwrite=None, folder=True)
     the_spec = load_spec(spec) if spec is not None else None
-    console = Console(stderr=True)
-    columns = (
-        TextColumn("simulations"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("{task.fields[failed]} failed"),
-        TimeElapsedColumn(),
-    )
-    with Progress(*columns, console=console, transient=True) as bar:
-        task = bar.add_task("build", total=None, failed=0)
-
-        def progress(done: int, failed: int, total: int) -> None:
-            bar.update(task, total=total, completed=done + failed, failed=failed)
-
+    bar = _BuildBar()
+    try:
         summary = build_dataset(
             the_spec,
             out,
@@ -78,8 +78,10 @@ def build_command(
             dp=dp,
             duration=duration,
             device=device,
-            progress=progress,
+            progress=bar,
         )
+    finally:
+        bar.close()
     table = Table(title=f"{out}: {summary.n} simulations")
     table.add_column("")
     table.add_column("count", justify="right")
@@ -94,11 +96,84 @@ def build_command(
     ):
         table.add_row(label, str(value))
     Console().print(table)
-    failures = [r for r in summary.rows if r.get("status") != "complete"]
-    for row in failures[:20]:
-        typer.echo(f"failed {row['index']:05d}: {row.get('error')}", err=True)
-    if failures:
-        typer.echo(f"{len(failures)} failed; rerun the same command to retry them", err=True)
+    _report_failures(summary.rows, summary.n, allow=allow_failures)
+
+
+class _BuildBar:
+    """The build's transient progress bar, a ``progress(done, failed, total)`` callback.
+
+    It opens at the first report, after every check of the build, and draws only on a
+    terminal, so an error before, during or after it prints as one line of its own.
+    """
+
+    def __init__(self) -> None:
+        self._bar: Any = None
+        self._task: Any = None
+
+    def __call__(self, done: int, failed: int, total: int) -> None:
+        if self._bar is None:
+            self._open()
+        self._bar.update(self._task, total=total, completed=done + failed, failed=failed)
+
+    def _open(self) -> None:
+        from rich.console import Console
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+        )
+
+        console = Console(stderr=True)
+        columns = (
+            TextColumn("simulations"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("{task.fields[failed]} failed"),
+            TimeElapsedColumn(),
+        )
+        self._bar = Progress(
+            *columns, console=console, transient=True, disable=not console.is_terminal
+        )
+        self._bar.start()
+        self._task = self._bar.add_task("build", total=None, failed=0)
+
+    def close(self) -> None:
+        """Erase the bar (if it opened)."""
+        if self._bar is not None:
+            self._bar.stop()
+            self._bar = None
+
+
+#: What to do about each kind of failure (mech2ep.data.build.failure_kind).
+_ADVICE = {
+    "deterministic": "the simulation raised, so the same spec, seed and index fail the same "
+    "way on a rerun: change what the error names (in a spec for a new --out)",
+    "transient": "a worker was killed or ran out of memory or time, or a disk or connection "
+    "failed: rerun the same command to retry them",
+}
+
+
+def _report_failures(rows: list[dict[str, Any]], n: int, *, allow: bool) -> None:
+    """One line per failed simulation of the ``n`` (the first 20), then one line of advice
+    per kind of failure, an error unless ``allow``."""
+    from mech2ep.data.build import row_failure
+    from mech2ep.errors import Mech2epError
+
+    every = {int(r["index"]): row_failure(r) for r in rows}
+    kinds = {index: kind for index, kind in every.items() if kind is not None}
+    if not kinds:
+        return
+    errors = {int(r["index"]): r.get("error") for r in rows}
+    for index in sorted(kinds)[:20]:
+        typer.echo(f"failed {index:05d} ({kinds[index]}): {errors[index]}", err=True)
+    counts = {k: sum(v == k for v in kinds.values()) for k in _ADVICE}
+    advice = "; ".join(f"{c} {k}: {_ADVICE[k]}" for k, c in counts.items() if c)
+    line = f"{len(kinds)} of {n} simulations failed ({advice})"
+    if not allow:
+        raise Mech2epError(f"{line}; --allow-failures accepts them")
+    typer.echo(f"{line}; accepted (--allow-failures)", err=True)
 
 
 @dataset_app.command("spec")
@@ -124,8 +199,13 @@ def info_command(
     from rich.console import Console
     from rich.table import Table
 
+    from mech2ep.cli.checks import check_output
     from mech2ep.data.build import dataset_info
 
+    if png is not None:  # a bad place fails before the dataset is read
+        from mech2ep.analysis.scene import check_png_path
+
+        check_output(check_png_path(png), what="--png", overwrite=None)
     info = dataset_info(directory)
     # Plain lines, not a table title: rich wraps titles to the table's width, which split the
     # count phrase whenever the path was long.
@@ -175,12 +255,14 @@ def samples_command(
     """Render a few (augmented) training samples: displacement arrows, target voltage."""
     from mech2ep.analysis.samples_figure import render_samples
     from mech2ep.analysis.scene import check_png_path
+    from mech2ep.cli.checks import check_output
     from mech2ep.data.augment import TRAINING_DEFAULT, Augmentation
     from mech2ep.data.samples import SampleDataset
     from mech2ep.errors import Mech2epError
 
     if n < 1:
         raise Mech2epError(f"--n {n}: must be ≥ 1")
+    check_output(check_png_path(png), what="--png", overwrite=None)
     stores: list[Any] = sorted((directory / "sims").glob("*.zarr"))
     if not stores:
         raise Mech2epError(f"{directory}: no simulation stores under sims/ (build it first)")
@@ -190,3 +272,40 @@ def samples_command(
         raise Mech2epError(f"{directory}: no store has 6 frames (the window of a sample)")
     written = render_samples(dataset, check_png_path(png), n=min(n, len(dataset)), seed=seed)
     typer.echo(f"wrote {written}: {min(n, len(dataset))} of {len(dataset)} samples")
+
+
+@dataset_app.command("verify")
+def verify_command(
+    target: str = typer.Argument(
+        ...,
+        help="A store (*.zarr), a dataset directory (its sims/), any folder of stores, or a URL.",
+    ),
+) -> None:
+    """Check every store fully: each file's size and CRC-32 against the store's integrity
+    record, its metadata, no stray chunks; exit 1 if any store is damaged."""
+    from mech2ep.data.integrity import stores_under, verify_store
+    from mech2ep.errors import Mech2epError
+
+    stores = stores_under(target)
+    verdicts = [verify_store(store) for store in stores]
+    for verdict in verdicts:
+        typer.echo(f"{verdict.state:<10}  {_shown(verdict.where, target)}  {verdict.line}")
+    counts = {s: sum(v.state == s for v in verdicts) for s in ("ok", "unverified", "damaged")}
+    noun = "store" if len(verdicts) == 1 else "stores"
+    typer.echo(f"{len(verdicts)} {noun}: " + ", ".join(f"{n} {s}" for s, n in counts.items()))
+    if counts["damaged"]:
+        which = (
+            f"{target}: the store is damaged"
+            if len(verdicts) == 1
+            else f"{counts['damaged']} of {len(verdicts)} stores under {target} are damaged"
+        )
+        raise Mech2epError(
+            f"{which}; write them again or remove them (`mech2ep dataset build` resumed on "
+            "their dataset simulates them again)"
+        )
+
+
+def _shown(store: str, target: str) -> str:
+    """A store's name relative to the verified folder (the store itself when it was named)."""
+    prefix = target.rstrip("/") + "/"
+    return store[len(prefix) :] if store.startswith(prefix) else store

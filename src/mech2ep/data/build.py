@@ -20,8 +20,10 @@ names the layout, :mod:`mech2ep.data.remote` holds the fsspec helpers).
 
 from __future__ import annotations
 
+import errno
 import json
 import logging
+import math
 import os
 import signal
 import threading
@@ -32,6 +34,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from mech2ep.data.integrity import damage
 from mech2ep.data.location import (
     RECORD,
     SPEC,
@@ -44,7 +47,7 @@ from mech2ep.data.location import (
 )
 from mech2ep.data.lock import build_lock
 from mech2ep.data.remote import is_url
-from mech2ep.data.spec import DatasetSpec, draw, spec_hash, spec_to_yaml
+from mech2ep.data.spec import DatasetSpec, check_count, draw, spec_hash, spec_to_yaml
 from mech2ep.errors import Mech2epError
 from mech2ep.sim.config import SimulationConfig
 
@@ -107,6 +110,45 @@ def _one_line(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {message}" if message else type(exc).__name__
 
 
+#: How a simulation failed (its manifest row's ``failure``): ``deterministic`` where the
+#: simulation itself raised, so the same spec, seed and index fail the same way again;
+#: ``transient`` where its surroundings failed (a worker killed or out of memory, a timeout, a
+#: full disk or a lost connection), so a rerun may succeed.
+DETERMINISTIC, TRANSIENT = "deterministic", "transient"
+#: Exceptions of the surroundings, by type name (Dask's, which the client need not import).
+_TRANSIENT_NAMES = frozenset(
+    {"KilledWorker", "CommClosedError", "CancelledError", "FutureCancelledError"}
+)
+#: OSErrors of a file that is wrong, not of a machine that is failing.
+_FILE_ERRNOS = frozenset({errno.ENOENT, errno.EACCES, errno.EPERM, errno.EISDIR, errno.ENOTDIR})
+
+
+def failure_kind(exc: BaseException) -> str:
+    """:data:`DETERMINISTIC` or :data:`TRANSIENT`: whether a rerun would fail the same way."""
+    from mech2ep.sim.coupled import WallLimitReached
+
+    if isinstance(exc, WallLimitReached | MemoryError | TimeoutError | ConnectionError):
+        return TRANSIENT
+    if type(exc).__name__ in _TRANSIENT_NAMES:
+        return TRANSIENT
+    if isinstance(exc, OSError) and exc.errno is not None and exc.errno not in _FILE_ERRNOS:
+        return TRANSIENT
+    return DETERMINISTIC
+
+
+def row_failure(row: dict[str, Any]) -> str | None:
+    """The failure kind of a manifest row (None when complete); a row written before kinds
+    were recorded counts as transient only for an error named like one."""
+    if row.get("status") == "complete":
+        return None
+    kind = row.get("failure")
+    if kind in (DETERMINISTIC, TRANSIENT):
+        return str(kind)
+    error = str(row.get("error") or "")
+    transient = _TRANSIENT_NAMES | {"MemoryError", "TimeoutError"}
+    return TRANSIENT if error.split(":", 1)[0] in transient else DETERMINISTIC
+
+
 def _row(index: int, config: dict[str, Any], status: str, **extra: Any) -> dict[str, Any]:
     from mech2ep import __version__
 
@@ -119,6 +161,7 @@ def _row(index: int, config: dict[str, Any], status: str, **extra: Any) -> dict[
         "frames": None,
         "particles": None,
         "error": None,
+        "failure": None,
         "version": __version__,
         "parameters": flatten(config),
     }
@@ -197,7 +240,9 @@ def run_simulation(index: int, config: dict[str, Any], store: str) -> dict[str, 
         if done is not None:
             return done
         wall = round(time.perf_counter() - started, 3)
-        return _row(index, config, "failed", wall_s=wall, error=_one_line(exc))
+        return _row(
+            index, config, "failed", wall_s=wall, error=_one_line(exc), failure=failure_kind(exc)
+        )
     row = _row_from_store(index, path)
     if row is None:  # pragma: no cover - only complete stores are renamed or uploaded
         return _row(index, config, "failed", error=f"{path}: not complete after the run")
@@ -233,17 +278,19 @@ def read_record(out: str | Path | DatasetLocation) -> dict[str, Any] | None:
     return data
 
 
-def _resolve(
+Overrides = dict[str, float | None]
+
+
+def _resolved(
     out: DatasetLocation,
     spec: DatasetSpec | None,
     n: int | None,
     seed: int | None,
     dp: float | None,
     duration: float | None,
-) -> tuple[DatasetSpec, int, int, dict[str, float | None]]:
-    """(spec, n, seed, overrides), checked against and written to the dataset's record."""
-    from mech2ep import __version__
-
+) -> tuple[DatasetSpec, int, int, Overrides, dict[str, Any] | None]:
+    """(spec, n, seed, overrides, record) of a build, checked against the dataset's record
+    (None for a new dataset); nothing is written."""
     record = read_record(out)
     record_path = out.display(RECORD)
     spec_path = out.display(SPEC)
@@ -274,9 +321,22 @@ def _resolve(
                     f"{record_path}: this dataset was built with --{name} "
                     f"{overrides.get(name)}, not {value:g}; build into a new --out"
                 )
-    n = spec.n if n is None else n
-    if n < 1:
-        raise Mech2epError(f"--n {n}: must be at least 1")
+    n = check_count(spec.n if n is None else n, "--n")
+    return spec, n, seed, overrides, record
+
+
+def _resolve(
+    out: DatasetLocation,
+    spec: DatasetSpec | None,
+    n: int | None,
+    seed: int | None,
+    dp: float | None,
+    duration: float | None,
+) -> tuple[DatasetSpec, int, int, Overrides]:
+    """(spec, n, seed, overrides), checked against and written to the dataset's record."""
+    from mech2ep import __version__
+
+    spec, n, seed, overrides, record = _resolved(out, spec, n, seed, dp, duration)
     if record is None or n > int(record.get("n", 0)):
         spec = spec.model_copy(update={"n": n})
         out.write_text(SPEC, spec_to_yaml(spec))
@@ -296,6 +356,136 @@ def _resolve(
             },
         )
     return spec, n, seed, overrides
+
+
+def _check_arguments(
+    out: str | Path,
+    *,
+    n: int | None,
+    seed: int | None,
+    workers: int,
+    dp: float | None,
+    duration: float | None,
+) -> None:
+    """A one-line error naming the first bad argument of a build, before anything exists."""
+    if is_url(out) and str(out).split("://", 1)[0] == "memory":
+        raise Mech2epError(
+            f"--out {out}: memory:// is private to each process, the workers cannot write it"
+        )
+    if workers < 1:
+        raise Mech2epError(f"--workers {workers}: must be at least 1")
+    if n is not None:
+        check_count(n, "--n")
+    if seed is not None and seed < 0:
+        raise Mech2epError(f"--seed {seed}: must be at least 0")
+    for flag, value, unit in (("--dp", dp, "mm"), ("--duration", duration, "ms")):
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise Mech2epError(f"{flag} {value:g}: must be a finite number of {unit} above 0")
+
+
+def _planned_configs(
+    spec: DatasetSpec, n: int, seed: int, overrides: Overrides, device: str
+) -> dict[int, dict[str, Any]]:
+    """Every simulation's configuration, checked before any work: each draw valid, each heart
+    file readable, each calibrated speed reachable (:func:`_check_calibration`)."""
+    duration = overrides.get("duration")
+    longest = spec.dt_save[1]
+    if duration is not None and duration < longest and "dt_save" not in spec.fixed:
+        raise Mech2epError(
+            f"--duration {duration:g}: shorter than the spec's longest dt_save ({longest:g} ms), "
+            f"so some simulations would save one frame; pass --duration {longest:g} or more"
+        )
+    configs = {}
+    for index in range(n):
+        try:
+            config = simulation_config(
+                spec, seed, index, dp=overrides.get("dp"), duration=duration, device=device
+            )
+        except Mech2epError as exc:
+            raise Mech2epError(f"simulation {index:05d} of the spec: {exc}") from None
+        configs[index] = config.model_dump(mode="json")
+    spacings = _check_heart_files(configs)
+    _check_calibration(spec, configs, spacings)
+    return configs
+
+
+def _check_heart_files(configs: dict[int, dict[str, Any]]) -> dict[str, float]:
+    """The spacing (mm) of each heart file the spec names (``fixed.geometry.heart``), each
+    read once here, so an unreadable one fails in one line before any draw runs."""
+    from mech2ep.geometry import load_heart
+
+    paths = {c["geometry"]["heart"] for c in configs.values() if c["geometry"]["heart"]}
+    spacings = {}
+    for path in sorted(paths):
+        where = f"dataset spec fixed.geometry.heart {path}"
+        if not Path(path).is_file():
+            raise Mech2epError(f"{where}: no such file")
+        if not os.access(path, os.R_OK):
+            raise Mech2epError(f"{where}: cannot be read (permission denied)")
+        try:
+            spacings[path] = load_heart(path).dp  # VTK's own output silenced there
+        except Exception as exc:  # pyvista and VTK raise what they like
+            reason = _one_line(exc).removeprefix(f"{path}: ")
+            raise Mech2epError(f"{where}: not a readable heart ({reason})") from None
+    return spacings
+
+
+def _check_calibration(
+    spec: DatasetSpec, configs: dict[int, dict[str, Any]], spacings: dict[str, float]
+) -> None:
+    """Refuse, before any work, a calibrated model whose slowest drawn wave the speed
+    calibration cannot reach at the build's spacing (docs/decisions.md, issue 30).
+
+    At a coarse spacing the discrete wave blocks below some diffusivity and runs faster than
+    the continuum above it, so the smallest calibrated diffusivity of each (model, dp) is the
+    one that fails; it is looked up in the shipped table or searched (and cached) here.
+    """
+    from mech2ep.sim.calibration import speed_factor
+
+    slowest: dict[tuple[str, float], tuple[float, set[str]]] = {}
+    for config in configs.values():
+        ep = config["electrophysiology"]
+        if not ep["calibrate_cv"]:
+            continue
+        heart = config["geometry"]["heart"]
+        dp = spacings[heart] if heart else float(config["geometry"]["dp"])
+        d = ep["cv_fraction"] ** 2 * ep["d_iso"] * min(1.0, ep["d_ratio"])
+        least, protocols = slowest.get((ep["model"], dp), (math.inf, set()))
+        slowest[(ep["model"], dp)] = (min(least, d), protocols | {ep["protocol"]})
+    failures = []
+    for (model, dp), (d, protocols) in sorted(slowest.items()):
+        try:
+            speed_factor(model, dp, d)
+        except Mech2epError:
+            failures.append((model, dp, d, protocols))
+    if failures:
+        fixed = "electrophysiology.calibrate_cv" in spec.fixed
+        raise Mech2epError(_unserved(failures, fixed))
+
+
+def _unserved(failures: list[tuple[str, float, float, set[str]]], fixed: bool) -> str:
+    """The one-line refusal of calibrated (model, dp, D, protocols) that no factor serves."""
+    from mech2ep.sim.calibration import FACTOR_RANGE, table_spacings
+
+    waves = " or ".join(f"{m} at dp {dp:g} mm, D {d:g} mm²/ms" for m, dp, d, _ in failures)
+    protocols = "/".join(sorted(set().union(*(f[3] for f in failures))))
+    key = "fixed.electrophysiology.calibrate_cv" if fixed else "electrophysiology.calibrate_cv"
+    models = sorted({f[0] for f in failures})
+    served = "; ".join(
+        f"{m} at dp {', '.join(f'{x:g}' for x in table_spacings(m)) or 'none'} mm" for m in models
+    )
+    return (
+        f"speed calibration: no factor in {FACTOR_RANGE} reaches the continuum speed of {waves}, "
+        f"which {key} ({protocols}) asks for; build at a spacing the calibration serves "
+        f"(its table: {served}) or leave {', '.join(models)} out of {key}"
+    )
+
+
+def _same_build(
+    a: tuple[DatasetSpec, int, int, Overrides], b: tuple[DatasetSpec, int, int, Overrides]
+) -> bool:
+    """Whether two resolutions of a build draw the same configurations."""
+    return (spec_hash(a[0]), *a[1:]) == (spec_hash(b[0]), *b[1:])
 
 
 def _put_json(out: DatasetLocation, rel: str, data: dict[str, Any]) -> None:
@@ -362,24 +552,27 @@ def build_dataset(
     ------
     Mech2epError
         if ``out`` is a URL that fsspec cannot open (unknown protocol, backend not installed,
-        ``memory://``), or the spec, seed or overrides differ from the recorded ones.
+        ``memory://``), the spec, seed or overrides differ from the recorded ones, an argument
+        is out of range, a draw is invalid, the spec's heart file does not read, or the speed
+        calibration cannot reach a calibrated model's slowest drawn speed: all before
+        anything is written.
     """
     started = time.perf_counter()
-    if is_url(out) and str(out).split("://", 1)[0] == "memory":
-        raise Mech2epError(
-            f"--out {out}: memory:// is private to each process, the workers cannot write it"
-        )
-    if workers < 1:
-        raise Mech2epError(f"--workers {workers}: must be at least 1")
+    _check_arguments(out, n=n, seed=seed, workers=workers, dp=dp, duration=duration)
     if scheduler is None and device not in ("auto", "numpy"):
         from mech2ep.sim._warp import resolve_device
 
         resolve_device(device)  # local workers: an unavailable device fails before any work
     target = dataset_dir(out)
+    planned = _resolved(target, spec, n, seed, dp, duration)[:4]  # nothing written yet
+    every = _planned_configs(*planned, device)
     out = str(out) if is_url(out) else Path(out)
     target.prepare()
     with _locked(target):
-        spec, n, seed, overrides = _resolve(target, spec, n, seed, dp, duration)
+        resolved = _resolve(target, spec, n, seed, dp, duration)
+        if not _same_build(resolved, planned):  # another build recorded it meanwhile
+            every = _planned_configs(*resolved, device)
+        n = resolved[1]
         target.remove_leftovers()
         target.make_folders()
 
@@ -406,17 +599,7 @@ def build_dataset(
         if progress is not None:
             progress(0, 0, len(todo))
         if todo:
-            configs: dict[int, dict[str, Any]] = {
-                i: simulation_config(
-                    spec,
-                    seed,
-                    i,
-                    dp=overrides.get("dp"),
-                    duration=overrides.get("duration"),
-                    device=device,
-                ).model_dump(mode="json")
-                for i in todo
-            }
+            configs = {i: every[i] for i in todo}
             with _sigterm_as_interrupt():
                 try:
                     with dask_client(scheduler, workers) as client:
@@ -467,7 +650,13 @@ def _run_tasks(
             try:
                 row = future.result()
             except Exception as exc:  # a worker crash (KilledWorker) or a task error
-                row = _row(index, configs[index], "failed", error=_one_line(exc))
+                row = _row(
+                    index,
+                    configs[index],
+                    "failed",
+                    error=_one_line(exc),
+                    failure=failure_kind(exc),
+                )
             _put_json(out, row_name(index), row)
             if row["status"] == "complete":
                 done += 1
@@ -505,6 +694,9 @@ def dask_client(scheduler: str | None, workers: int) -> Iterator[Any]:
         threads_per_worker=1,
         processes=True,
         dashboard_address=None,
+        # the scheduler's HTTP server (metrics, health) runs even without a dashboard: on a
+        # free port, not 8787, whose being taken warned on stderr in three lines
+        scheduler_kwargs={"dashboard_address": ":0"},
         silence_logs=logging.ERROR,
     )
     try:
@@ -548,13 +740,16 @@ def dataset_info(out: str | Path) -> dict[str, Any]:
         )
         cell = counts.setdefault(key, {"complete": 0, "failed": 0})
         complete = row.get("status") == "complete" and index in present
-        if complete:
+        # the cheap integrity check (mech2ep.data.integrity): a damaged store is not complete
+        damaged = damage(target.store_ref(index)) if complete else None
+        if complete and damaged is None:
             cell["complete"] += 1
             frames += int(row.get("frames") or 0)
             samples += max(0, int(row.get("frames") or 0) - WINDOW + 1)
         else:
             cell["failed"] += 1
-            failures.append({"index": index, "error": row.get("error") or row.get("status")})
+            error = f"damaged: {damaged}" if damaged else row.get("error") or row.get("status")
+            failures.append({"index": index, "error": error})
     return {
         "out": target.where,
         "n": n,

@@ -84,6 +84,22 @@ DEFAULT_S2_RADIUS = 40.0
 #: 20 mm S2 site): its dataset keeps reading, hashing and extending as it was built.
 LEGACY_CALIBRATE_CV: dict[Protocol, dict[Model, float]] = {}
 LEGACY_S2_RADIUS = 20.0
+#: The most simulations one dataset holds. Before the first task starts, a build draws every
+#: configuration and checks every store (about 0.5 ms and 2 kB each: a minute and 0.2 GB
+#: at this bound) and Dask holds a future for each; a larger set is several datasets (seeds).
+MAX_SIMULATIONS = 100_000
+
+
+def check_count(n: int, what: str = "n") -> int:
+    """``n`` if it is a dataset size a build can hold (1 to :data:`MAX_SIMULATIONS`)."""
+    if n < 1:
+        raise Mech2epError(f"{what} {n}: must be at least 1")
+    if n > MAX_SIMULATIONS:
+        raise Mech2epError(
+            f"{what} {n}: at most {MAX_SIMULATIONS:,} simulations per dataset (a build draws "
+            "every configuration before the first task); split it into datasets with other seeds"
+        )
+    return n
 
 
 def default_calibrate_cv(dp: float) -> dict[Protocol, dict[Model, float]]:
@@ -215,6 +231,14 @@ class DatasetSpec(Strict):
     electrophysiology: EPSpace = Field(default_factory=EPSpace)
     mechanics: MechanicsSpace = Field(default_factory=MechanicsSpace)
     fixed: dict[str, Any] = Field(default_factory=dict)
+
+    @field_validator("n")
+    @classmethod
+    def _bounded(cls, value: int) -> int:
+        try:
+            return check_count(value)
+        except Mech2epError as exc:
+            raise ValueError(str(exc).removeprefix(f"n {value}: ")) from None
 
     @model_validator(mode="before")
     @classmethod

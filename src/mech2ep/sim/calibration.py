@@ -41,6 +41,7 @@ __all__ = [
     "searched_factor",
     "speed_factor",
     "table_factor",
+    "table_spacings",
 ]
 
 #: Calibrated speeds are within this fraction of the target (the tests check 5 %).
@@ -118,6 +119,11 @@ def table_factor(model: str, dp: float, diffusivity: float) -> float | None:
     return interpolated_factor(nodes, factors, diffusivity)
 
 
+def table_spacings(model: str) -> list[float]:
+    """The spacings (mm) at which the shipped table holds factors of ``model``."""
+    return sorted(float(dp) for dp in _table().get("factors", {}).get(model.upper(), {}))
+
+
 def interpolated_factor(nodes: list[float], factors: list[float], diffusivity: float) -> float:
     """s at ``diffusivity`` from factors at increasing ``nodes`` (mm²/ms), linear in
     (log D, log s); constant beyond the end nodes."""
@@ -141,15 +147,18 @@ def searched_factor(model: str, dp: float, diffusivity: float) -> float:
     Raises
     ------
     Mech2epError
-        if no factor in :data:`FACTOR_RANGE` reaches the target speed.
+        if no factor in :data:`FACTOR_RANGE` reaches the target speed (a search that
+        failed is cached too, as factor 0, and fails again at once).
     """
     from mech2ep.sim.conduction import cable_speed
 
     key = _key(model, dp, diffusivity)
     cached = _read_cache().get(key)
-    if cached is not None:
+    if cached is not None and cached > 0:
         return cached
     target = cable_speed(model, diffusivity)
+    if cached is not None:
+        raise _unreachable(model, dp, diffusivity, target)
     low, high = math.log(FACTOR_RANGE[0]), math.log(FACTOR_RANGE[1])
     speeds: dict[float, float] = {}
 
@@ -177,7 +186,13 @@ def searched_factor(model: str, dp: float, diffusivity: float) -> float:
             secant = x0 - y0 * (x1 - x0) / (y1 - y0)
             if low < secant < high:
                 guess = secant
-    raise Mech2epError(
+    _write_cache(key, 0.0)  # the same search fails the same way: not again
+    raise _unreachable(model, dp, diffusivity, target)
+
+
+def _unreachable(model: str, dp: float, diffusivity: float, target: float) -> Mech2epError:
+    """The error of a search that found no factor."""
+    return Mech2epError(
         f"speed calibration of {model} at dp {dp:g} mm, D {diffusivity:g} mm²/ms: no factor in "
         f"{FACTOR_RANGE} reached the continuum speed {target:.3g} mm/ms within "
         f"{SPEED_TOLERANCE:.0%} in {MAX_RUNS} runs"
