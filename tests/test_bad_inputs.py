@@ -10,6 +10,7 @@ subprocesses too, so the console path itself is covered.
 from __future__ import annotations
 
 import json
+import pickle
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -53,17 +54,23 @@ CASES = (
     Case("scar-fraction-above-one", (*SIM, "--scar-fraction", "1.5", "--out", "{d}/s.zarr"), ("--scar-fraction",), "s.zarr"),
     Case("out-under-a-file", (*SIM, "--out", "{d}/afile.txt/s.zarr"), ("afile.txt",), None),
     Case("heart-missing", (*SIM, "--heart", "{d}/nowhere.vtu", "--out", "{d}/s.zarr"), ("nowhere.vtu",), "s.zarr"),
+    Case("heart-empty", (*SIM, "--heart", "{d}/empty.vtu", "--out", "{d}/s.zarr"), ("empty.vtu", "is empty"), "s.zarr"),
+    Case("heart-not-vtk", (*SIM, "--heart", "{d}/garbage.vtu", "--out", "{d}/s.zarr"), ("garbage.vtu", "not a mech2ep heart"), "s.zarr"),
+    Case("yaml-empty", (*SIM, "--config", "{d}/empty.yaml", "--out", "{d}/s.zarr"), ("empty.yaml", "is empty"), "s.zarr"),
+    Case("yaml-only-comments", (*SIM, "--config", "{d}/comments.yaml", "--out", "{d}/s.zarr"), ("comments.yaml", "is empty"), "s.zarr"),
     # dataset specs and folders
     Case("spec-inverted-range", ("dataset", "build", "--spec", "{d}/inverted.yaml", "--out", "{d}/ds"), ("inverted.yaml", "d_iso.S1"), "ds"),
     Case("spec-unknown-key", ("dataset", "build", "--spec", "{d}/spec_unknown.yaml", "--out", "{d}/ds"), ("spec_unknown.yaml", "colour"), "ds"),
     Case("spec-list", ("dataset", "build", "--spec", "{d}/list.yaml", "--out", "{d}/ds"), ("list.yaml",), "ds"),
     Case("dataset-info-not-a-dataset", ("dataset", "info", "{d}/empty"), ("empty",), None),
+    Case("dataset-verify-no-stores", ("dataset", "verify", "{d}/empty"), ("empty", "no simulation stores"), None),
     Case("dataset-info-a-file", ("dataset", "info", "{d}/afile.txt"), ("afile.txt",), None),
     # training
     Case("train-no-stores", ("train", "--data", "{d}/empty", "--out", "{d}/run"), ("empty",), "run"),
     Case("train-data-a-file", ("train", "--data", "{d}/afile.txt", "--out", "{d}/run"), ("afile.txt",), "run"),
     Case("train-zero-epochs", ("train", "--data", "{d}/waves", "--out", "{d}/run", "--epochs", "0"), ("--epochs",), "run"),
     Case("train-init-missing", ("train", "--data", "{d}/waves", "--out", "{d}/run", "--init", "{d}/nowhere.pt"), ("nowhere.pt",), "run"),
+    Case("train-yaml-empty", ("train", "--data", "{d}/waves", "--out", "{d}/run", "--config", "{d}/empty.yaml"), ("empty.yaml", "is empty"), "run"),
     Case("train-init-other-model", ("train", "--data", "{d}/waves", "--out", "{d}/run", "--init", "{d}/tiny.pt", "--size", "small"), ("--init", "different model"), "run"),
     # motion inputs
     Case("npz-wrong-key", (*PREDICT, "{d}/wrongkey.npz"), ("wrongkey.npz", "positions"), "pred.zarr"),
@@ -80,15 +87,24 @@ CASES = (
     Case("checkpoint-corrupt", ("predict", "--model", "{d}/corrupt.pt", "--input", "{d}/waves/00000.zarr", "--out", "{d}/pred.zarr"), ("corrupt.pt",), "pred.zarr"),
     Case("checkpoint-truncated", ("predict", "--model", "{d}/truncated.pt", "--input", "{d}/waves/00000.zarr", "--out", "{d}/pred.zarr"), ("truncated.pt",), "pred.zarr"),
     Case("checkpoint-weights-of-another-size", ("predict", "--model", "{d}/mismatch.pt", "--input", "{d}/waves/00000.zarr", "--out", "{d}/pred.zarr"), ("mismatch.pt",), "pred.zarr"),
+    Case("checkpoint-holding-an-object", ("predict", "--model", "{d}/pickled.pt", "--input", "{d}/waves/00000.zarr", "--out", "{d}/pred.zarr"), ("pickled.pt", "pickled Python objects", "will not be loaded"), "pred.zarr"),
+    Case("checkpoint-a-raw-pickle", ("predict", "--model", "{d}/raw.pt", "--input", "{d}/waves/00000.zarr", "--out", "{d}/pred.zarr"), ("raw.pt", "pickled Python objects", "will not be loaded"), "pred.zarr"),
     Case("evaluate-data-missing", ("evaluate", "--model", "{d}/tiny.pt", "--data", "{d}/nowhere", "--out", "{d}/report"), ("nowhere",), "report"),
     Case("evaluate-figures-negative", (*EVALUATE, "--figures", "-1"), ("--figures -1", "≥ 0"), "report"),
     Case("evaluate-viewer-negative", (*EVALUATE, "--viewer", "-3"), ("--viewer -3", "≥ 0"), "report"),
     Case("evaluate-workers-zero", (*EVALUATE, "--workers", "0"), ("--workers 0", "≥ 1"), "report"),
+    Case("evaluate-store-fails-leaves-no-report", ("evaluate", "--model", "{d}/tiny.pt", "--mean", "0.5", "--data", "{d}/half.zarr", "--out", "{d}/report"), ("half.zarr",), "report"),
+    Case("evaluate-store-fails-leaves-no-parents", ("evaluate", "--model", "{d}/tiny.pt", "--mean", "0.5", "--data", "{d}/half.zarr", "--out", "{d}/new/deeper/report"), ("half.zarr",), "new"),
     Case("evaluate-backend-unknown", (*EVALUATE, "--backend", "gpu"), ("--backend gpu", "sparse"), "report"),
     Case("predict-backend-unknown", ("predict", "--model", "{d}/tiny.pt", "--input", "{d}/waves/00000.zarr", "--out", "{d}/pred.zarr", "--backend", "gpu"), ("gpu", "sparse"), "pred.zarr"),
     Case("export-input-missing", ("export", "{d}/nowhere.zarr", "--png", "{d}/x.png"), ("nowhere.zarr",), "x.png"),
     Case("geometry-template-unknown", ("geometry", "--template", "99", "--out", "{d}/h.vtu"), ("--template 99",), "h.vtu"),
     Case("model-ship-not-a-checkpoint", ("model", "ship", "{d}/afile.txt", "--out", "{d}/shipped.pt"), ("afile.txt",), "shipped.pt"),
+    Case("model-init-size-unknown", ("model", "init", "--size", "huge", "--out", "{d}/init.pt"), ("--size", "huge"), "init.pt"),
+    Case("model-summary-size-unknown", ("model", "summary", "--size", "huge"), ("--size", "huge"), None),
+    Case("verify-ep-model-unknown", ("verify", "ep", "--model", "XX"), ("'XX'", "AP"), None),
+    Case("dataset-spec-n-zero", ("dataset", "spec", "--n", "0"), ("n = 0",), None),
+    Case("dataset-samples-no-stores", ("dataset", "samples", "{d}/empty", "--png", "{d}/samples.png"), ("empty", "no simulation stores"), "samples.png"),
 )  # fmt: skip
 
 
@@ -108,6 +124,10 @@ def _inputs(d: Path) -> None:
     (d / "inverted.yaml").write_text("n: 4\nelectrophysiology:\n  d_iso: {S1: [0.4, 0.2]}\n")
     (d / "spec_unknown.yaml").write_text("n: 4\ncolour: red\n")
     (d / "afile.txt").write_text("not a directory\n")
+    (d / "empty.yaml").write_text("")
+    (d / "comments.yaml").write_text("# nothing set here\n\n")
+    (d / "empty.vtu").write_bytes(b"")
+    (d / "garbage.vtu").write_bytes(b"<VTKFile but not really")
     (d / "empty").mkdir()
     for i in range(2):
         write_wave_store(d / "waves" / f"{i:05d}.zarr", seed=i, side=6, frames=8)
@@ -144,6 +164,10 @@ def _inputs(d: Path) -> None:
         ModelConfig(network=network_config("small"), voxel_size=2.0)
     ).state_dict()
     torch.save(payload, d / "mismatch.pt")
+    # an object torch's weights-only loader refuses (harmless here: a path), as torch.save
+    # writes it and as a raw pickle (which torch also warns about, in two lines)
+    torch.save({"format": "mech2ep-checkpoint", "model": Path("x")}, d / "pickled.pt")
+    (d / "raw.pt").write_bytes(pickle.dumps({"model": Path("x")}, protocol=4))
 
 
 @pytest.fixture(scope="module")
@@ -159,8 +183,58 @@ def results(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, o
 IN_A_SUBPROCESS = ("yaml-unknown-key", "npz-nan")
 
 
-def test_the_table_is_large_enough() -> None:
-    assert len({c.name for c in CASES}) == len(CASES) >= 30
+#: Commands without a case in the table, and why.
+NO_CASE = {
+    "verify mechanics": "its only inputs are --quick and --json, whose place is checked only "
+    "after the whole verification (src/mech2ep/cli/verify.py)",
+}
+
+
+def _commands() -> dict[str, object]:
+    """Every command of the ``mech2ep`` app that runs (not a group), by its words."""
+    import typer
+
+    from mech2ep.cli.main import app
+
+    found: dict[str, object] = {}
+
+    def walk(command: object, words: tuple[str, ...]) -> None:
+        subs = getattr(command, "commands", None)
+        if not subs:
+            found[" ".join(words)] = command
+        for name, sub in (subs or {}).items():
+            walk(sub, (*words, name))
+
+    walk(typer.main.get_command(app), ())
+    return found
+
+
+def _command_of(args: tuple[str, ...]) -> str:
+    """The command a case runs: its leading words that name commands (not options)."""
+    words = [a for a in args[:2] if not a.startswith("-") and "{d}" not in a]
+    commands = _commands()
+    return " ".join(words) if " ".join(words) in commands else words[0]
+
+
+def test_every_command_has_a_bad_input_case() -> None:
+    """A command added to the app without a case here (or a case naming no command) fails."""
+    commands = _commands()
+    covered = {_command_of(case.args) for case in CASES}
+    assert covered <= set(commands), sorted(covered - set(commands))
+    missing = set(commands) - covered - set(NO_CASE)
+    assert not missing, f"commands without a bad-input case: {sorted(missing)}"
+    assert len({c.name for c in CASES}) == len(CASES), "two cases share a name"
+
+
+def test_every_option_a_case_passes_is_an_option_of_its_command() -> None:
+    """A renamed or removed flag would make its cases fail for the wrong reason (a usage
+    error, or an option the command never reads): each flag must be the command's own."""
+    commands = _commands()
+    for case in CASES:
+        command = commands[_command_of(case.args)]
+        known = {opt for param in command.params for opt in param.opts}  # type: ignore[attr-defined]
+        flags = {a for a in case.args if a.startswith("--")}
+        assert flags <= known, (case.name, sorted(flags - known))
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])

@@ -56,6 +56,7 @@ def evaluate(
     from mech2ep.analysis.evaluate import evaluate as run_evaluation
     from mech2ep.analysis.evaluate import write_report
     from mech2ep.analysis.metrics import aggregate
+    from mech2ep.cli.checks import check_output, made_folder
     from mech2ep.cli.progress import count_bar
     from mech2ep.errors import Mech2epError
     from mech2ep.nn.checkpoint import read_checkpoint
@@ -64,6 +65,7 @@ def evaluate(
 
     _check_counts(viewer=viewer, figures=figures, workers=workers)
     check_backend(backend, "--backend")  # before any work, not in each worker
+    check_output(out, what="--out", overwrite=None, folder=True)  # the report is rewritten
     stores = collect_stores(data)
     recorded = read_checkpoint(model).get("data") or {}
     trained_on = set(recorded.get("train_stores") or [])
@@ -74,11 +76,8 @@ def evaluate(
         if recorded.get("target_mean") is None:
             raise Mech2epError(f"{model}: no training mean recorded; pass --mean")
         mean = float(recorded["target_mean"])
-    try:  # an unusable report directory fails now, not after every prediction
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise Mech2epError(f"--out {out}: cannot write the report there ({exc.strerror})") from None
-    with count_bar("evaluating") as report:
+    # the folder only now, after the inputs; one this run made goes again if the run fails
+    with made_folder(out, "--out"), count_bar("evaluating") as report:
         rows = run_evaluation(
             model,
             stores,
@@ -93,8 +92,8 @@ def evaluate(
             workers=workers,
             backend=backend,
         )
-    context = {"model": model, "data": ", ".join(data), "mean predictor": f"{mean:.4f}"}
-    folder = write_report(rows, out, context)
+        context = {"model": model, "data": ", ".join(data), "mean predictor": f"{mean:.4f}"}
+        folder = write_report(rows, out, context)
     typer.echo(
         f"{len(rows)} simulations, mean predictor {mean:.3f}; wrote {folder}/index.html, "
         "metrics.json, metrics.csv and figures"

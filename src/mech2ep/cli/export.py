@@ -50,27 +50,24 @@ def export(
         raise Mech2epError(f"--fps {fps}: must be ≥ 1")
     if style not in ("surface", "particles"):
         raise Mech2epError(f"--style {style}: choose surface or particles")
+    _check_outputs(vtu=vtu, png=png, mp4=mp4, overwrite=overwrite)
     opened = open_store(store)  # refuse a foreign or incomplete store before the progress bar
     if png is not None:
         from mech2ep.analysis.frames import render_frame
         from mech2ep.analysis.heart_render import render_store_frame
-        from mech2ep.analysis.scene import check_png_path
 
         n_frames = len(opened.time)
         if not -n_frames <= frame < n_frames:
             raise Mech2epError(f"--frame {frame}: the store has {n_frames} frames")
-        target = check_png_path(png)
         if style == "surface":
-            written = render_store_frame(opened, frame % n_frames, target, arrows=arrows)
+            written = render_store_frame(opened, frame % n_frames, png, arrows=arrows)
         else:
-            written = render_frame(opened, frame % n_frames, target)
+            written = render_frame(opened, frame % n_frames, png)
         typer.echo(f"wrote {written}: frame {frame % n_frames} at {opened.time[frame]:g} ms")
     if mp4 is not None:
         from mech2ep.analysis.frames import write_video
         from mech2ep.analysis.heart_render import write_surface_video
 
-        if mp4.suffix.lower() != ".mp4":
-            raise Mech2epError(f"--mp4 {mp4}: the video file must end in .mp4")
         video = write_surface_video if style == "surface" else write_video
         with count_bar("rendering frames") as report:
             written = video(opened, mp4, fps=fps, progress=report)
@@ -87,3 +84,25 @@ def export(
 
         pvd = export_vtu(opened, vtu, every=every, overwrite=overwrite, progress=report)
     typer.echo(f"wrote {frames} frames to {vtu}: open {pvd} in ParaView")
+
+
+def _check_outputs(
+    *, vtu: Path | None, png: Path | None, mp4: Path | None, overwrite: bool
+) -> None:
+    """Every output's place, before the store is read and anything is drawn: the picture and
+    the video are replaced (as before), a non-empty --vtu folder only with --overwrite."""
+    from mech2ep.analysis.scene import check_png_path
+    from mech2ep.cli.checks import check_output, is_empty_folder
+
+    if png is not None:
+        check_output(check_png_path(png), what="--png", overwrite=None)
+    if mp4 is not None:
+        if mp4.suffix.lower() != ".mp4":
+            raise Mech2epError(f"--mp4 {mp4}: the video file must end in .mp4")
+        check_output(mp4, what="--mp4", overwrite=None)
+    if vtu is not None:
+        check_output(vtu, what="--vtu", overwrite=None, folder=True)
+        if vtu.is_dir() and not overwrite and not is_empty_folder(vtu):  # an empty one is filled
+            raise Mech2epError(
+                f"--vtu {vtu}: exists and is not empty; choose another --vtu or pass --overwrite"
+            )

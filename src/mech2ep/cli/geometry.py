@@ -56,13 +56,17 @@ def geometry(
 
     from rich.console import Console
 
+    from mech2ep.cli.checks import check_output
     from mech2ep.geometry import Heart, check_heart_path, make_heart, save_heart
+    from mech2ep.geometry.io import surface_path
 
-    check_heart_path(out)  # refuse a bad --out before the work, not after
+    # bad places fail before the work, not after; an existing heart or picture is replaced
+    check_output(check_heart_path(out), what="--out", overwrite=None)
+    check_output(surface_path(out), what="--out", overwrite=None)
     if png is not None:
         from mech2ep.analysis.scene import check_png_path
 
-        check_png_path(png)
+        check_output(check_png_path(png), what="--png", overwrite=None)
     source = surface if surface is not None else f"template {template}, seed {seed}"
     with Console(stderr=True).status(f"building the heart ({source}, dp {dp:g} mm)"):
         if surface is not None:

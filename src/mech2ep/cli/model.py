@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 
 import typer
 
+from mech2ep.cli.checks import check_output
 from mech2ep.errors import Mech2epError
 
 if TYPE_CHECKING:
@@ -64,8 +65,7 @@ def init(
     from mech2ep.nn.checkpoint import save_checkpoint
     from mech2ep.nn.model import Mech2epModel
 
-    if out.exists() and not overwrite:
-        raise Mech2epError(f"{out} exists; choose another --out or pass --overwrite")
+    check_output(out, what="--out", overwrite=overwrite)
     config = _config(size, voxel_size)
     torch.manual_seed(seed)
     model = Mech2epModel(config)
@@ -84,8 +84,7 @@ def ship(
     mean, without the optimizer's state (a third of the size)."""
     from mech2ep.nn.checkpoint import model_from_checkpoint, read_checkpoint, save_checkpoint
 
-    if out.exists() and not overwrite:
-        raise Mech2epError(f"{out} exists; choose another --out or pass --overwrite")
+    check_output(out, what="--out", overwrite=overwrite)
     payload = read_checkpoint(checkpoint)
     keep = ("epoch", "train_config", "history", "best", "data")
     save_checkpoint(out, model_from_checkpoint(payload), **{k: payload[k] for k in keep})

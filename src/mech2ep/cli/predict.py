@@ -60,18 +60,7 @@ def predict(
     from mech2ep.cli.progress import count_bar
     from mech2ep.nn.predict import predict as run_prediction
 
-    if png is not None:
-        from mech2ep.analysis.scene import check_png_path
-
-        check_png_path(png)  # a bad name fails before the prediction, not after
-    if activation_png is not None:
-        from mech2ep.analysis.scene import check_png_path
-
-        check_png_path(activation_png)
-    if mp4 is not None and mp4.suffix.lower() != ".mp4":
-        from mech2ep.errors import Mech2epError
-
-        raise Mech2epError(f"--mp4 {mp4}: the video file must end in .mp4")
+    _check_outputs(out, overwrite, png=png, activation_png=activation_png, mp4=mp4)
     if style not in ("surface", "particles"):
         from mech2ep.errors import Mech2epError
 
@@ -111,6 +100,30 @@ def predict(
         typer.echo(f"wrote {render_activation_maps(result.path, activation_png)}")
     if mp4 is not None:
         typer.echo(f"wrote {_video(result.path, mp4, style)}")
+
+
+def _check_outputs(
+    out: Path,
+    overwrite: bool,
+    *,
+    png: Path | None,
+    activation_png: Path | None,
+    mp4: Path | None,
+) -> None:
+    """Every output's place, before the motion is read or the model loaded: the store only
+    with --overwrite if it exists, the pictures and the video replaced (as before)."""
+    from mech2ep.analysis.scene import check_png_path
+    from mech2ep.cli.checks import check_output
+    from mech2ep.errors import Mech2epError
+
+    check_output(out, what="--out", overwrite=overwrite, folder=True)
+    for option, picture in (("--png", png), ("--activation-png", activation_png)):
+        if picture is not None:
+            check_output(check_png_path(picture), what=option, overwrite=None)
+    if mp4 is not None:
+        if mp4.suffix.lower() != ".mp4":
+            raise Mech2epError(f"--mp4 {mp4}: the video file must end in .mp4")
+        check_output(mp4, what="--mp4", overwrite=None)
 
 
 def _video(store: Path, mp4: Path, style: str) -> Path:

@@ -75,6 +75,7 @@ def simulate(
     ),
 ) -> None:
     """Simulate a beating heart (electrophysiology + mechanics) and write frames to a store."""
+    from mech2ep.cli.checks import check_output, refuse_empty_config
     from mech2ep.errors import Mech2epError
     from mech2ep.sim.config import SimulationConfig
 
@@ -109,6 +110,7 @@ def simulate(
     if no_mechanics:
         overrides["mechanics.enabled"] = False
         flags["mechanics.enabled"] = "--no-mechanics"
+    refuse_empty_config(config)
     settings = SimulationConfig.from_sources(config, overrides, flags)
     if settings.device not in ("numpy", "auto"):
         from mech2ep.sim._warp import resolve_device
@@ -116,15 +118,14 @@ def simulate(
         resolve_device(settings.device)  # an unavailable device fails before any work
     if out.suffix != ".zarr":
         raise Mech2epError(f"--out {out}: a simulation store is a .zarr directory")
-    if out.exists() and not overwrite:
-        raise Mech2epError(f"{out} exists; choose another --out or pass --overwrite")
+    check_output(out, what="--out", overwrite=overwrite, folder=True)
 
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
     from mech2ep.data.simulation import build_heart, simulate_to_store
     from mech2ep.sim.coupled import WallLimitReached
 
-    the_heart = build_heart(settings)
+    the_heart = build_heart(settings)  # a heart file VTK cannot read: one line (load_heart)
     ep = settings.ep_config()
     mechanics = settings.mechanics.enabled
     columns = (

@@ -59,6 +59,7 @@ def train(
 
     Multi-GPU: torchrun --nproc-per-node G -m mech2ep train ... (batch size per GPU).
     """
+    from mech2ep.cli.checks import refuse_empty_config
     from mech2ep.cli.progress import TrainingDisplay
     from mech2ep.nn.training import TrainConfig, load_config
     from mech2ep.nn.training import train as run_training
@@ -83,6 +84,7 @@ def train(
         "augment": False if no_augment else None,
         "init": init,
     }
+    refuse_empty_config(config)
     if config is not None:
         settings = load_config(config, **flags)
     else:
@@ -90,6 +92,7 @@ def train(
         names = {key: "--" + key.replace("_", "-") for key in flags}
         names["augment"] = "--no-augment"
         settings = validate(TrainConfig, given, flags=names)
+    _check_run_folder(Path(settings.out), resume)
     display = TrainingDisplay(settings.epochs)
     try:
         history = run_training(
@@ -106,3 +109,14 @@ def train(
         f"trained {settings.out}: epoch {last['epoch']}/{settings.epochs}, "
         f"train loss {last['train_loss']:.4g}{tail}, {last['samples_per_s']:.1f} samples/s"
     )
+
+
+def _check_run_folder(run: Path, resume: bool) -> None:
+    """The run folder's place, before the data are read: a writable folder, and one holding
+    a run only with --resume (the run itself has no --overwrite: resume or choose another)."""
+    from mech2ep.cli.checks import check_output
+    from mech2ep.errors import Mech2epError
+
+    check_output(run, what="--out", overwrite=None, folder=True)
+    if not resume and (run / "last.pt").exists():
+        raise Mech2epError(f"{run} already holds a run; pass --resume or choose another --out")

@@ -9,6 +9,9 @@ Both are written under a temporary name and renamed, so a reader never sees half
 from __future__ import annotations
 
 import json
+import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -55,15 +58,36 @@ def save_heart(heart: Heart, path: str | Path) -> Path:
     return path
 
 
+@contextmanager
+def quiet_vtk() -> Iterator[None]:
+    """VTK's error and warning output (and pyvista's reader warnings) silenced for the block,
+    so a file VTK cannot read fails with our one-line error alone, not dozens of VTK lines."""
+    from vtkmodules.vtkCommonCore import vtkObject
+
+    shown = vtkObject.GetGlobalWarningDisplay()
+    vtkObject.GlobalWarningDisplayOff()
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            yield
+    finally:
+        vtkObject.SetGlobalWarningDisplay(shown)
+
+
 def load_heart(path: str | Path) -> Heart:
     """Read a heart written by :func:`save_heart` (the .vtp must lie beside the .vtu)."""
     path = Path(path)
     if not path.is_file():
         raise Mech2epError(f"heart file not found: {path}")
+    if path.stat().st_size == 0:
+        raise Mech2epError(f"{path}: the heart file is empty")
     try:
-        grid = pv.read(path)
+        with quiet_vtk():
+            grid = pv.read(path)
+            mesh = pv.read(surface_path(path)) if surface_path(path).is_file() else None
         meta = json.loads(str(grid.field_data["mech2ep"][0]))
-        mesh = pv.read(surface_path(path))
+        if mesh is None:
+            raise FileNotFoundError(surface_path(path))
         if not isinstance(mesh, pv.PolyData):
             raise TypeError("a surface")
         surface = LabelledSurface.from_pyvista(mesh)

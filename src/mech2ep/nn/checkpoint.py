@@ -23,6 +23,8 @@ Only plain containers, tensors and numbers are stored, so ``load`` uses
 
 from __future__ import annotations
 
+import pickle
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -86,10 +88,18 @@ def read_checkpoint(path: str | Path) -> dict[str, Any]:
     if not path.is_file():
         raise Mech2epError(f"{path}: no such checkpoint file")
     try:
-        payload = torch.load(path, map_location="cpu", weights_only=True)
+        with warnings.catch_warnings():  # torch warns of a raw pickle's protocol, then fails
+            warnings.simplefilter("ignore")
+            payload = torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as exc:
+        if "weights only load failed" not in str(exc).lower():
+            raise Mech2epError(f"{path}: not a readable checkpoint ({_first_line(exc)})") from None
+        raise Mech2epError(
+            f"{path}: not a readable checkpoint: it is not plain weights (it holds pickled "
+            "Python objects) and will not be loaded"
+        ) from None
     except Exception as exc:  # torch raises several types for a file that is not a checkpoint
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise Mech2epError(f"{path}: not a readable checkpoint ({first[:120]})") from None
+        raise Mech2epError(f"{path}: not a readable checkpoint ({_first_line(exc)})") from None
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         raise Mech2epError(f"{path}: not a mech2ep checkpoint")
     if payload.get("format_version", 0) > FORMAT_VERSION:
@@ -98,6 +108,12 @@ def read_checkpoint(path: str | Path) -> dict[str, Any]:
             f"({__version__}) reads"
         )
     return payload
+
+
+def _first_line(exc: Exception) -> str:
+    """An exception's first line, at most 120 characters (its type's name if it has none)."""
+    text = str(exc).strip()
+    return text.splitlines()[0][:120] if text else type(exc).__name__
 
 
 def model_from_checkpoint(payload: dict[str, Any]) -> Mech2epModel:
