@@ -15,11 +15,13 @@ import shutil
 import subprocess
 import sys
 import sysconfig
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
 
+from mech2ep.pretrained import DEFAULT
 from test_extras import CLI
 
 CHECKOUT = Path(__file__).resolve().parents[1]
@@ -36,6 +38,7 @@ class Installed:
 
     python: Path
     work: Path
+    wheel: Path
 
     def start(self, *args: str, no_nn: bool = False) -> subprocess.Popen[str]:
         """Start ``mech2ep ARGS`` in :attr:`work` without PYTHONPATH; with ``no_nn``, through
@@ -105,7 +108,7 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> Installed:
     )
     work = root / "work"
     work.mkdir()
-    return Installed(python, work)
+    return Installed(python, work, wheel)
 
 
 def test_the_installed_package_is_the_wheel_with_its_model(installed: Installed) -> None:
@@ -123,6 +126,34 @@ def test_the_installed_package_is_the_wheel_with_its_model(installed: Installed)
         assert path.is_relative_to(venv) and not path.is_relative_to(CHECKOUT), path
     assert model.is_file() and model.stat().st_size > 1e6
     assert table.is_file()  # the speed-calibration table ships as package data
+
+
+def test_the_wheel_holds_the_default_model_only_and_the_viewer(installed: Installed) -> None:
+    """One checkpoint, the default (the earlier ones stay in the repository's models/), and
+    the report viewer with the three.js it inlines and its licence."""
+    with zipfile.ZipFile(installed.wheel) as wheel:
+        names = set(wheel.namelist())
+    assert sorted(n for n in names if n.endswith(".pt")) == [f"mech2ep/pretrained/{DEFAULT}.pt"]
+    vendor = {"three.core.min.js", "three.module.min.js", "OrbitControls.js", "LICENSE"}
+    assert {f"mech2ep/analysis/vendor/{n}" for n in vendor} <= names
+    assert "mech2ep/analysis/viewer.js" in names
+    assert installed.wheel.stat().st_size < 4e6  # 13.2 MB with all eight models
+
+
+def test_the_earlier_models_load_by_path_from_the_wheel(installed: Installed) -> None:
+    """By path from the checkout's models/; by name, one line that says where they went."""
+    earlier = CHECKOUT / "models" / "cpu-tiny-7.pt"
+    script = (
+        "import mech2ep.nn as nn, mech2ep.pretrained as p\n"
+        f"print(list(nn.load({str(earlier)!r}).config.network.encoder))\n"
+        "p.model_path('cpu-tiny-7')"
+    )
+    result = subprocess.run(
+        [str(installed.python), "-c", script], capture_output=True, text=True, cwd=installed.work
+    )
+    assert result.stdout.strip() == "[8, 16, 32]", result.stderr
+    last = result.stderr.strip().splitlines()[-1]
+    assert "no longer shipped" in last and "models/cpu-tiny-7.pt" in last, result.stderr
 
 
 def test_the_wheel_verifies_simulates_and_predicts_with_the_shipped_model(

@@ -1,19 +1,21 @@
 """The shipped model: it loads by name, its configuration is the code's, and on a heart of a
-template it never saw it beats the mean predictor by a stated margin."""
+template it never saw it beats the mean predictor by a stated margin. The earlier models, kept
+in the repository's models/ folder, load by path (and by name in a checkout)."""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 
-from mech2ep import nn
+from mech2ep import nn, pretrained
 from mech2ep.analysis.metrics import score_simulation
 from mech2ep.errors import Mech2epError
 from mech2ep.nn.checkpoint import read_checkpoint
 from mech2ep.nn.model import ModelConfig
-from mech2ep.pretrained import DEFAULT, MODELS, model_path
+from mech2ep.pretrained import DEFAULT, EARLIER, MODELS, model_path
 
 #: The held-out MAE must be at most this fraction of the mean predictor's (measured on the
 #: test's own simulation: cpu-tiny-8, the default, 0.23 (MAE 0.096 against 0.410); cpu-tiny-7
@@ -23,21 +25,65 @@ from mech2ep.pretrained import DEFAULT, MODELS, model_path
 MARGIN = 0.5
 
 
-def test_every_shipped_model_loads_by_name_and_is_small() -> None:
-    for name in MODELS:
-        path = model_path(name)
-        assert path.stat().st_size < 25e6
-        payload = read_checkpoint(name)
-        # the recorded configuration is one this code builds, field for field
-        config = ModelConfig.model_validate(payload["model_config"])
-        assert config.model_dump(mode="json") == payload["model_config"]
-        assert payload["data"]["target_mean"] is not None and payload["train_config"] is not None
+#: The repository's folder of the earlier models.
+EARLIER_FOLDER = Path(__file__).resolve().parents[1] / "models"
+
+
+def _kept(recorded: Any, built: Any) -> bool:
+    """Every recorded field is in ``built`` with the same value (fields added to the code
+    since, with their defaults, may be there too)."""
+    if isinstance(recorded, dict):
+        return isinstance(built, dict) and all(
+            k in built and _kept(v, built[k]) for k, v in recorded.items()
+        )
+    return bool(recorded == built)
+
+
+def _check_payload(name_or_path: str | Path) -> None:
+    """The checkpoint reads, and its recorded configuration is one this code builds, field
+    for field."""
+    payload = read_checkpoint(name_or_path)
+    config = ModelConfig.model_validate(payload["model_config"])
+    assert _kept(payload["model_config"], config.model_dump(mode="json"))
+    assert payload["data"]["target_mean"] is not None and payload["train_config"] is not None
+
+
+def test_the_package_ships_the_default_only_and_it_loads_by_name() -> None:
+    assert list(MODELS) == [DEFAULT]
+    path = model_path(DEFAULT)
+    assert path.parent == Path(pretrained.__file__).parent and path.stat().st_size < 25e6
+    assert sorted(p.name for p in path.parent.glob("*.pt")) == [f"{DEFAULT}.pt"]
+    _check_payload(DEFAULT)
+    assert model_path("pretrained") == path
     assert nn.load("pretrained").config == nn.load(DEFAULT).config
 
 
+def test_the_earlier_models_load_by_path_and_by_name_in_a_checkout() -> None:
+    assert sorted(p.stem for p in EARLIER_FOLDER.glob("*.pt")) == sorted(EARLIER)
+    assert DEFAULT not in EARLIER
+    for name in EARLIER:
+        path = EARLIER_FOLDER / f"{name}.pt"
+        assert path.stat().st_size < 25e6
+        assert model_path(name) == path  # the name still resolves from this checkout
+        _check_payload(path)
+    readme = (EARLIER_FOLDER / "README.md").read_text()
+    assert all(f"`{name}`" in readme for name in EARLIER)
+    assert nn.load(EARLIER_FOLDER / "cpu-tiny-7.pt").config == nn.load("cpu-tiny-7").config
+
+
+def test_an_earlier_name_outside_a_checkout_says_where_it_went(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    monkeypatch.setattr(pretrained, "EARLIER_FOLDER", tmp_path)  # as from an installed wheel
+    with pytest.raises(Mech2epError, match=r"no longer shipped.*models/cpu-tiny-7\.pt") as caught:
+        nn.load("cpu-tiny-7")
+    assert "\n" not in str(caught.value)
+
+
 def test_an_unknown_name_is_a_one_line_error() -> None:
-    with pytest.raises(Mech2epError, match="no such shipped model"):
+    with pytest.raises(Mech2epError, match="no such shipped model") as caught:
         model_path("nonexistent")
+    assert "\n" not in str(caught.value)
 
 
 def test_it_beats_the_mean_predictor_on_an_unseen_heart(tmp_path: Path) -> None:

@@ -1,5 +1,6 @@
-"""The HTML report in a real headless browser: the page loads without console errors, the 3-D
-viewer draws a heart that is not blank, and moving the time slider changes the picture.
+"""The HTML report in a real headless browser: the page loads from ``file://`` without console
+errors, the 3-D viewer (three.js, inlined) draws a lit surface in both halves (truth,
+prediction), and moving the time slider or choosing another simulation changes the picture.
 
 Needs Chromium and Playwright's Python package (``apt-get install chromium``; ``pip install
 playwright``; no browser download: the system's Chromium is used). Skipped, saying which is
@@ -59,6 +60,11 @@ def report(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return write_report(rows, root / "report") / "index.html"
 
 
+def _drawn(part: np.ndarray) -> np.ndarray:
+    """The pixels of ``part`` that are not the white background."""
+    return part[part.sum(axis=2) < 3 * 250]
+
+
 def test_the_viewer_draws_and_the_slider_moves_it(report: Path) -> None:
     errors: list[str] = []
     with playwright.sync_playwright() as p:
@@ -68,8 +74,12 @@ def test_the_viewer_draws_and_the_slider_moves_it(report: Path) -> None:
         page.on("pageerror", lambda e: errors.append(str(e)))
         page.goto(report.as_uri())
         page.wait_for_function("document.body.dataset.viewerReady === 'sim001'", timeout=20_000)
+        drawn = page.evaluate(
+            "[document.body.dataset.viewerTriangles, document.body.dataset.viewerPoints]"
+        )
         canvas = page.locator("#m2e-canvas")
         first = _pixels(canvas.screenshot())
+        bar = _pixels(page.locator("#m2e-colourbar").screenshot())
         page.eval_on_selector(
             "#m2e-frame", "e => { e.value = e.max; e.dispatchEvent(new Event('input')); }"
         )
@@ -81,10 +91,17 @@ def test_the_viewer_draws_and_the_slider_moves_it(report: Path) -> None:
         info = page.inner_text("#m2e-info")
         browser.close()
     assert errors == []
-    # a heart, not a blank canvas: many non-white pixels in both halves (truth, prediction)
+    # a surface of triangles, not points: the 8³ lattice's boundary (588 triangles)
+    assert int(drawn[0]) == 588 and int(drawn[1]) == 0
+    # a heart in both halves (truth, prediction): a large part of each is not background, in
+    # many colours that vary smoothly (lit shading and voltage), not a flat fill
     half = first.shape[1] // 2
     for part in (first[:, :half], first[:, half:]):
-        assert (part.sum(axis=2) < 3 * 250).mean() > 0.02
+        pixels = _drawn(part)
+        assert len(pixels) / (part.shape[0] * part.shape[1]) > 0.1
+        assert len(np.unique(pixels, axis=0)) > 200
+        assert pixels.mean(axis=1).std() > 5.0
+    assert len(np.unique(_drawn(bar), axis=0)) > 100  # the colour bar's colour ramp
     assert np.abs(last - first).mean() > 0.5  # the slider moved the wave and the heart
     assert np.abs(other - last).mean() > 0.5  # another simulation
     assert "ms" in info and "MAE" in info

@@ -120,4 +120,4 @@ device: auto
 amp: true
 workers: 0
 backend: dense
-init: src/mech2ep/pretrained/cpu-tiny-5.pt
+init: models/cpu-tiny-5.pt  # src/mech2ep/pretrained/cpu-tiny-5.pt when this ran

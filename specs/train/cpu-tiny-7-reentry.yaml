@@ -134,4 +134,4 @@ device: auto
 amp: true
 workers: 0
 backend: dense
-init: src/mech2ep/pretrained/cpu-tiny-6.pt
+init: models/cpu-tiny-6.pt  # src/mech2ep/pretrained/cpu-tiny-6.pt when this ran

@@ -148,4 +148,4 @@ device: auto
 amp: true
 workers: 0
 backend: dense
-init: src/mech2ep/pretrained/cpu-tiny-7.pt
+init: models/cpu-tiny-7.pt  # src/mech2ep/pretrained/cpu-tiny-7.pt when this ran

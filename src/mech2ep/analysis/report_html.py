@@ -1,5 +1,6 @@
 """``REPORT/index.html``: the evaluation as one static page, opened without a server or the
-internet (no scripts, no external resources; figures are files beside it).
+internet (no external resources; figures and the viewer's data are files beside it, the 3-D
+viewer and the three.js it draws with are inline: :mod:`mech2ep.analysis.viewer`).
 
 Every MAE stands beside the mean predictor's and their ratio, with the paper's "accuracy"
 (1 − MAE); activation agreement per beat (:mod:`mech2ep.analysis.metrics`).
