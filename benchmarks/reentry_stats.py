@@ -38,12 +38,13 @@ BREAKUP_FILAMENTS = 4  #: median filaments over the run's second half at which i
 
 def spec_for(model: str, variant: str, n: int, dp: float, s2_radius: float | None = None) -> Any:
     """The S1–S2, EP-only dataset spec of one model and variant (``s2_radius`` mm: the S2
-    sites' radius; None: 20 mm, the simulator's default).
+    sites' radius; None: the legacy 20 mm for ``raw`` and ``calibrated``, the registry's 40 mm
+    for ``default``).
 
     ``raw`` and ``calibrated`` fix ``calibrate_cv`` and keep the spec's legacy settings, so
     their datasets (built before the spec named calibrated models) rerun and extend as built;
-    ``default`` takes the spec's defaults (``default_calibrate_cv(dp)``, ``DEFAULT_S2_RADIUS``)
-    unless ``s2_radius`` is given.
+    ``default`` takes the spec's defaults (``mech2ep.registry.calibration_table(dp)``,
+    ``S2_RADIUS_MM``) unless ``s2_radius`` is given.
     """
     fixed: dict[str, Any] = {"electrophysiology.max_restarts": 3}
     ep: dict[str, Any] = {"models": [model], "protocols": ["S1S2"]}

@@ -82,9 +82,13 @@ def test_yaml_errors_name_the_yaml_key_not_a_flag(tmp_path, text: str, message: 
 
 
 def test_the_solver_configs_are_the_validated_sections() -> None:
-    """One set of defaults: the solver configs built directly equal those of the YAML path."""
+    """One set of defaults: the solver configs built directly equal those of the YAML path,
+    but for the speed calibration, which the YAML path takes from the registry for the model,
+    protocol and spacing (AP reentry at dp 2: the continuum speed) and a solver configuration
+    built by hand states (raw unless asked)."""
     config = SimulationConfig.from_sources(None, {"electrophysiology.protocol": "S1S2"})
-    assert config.ep_config() == EPConfig(protocol="S1S2")
+    assert config.ep_config() == EPConfig(protocol="S1S2", calibrate_cv=True)
+    assert SimulationConfig().ep_config() == EPConfig()
     assert config.solid_config() == SolidConfig()
     assert EPConfig().d_iso == 0.3 and EPConfig(protocol="S1S2").duration == 3900.0
 

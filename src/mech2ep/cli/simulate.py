@@ -1,15 +1,53 @@
-"""``mech2ep simulate``: a heart, its electrophysiology and mechanics, one store."""
+"""``mech2ep simulate``: a heart, its electrophysiology and mechanics, one store.
+
+The flags' choices and defaults, and their help, come from :mod:`mech2ep.registry`, as the
+YAML configuration's and the dataset spec's do.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import typer
+
+from mech2ep.registry import (
+    CALIBRATION_BY_SPACING,
+    D_ISO,
+    DEFAULT_DP,
+    DEFAULT_MATERIAL,
+    DEFAULT_MODEL,
+    DEFAULT_PROTOCOL,
+    DURATION_MS,
+    MATERIALS,
+    MODELS,
+    PROTOCOLS,
+    choices,
+)
+
+if TYPE_CHECKING:
+    from mech2ep.sim.config import SimulationConfig
 
 
 def _opt(help_text: str, *names: str) -> Any:
     return typer.Option(None, *names, help=help_text, show_default=False)
+
+
+def _per_protocol(values: Mapping[Any, float]) -> str:
+    """``"2600 for S1, 3900 for S1S2"``."""
+    return ", ".join(f"{value:g} for {protocol}" for protocol, value in values.items())
+
+
+def _calibration_help() -> str:
+    """The default speed calibration by protocol, model and spacing, in words."""
+    (coarse, row), (_, fine) = CALIBRATION_BY_SPACING
+    models = ", ".join(f"{m} {f:g}" for m, f in row["S1S2"].items())
+    extra = ", ".join(f"{m} {f:g}" for m, f in fine["S1S2"].items() if m not in row["S1S2"])
+    return (
+        f"S1S2 by model, as fractions of the continuum speed: {models} (and {extra} below dp "
+        f"{coarse:g} mm); the others and S1 raw"
+    )
 
 
 def simulate(
@@ -26,10 +64,14 @@ def simulate(
     seed: int | None = _opt(
         "Seed of the heart and of every random choice of the run [0].", "--seed", "-s"
     ),
-    dp: float | None = _opt("Particle spacing, mm [2].", "--dp"),
-    model: str | None = _opt("Ionic model: AP, FK, MS or BOCF [AP].", "--model"),
-    protocol: str | None = _opt("S1 (focal pacing) or S1S2 (reentry) [S1].", "--protocol"),
-    duration: float | None = _opt("Simulated time, ms [2600 for S1, 3900 for S1S2].", "--duration"),
+    dp: float | None = _opt(f"Particle spacing, mm [{DEFAULT_DP:g}].", "--dp"),
+    model: str | None = _opt(f"Ionic model: {choices(MODELS)} [{DEFAULT_MODEL}].", "--model"),
+    protocol: str | None = _opt(
+        f"{choices(PROTOCOLS)}: focal pacing or reentry [{DEFAULT_PROTOCOL}].", "--protocol"
+    ),
+    duration: float | None = _opt(
+        f"Simulated time, ms [{_per_protocol(DURATION_MS)}].", "--duration"
+    ),
     dt_save: float | None = _opt(
         "Interval between saved frames, ms (paper: 13-32) [20].", "--dt-save"
     ),
@@ -39,21 +81,27 @@ def simulate(
     heterogeneity: float | None = _opt(
         "Heterogeneity strength xi_h (paper: 0-0.3) [0].", "--heterogeneity"
     ),
-    d_iso: float | None = _opt("Cross-fibre diffusivity, mm^2/ms [0.3 S1, 0.1 S1S2].", "--d-iso"),
+    d_iso: float | None = _opt(
+        f"Cross-fibre diffusivity, mm^2/ms [{_per_protocol(D_ISO)}].", "--d-iso"
+    ),
     d_ratio: float | None = _opt(
         "Fibre/cross-fibre diffusivity ratio (paper: 2-4) [3].", "--d-ratio"
     ),
-    calibrate_cv: bool = typer.Option(
-        False,
-        "--calibrate-cv",
-        help="Scale the diffusivities so that waves at this --dp run at the model's continuum "
-        "speed along and across the fibres (computed once per model, dp and D, then cached).",
+    calibrate_cv: bool | None = typer.Option(
+        None,
+        "--calibrate-cv/--no-calibrate-cv",
+        help="Scale the diffusivities so that waves at this --dp run at (a fraction of) the "
+        "model's continuum speed along and across the fibres (computed once per model, dp and "
+        f"D, then cached) [{_calibration_help()}].",
+        show_default=False,
     ),
     cv_fraction: float | None = _opt(
-        "With --calibrate-cv: target speed as a fraction of the continuum's [1].", "--cv-fraction"
+        "With --calibrate-cv: target speed as a fraction of the continuum's \\[the model's "
+        "fraction above where calibrated by default, else 1].",
+        "--cv-fraction",
     ),
     material: str | None = _opt(
-        "Passive law: holzapfel, goktepe, wang, eriksson [goktepe].", "--material"
+        f"Passive law: {choices(MATERIALS)} \\[{DEFAULT_MATERIAL}].", "--material"
     ),
     k_a: float | None = _opt("Passive stiffness scale (paper: 0.8-1.2) [1].", "--k-a"),
     k_t: float | None = _opt("Active tension parameter k_T (paper: 80-120) [100].", "--k-t"),
@@ -63,7 +111,7 @@ def simulate(
     mass_scaling: float | None = _opt("Mass scaling factor (1 = physical).", "--mass-scaling"),
     device: str | None = _opt(
         "auto (CUDA if present, else SciPy EP + Warp-CPU mechanics), numpy (float64 "
-        "reference), cpu (Warp), cuda [auto].",
+        "reference), cpu (Warp), cuda \\[auto].",
         "--device",
     ),
     max_wall: float | None = _opt("Stop (no store written) after this many seconds.", "--max-wall"),
@@ -77,7 +125,6 @@ def simulate(
     """Simulate a beating heart (electrophysiology + mechanics) and write frames to a store."""
     from mech2ep.cli.checks import check_output, refuse_empty_config
     from mech2ep.errors import Mech2epError
-    from mech2ep.sim.config import SimulationConfig
 
     given = {  # configuration key: (flag, value or None where not typed)
         "geometry.heart": ("--heart", heart),
@@ -92,6 +139,7 @@ def simulate(
         "electrophysiology.xi_h": ("--heterogeneity", heterogeneity),
         "electrophysiology.d_iso": ("--d-iso", d_iso),
         "electrophysiology.d_ratio": ("--d-ratio", d_ratio),
+        "electrophysiology.calibrate_cv": ("--calibrate-cv", calibrate_cv),
         "electrophysiology.cv_fraction": ("--cv-fraction", cv_fraction),
         "mechanics.material": ("--material", material),
         "mechanics.k_a": ("--k-a", k_a),
@@ -101,17 +149,10 @@ def simulate(
         "device": ("--device", device),
         "max_wall": ("--max-wall", max_wall),
     }
-    typed = {key: pair for key, pair in given.items() if pair[1] is not None}
-    overrides: dict[str, Any] = {key: value for key, (_, value) in typed.items()}
-    flags = {key: flag for key, (flag, _) in typed.items()}
-    if calibrate_cv:
-        overrides["electrophysiology.calibrate_cv"] = True
-        flags["electrophysiology.calibrate_cv"] = "--calibrate-cv"
     if no_mechanics:
-        overrides["mechanics.enabled"] = False
-        flags["mechanics.enabled"] = "--no-mechanics"
+        given["mechanics.enabled"] = ("--no-mechanics", False)
     refuse_empty_config(config)
-    settings = SimulationConfig.from_sources(config, overrides, flags)
+    settings, flags = simulation_settings(config, given)
     if settings.device not in ("numpy", "auto"):
         from mech2ep.sim._warp import resolve_device
 
@@ -156,3 +197,20 @@ def simulate(
         f"wrote {written}: {the_heart.n_particles} particles, {ep.model} {ep.protocol}, "
         f"{ep.duration:g} ms, {what} every {ep.dt_save:g} ms"
     )
+
+
+def simulation_settings(
+    config: Path | None, given: Mapping[str, tuple[str, Any]]
+) -> tuple[SimulationConfig, dict[str, str]]:
+    """The run's configuration from a YAML file (or none) and the typed flags, and the flags
+    by configuration key (for errors). ``given`` maps dotted keys to (flag, value), the value
+    None where the flag was not typed: that key takes the file's value or the registry's
+    default."""
+    from mech2ep.sim.config import SimulationConfig
+
+    typed = {key: pair for key, pair in given.items() if pair[1] is not None}
+    overrides = {key: value for key, (_, value) in typed.items()}
+    flags = {key: flag for key, (flag, _) in typed.items()}
+    if overrides.get("electrophysiology.calibrate_cv") is False:
+        flags["electrophysiology.calibrate_cv"] = "--no-calibrate-cv"
+    return SimulationConfig.from_sources(config, overrides, flags), flags

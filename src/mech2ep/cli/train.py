@@ -8,6 +8,7 @@ from typing import Any
 import typer
 
 from mech2ep.config import validate
+from mech2ep.registry import DEFAULT_SIZE, NETWORK_SIZES
 
 
 def train(
@@ -26,16 +27,18 @@ def train(
     config: Path | None = typer.Option(
         None, "--config", help="YAML with any TrainConfig keys; flags override it."
     ),
-    size: str | None = typer.Option(None, "--size", help="tiny | small | paper [tiny]."),
+    size: str | None = typer.Option(
+        None, "--size", help=f"{' | '.join(NETWORK_SIZES)} \\[{DEFAULT_SIZE}]."
+    ),
     epochs: int | None = typer.Option(None, "--epochs", help="Epochs [64]."),
     batch_size: int | None = typer.Option(None, "--batch-size", help="Samples per step [32]."),
     lr: float | None = typer.Option(None, "--lr", help="AdamW learning rate [0.001]."),
     weight_decay: float | None = typer.Option(None, "--weight-decay", help="AdamW decay [0.01]."),
     samples_per_epoch: int | None = typer.Option(
-        None, "--samples-per-epoch", help="Random subset of the samples each epoch [all]."
+        None, "--samples-per-epoch", help="Random subset of the samples each epoch \\[all]."
     ),
     voxel_size: float | None = typer.Option(
-        None, "--voxel-size", help="Voxel edge, mm [the stores' particle spacing]."
+        None, "--voxel-size", help="Voxel edge, mm \\[the stores' particle spacing]."
     ),
     stride: int | None = typer.Option(None, "--stride", help="Frames between windows [1]."),
     val_fraction: float | None = typer.Option(
@@ -43,7 +46,7 @@ def train(
     ),
     no_augment: bool = typer.Option(False, "--no-augment", help="Train without augmentation."),
     seed: int | None = typer.Option(None, "--seed", "-s", help="Seed of weights, order, augment."),
-    device: str | None = typer.Option(None, "--device", help="auto | cpu | cuda[:K] [auto]."),
+    device: str | None = typer.Option(None, "--device", help="auto | cpu | cuda\\[:K] \\[auto]."),
     workers: int | None = typer.Option(None, "--workers", help="Data-loader processes [0]."),
     backend: str | None = typer.Option(
         None,

@@ -10,6 +10,8 @@ from typing import TYPE_CHECKING
 
 import typer
 
+from mech2ep.registry import MODELS
+
 if TYPE_CHECKING:
     from mech2ep.verify.results import Cell, Check, Report
 
@@ -42,7 +44,7 @@ def verify_ep_command(
 
     if json_path is not None:  # a bad place fails now, not after the verification
         check_output(json_path, what="--json", overwrite=None)
-    names = tuple(get_model(m).name for m in model) or ("AP", "FK", "MS", "BOCF")
+    names = tuple(get_model(m).name for m in model) or MODELS
     with Console(stderr=True).status("verifying") as status:
         report = verify_ep(quick=quick, models=names, progress=lambda msg: status.update(msg))
     _finish(report, json_path)

@@ -17,18 +17,28 @@ from __future__ import annotations
 import hashlib
 import json
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from mech2ep.config import Strict, canonical_name, read_yaml, validate
 from mech2ep.errors import Mech2epError
-from mech2ep.sim.config import DEFAULT_DURATION, SimulationConfig
+from mech2ep.registry import (
+    D_ISO_RANGE,
+    DEFAULT_DP,
+    DURATION_MS,
+    MATERIALS,
+    MODELS,
+    PROTOCOLS,
+    S2_RADIUS_MM,
+    calibration_table,
+)
+from mech2ep.registry import MaterialName as Material
+from mech2ep.registry import ModelName as Model
+from mech2ep.registry import ProtocolName as Protocol
+from mech2ep.sim.config import SimulationConfig
 
-Model = Literal["AP", "FK", "MS", "BOCF"]
-Protocol = Literal["S1", "S1S2"]
-Material = Literal["holzapfel", "goktepe", "wang", "eriksson"]
 Pair = tuple[float, float]
 
 
@@ -65,21 +75,6 @@ class GeometrySpace(Strict):
         return _ordered(value)
 
 
-#: Which models' diffusivities a draw calibrates, per protocol, to which fraction of the
-#: continuum speed, by default, per band of spacing: ``(smallest dp in mm, setting)``, coarse
-#: first. Measured in hearts (docs/decisions.md, "Reentry datasets: the spec names the
-#: calibrated models" and "FK's default depends on the spacing"). At dp 3: AP reentry needs
-#: calibration (raw, its wave blocks across the fibres); FK lives raw; MS either way; BOCF
-#: neither raw (blocks) nor at the continuum speed (its wavelength exceeds the heart), but at
-#: 35 % of it. At dp 2 FK's raw wave no longer blocks across the fibres and its reentry dies
-#: (0 of 3 draws), at 25 % of the continuum speed 9 of 10 live: spacings below 2.5 mm take
-#: that row. Focal draws stay raw, as the shipped models' data.
-DEFAULT_CALIBRATE_CV_BY_SPACING: tuple[tuple[float, dict[Protocol, dict[Model, float]]], ...] = (
-    (2.5, {"S1": {}, "S1S2": {"AP": 1.0, "MS": 1.0, "BOCF": 0.35}}),
-    (0.0, {"S1": {}, "S1S2": {"AP": 1.0, "MS": 1.0, "BOCF": 0.35, "FK": 0.25}}),
-)
-#: The S2 site radius (mm) by default: 40 mm sites let the broken front curl into rotors.
-DEFAULT_S2_RADIUS = 40.0
 #: What a spec written before those fields existed meant (no calibration, the simulator's
 #: 20 mm S2 site): its dataset keeps reading, hashing and extending as it was built.
 LEGACY_CALIBRATE_CV: dict[Protocol, dict[Model, float]] = {}
@@ -102,35 +97,31 @@ def check_count(n: int, what: str = "n") -> int:
     return n
 
 
-def default_calibrate_cv(dp: float) -> dict[Protocol, dict[Model, float]]:
-    """The default ``electrophysiology.calibrate_cv`` of a spec at spacing ``dp`` (mm)."""
-    for smallest, setting in DEFAULT_CALIBRATE_CV_BY_SPACING:
-        if dp >= smallest:
-            return {protocol: dict(models) for protocol, models in setting.items()}
-    raise Mech2epError(f"dp {dp:g}: must be > 0")
-
-
 class EPSpace(Strict):
-    """Table 3, electrophysiology. ``d_iso`` is a range per protocol."""
+    """Table 3, electrophysiology. ``d_iso`` is a range per protocol.
 
-    models: tuple[Model, ...] = Field(default=("AP", "FK", "MS", "BOCF"), min_length=1)
-    protocols: tuple[Protocol, ...] = Field(default=("S1", "S1S2"), min_length=1)
+    Defaults from :mod:`mech2ep.registry`, as ``simulate`` takes them; ``calibrate_cv`` left
+    out (None) is the registry's for the spec's ``dp``, filled in by :class:`DatasetSpec`.
+    """
+
+    models: tuple[Model, ...] = Field(default=MODELS, min_length=1)
+    protocols: tuple[Protocol, ...] = Field(default=PROTOCOLS, min_length=1)
     d_iso: dict[Protocol, Pair] = Field(
-        default={"S1": (0.2, 0.4), "S1S2": (0.1, 0.1)}, description="mm²/ms per protocol"
+        default_factory=lambda: dict(D_ISO_RANGE), description="mm²/ms per protocol"
     )
     d_ratio: Pair = Field(default=(2.0, 4.0), description="fibre/cross-fibre diffusivity ratio")
     xi_h: Pair = Field(default=(0.0, 0.3), description="heterogeneity strength")
     p_scar: Pair = Field(default=(0.0, 0.2), description="scar fraction (used when scar: true)")
-    calibrate_cv: dict[Protocol, dict[Model, Annotated[float, Field(gt=0, le=1)]]] = Field(
-        default_factory=lambda: default_calibrate_cv(3.0),
-        description="per protocol, the models whose diffusivities are scaled so that waves run "
-        "at a fraction of the continuum speed at dp (electrophysiology.calibrate_cv and "
+    calibrate_cv: dict[Protocol, dict[Model, Annotated[float, Field(gt=0, le=1)]]] | None = Field(
+        default=None,
+        description="per protocol, the models whose diffusivities are scaled so that waves "
+        "run at a fraction of the continuum speed at dp (electrophysiology.calibrate_cv and "
         "cv_fraction): {model: fraction}, or a list of models for fraction 1; a protocol "
         "left out calibrates none. Left out of a dataset spec: the default for its dp "
-        "(DEFAULT_CALIBRATE_CV_BY_SPACING)",
+        "(mech2ep.registry.calibration_table)",
     )
     s2_radius: float = Field(
-        default=DEFAULT_S2_RADIUS, gt=0, description="S2 site radius of S1S2 draws, mm"
+        default=S2_RADIUS_MM, gt=0, description="S2 site radius of S1S2 draws, mm"
     )
 
     @field_validator("models", "protocols", mode="before")
@@ -188,9 +179,7 @@ class MechanicsSpace(Strict):
     """Table 3, mechanics (the passive parameter sets of Table 2)."""
 
     enabled: bool = True
-    materials: tuple[Material, ...] = Field(
-        default=("holzapfel", "goktepe", "wang", "eriksson"), min_length=1
-    )
+    materials: tuple[Material, ...] = Field(default=MATERIALS, min_length=1)
     k_a: Pair = Field(default=(0.8, 1.2), description="passive stiffness scale")
     k_t: Pair = Field(default=(80.0, 120.0), description="active tension parameter k_T, kPa")
     young: Pair = Field(default=(5.0, 15.0), description="Young's modulus E, kPa")
@@ -208,10 +197,6 @@ class MechanicsSpace(Strict):
         return _ordered(value)
 
 
-def _default_durations() -> dict[Protocol, float]:
-    return {"S1": DEFAULT_DURATION["S1"], "S1S2": DEFAULT_DURATION["S1S2"]}
-
-
 class DatasetSpec(Strict):
     """A dataset: its size, the Table 3 ranges and the fixed settings of every simulation.
 
@@ -221,10 +206,10 @@ class DatasetSpec(Strict):
 
     n: int = Field(default=1000, ge=1, description="simulations in the dataset")
     scar: bool = Field(default=False, description="draw scars (p_scar); false: no scar")
-    dp: float = Field(default=2.0, gt=0, description="particle spacing, mm")
+    dp: float = Field(default=DEFAULT_DP, gt=0, description="particle spacing, mm")
     dt_save: Pair = Field(default=(13.0, 32.0), description="ms between saved frames")
     duration: dict[Protocol, float] = Field(
-        default_factory=_default_durations,
+        default_factory=lambda: dict(DURATION_MS),
         description="simulated ms per protocol",
     )
     geometry: GeometrySpace = Field(default_factory=GeometrySpace)
@@ -243,7 +228,8 @@ class DatasetSpec(Strict):
     @model_validator(mode="before")
     @classmethod
     def _calibration_for_spacing(cls, data: Any) -> Any:
-        """A spec that leaves ``electrophysiology.calibrate_cv`` out gets its dp's default."""
+        """A spec that leaves ``electrophysiology.calibrate_cv`` out gets its dp's default
+        (:func:`mech2ep.registry.calibration_table`)."""
         if not isinstance(data, dict):
             return data
         dp = data.get("dp", cls.model_fields["dp"].default)
@@ -252,10 +238,10 @@ class DatasetSpec(Strict):
         ep = data.get("electrophysiology")
         if ep is None:
             ep = {}
-        if isinstance(ep, dict) and "calibrate_cv" not in ep:
-            ep = {**ep, "calibrate_cv": default_calibrate_cv(dp)}
-        elif isinstance(ep, EPSpace) and "calibrate_cv" not in ep.model_fields_set:
-            ep = ep.model_copy(update={"calibrate_cv": default_calibrate_cv(dp)})
+        if isinstance(ep, dict) and ep.get("calibrate_cv") is None:
+            ep = {**ep, "calibrate_cv": calibration_table(dp)}
+        elif isinstance(ep, EPSpace) and ep.calibrate_cv is None:
+            ep = ep.model_copy(update={"calibrate_cv": calibration_table(dp)})
         return {**data, "electrophysiology": ep}
 
     @field_validator("dt_save")
@@ -315,7 +301,7 @@ def draw(spec: DatasetSpec, dataset_seed: int, index: int) -> SimulationConfig:
     xi_h = uniform(ep.xi_h)
     p_scar = uniform(ep.p_scar)
     material = m.materials[int(rng.integers(len(m.materials)))]
-    calibrated: dict[str, float] = dict(ep.calibrate_cv.get(protocol, {}))  # type: ignore[call-overload]
+    calibrated: dict[str, float] = dict((ep.calibrate_cv or {}).get(protocol, {}))  # type: ignore[call-overload]
     k_a = uniform(m.k_a)
     k_t = uniform(m.k_t)
     young = uniform(m.young)
@@ -337,7 +323,7 @@ def draw(spec: DatasetSpec, dataset_seed: int, index: int) -> SimulationConfig:
         "electrophysiology.xi_h": xi_h,
         "electrophysiology.p_scar": p_scar if spec.scar else 0.0,
         "electrophysiology.calibrate_cv": model in calibrated,
-        **({"electrophysiology.cv_fraction": calibrated[model]} if model in calibrated else {}),
+        "electrophysiology.cv_fraction": calibrated.get(model, 1.0),
         **({"electrophysiology.s2_radius": ep.s2_radius} if protocol == "S1S2" else {}),
         "mechanics.enabled": m.enabled,
         "mechanics.material": material,
@@ -350,7 +336,7 @@ def draw(spec: DatasetSpec, dataset_seed: int, index: int) -> SimulationConfig:
         not values["electrophysiology.calibrate_cv"]
         and "electrophysiology.cv_fraction" not in spec.fixed
     ):
-        values.pop("electrophysiology.cv_fraction", None)  # fixed: {calibrate_cv: false} wins
+        values["electrophysiology.cv_fraction"] = 1.0  # fixed: {calibrate_cv: false} wins
     try:
         return SimulationConfig.from_sources(None, values)
     except Mech2epError as exc:

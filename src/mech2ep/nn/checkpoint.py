@@ -19,6 +19,13 @@ A checkpoint is a ``torch.save`` dictionary:
 
 Only plain containers, tensors and numbers are stored, so ``load`` uses
 ``torch.load(weights_only=True)``: a checkpoint cannot run code when opened.
+
+The saved ``model_config`` is read as strictly as a user's configuration (``ModelConfig``
+refuses unknown keys). Every checkpoint written so far, the shipped models included, holds only
+keys that are fields today (tests/test_pretrained.py validates each shipped model's
+``model_config`` and ``train_config``): keys added since are filled by their defaults, so no
+migration is needed. A field renamed or removed later must be migrated here, in
+:func:`saved_model_config`, by name, rather than by accepting unknown keys.
 """
 
 from __future__ import annotations
@@ -32,10 +39,11 @@ import torch
 
 from mech2ep import __version__
 from mech2ep._atomic import atomic_path
+from mech2ep.config import validate
 from mech2ep.errors import Mech2epError
 from mech2ep.nn.model import Mech2epModel, ModelConfig
 
-__all__ = ["FORMAT", "load", "read_checkpoint", "save_checkpoint"]
+__all__ = ["FORMAT", "load", "read_checkpoint", "save_checkpoint", "saved_model_config"]
 
 FORMAT = "mech2ep-checkpoint"
 FORMAT_VERSION = 1
@@ -116,9 +124,16 @@ def _first_line(exc: Exception) -> str:
     return text.splitlines()[0][:120] if text else type(exc).__name__
 
 
-def model_from_checkpoint(payload: dict[str, Any]) -> Mech2epModel:
-    """The model held in a checkpoint dictionary (on the CPU, eval mode)."""
-    model = Mech2epModel(ModelConfig.model_validate(payload["model_config"]))
+def saved_model_config(payload: dict[str, Any], source: str = "checkpoint") -> ModelConfig:
+    """The ``ModelConfig`` of a checkpoint dictionary; an unknown or bad key is a one-line
+    error naming ``source`` (the file) and the key."""
+    return validate(ModelConfig, payload["model_config"], f"{source}: model_config")
+
+
+def model_from_checkpoint(payload: dict[str, Any], source: str = "checkpoint") -> Mech2epModel:
+    """The model held in a checkpoint dictionary (on the CPU, eval mode); ``source`` names
+    it in errors."""
+    model = Mech2epModel(saved_model_config(payload, source))
     model.load_state_dict(payload["model"])
     model.eval()
     return model
@@ -134,6 +149,6 @@ def load(
     >>> model = load("run/best.pt")                        # doctest: +SKIP
     >>> voltage = model.predict(positions)  # (T, N, 3) mm → (T, N)  # doctest: +SKIP
     """
-    model = model_from_checkpoint(read_checkpoint(path)).to(device)
+    model = model_from_checkpoint(read_checkpoint(path), str(path)).to(device)
     model.backend = backend
     return model

@@ -13,14 +13,17 @@ from typing import Literal
 import numpy as np
 import torch
 from numpy.typing import NDArray
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
-from mech2ep.data.samples import window_displacements
+from mech2ep.config import Strict
+from mech2ep.data.observation import Observation
+from mech2ep.data.samples import observation_inputs, window_displacements
 from mech2ep.errors import Mech2epError
 from mech2ep.nn.dense import dense_forward
 from mech2ep.nn.network import NetworkConfig, ResUNet
 from mech2ep.nn.voxel import voxelise
 from mech2ep.progress import Progress
+from mech2ep.registry import WINDOW
 
 __all__ = ["BACKENDS", "Mech2epModel", "ModelConfig", "check_backend", "window_features"]
 
@@ -37,17 +40,15 @@ def check_backend(name: str, what: str = "backend") -> str:
     return name
 
 
-class ModelConfig(BaseModel):
+class ModelConfig(Strict):
     """What a model needs besides its weights (saved in every checkpoint)."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
     network: NetworkConfig = Field(default_factory=NetworkConfig)
     voxel_size: float = Field(
         default=1.0, gt=0, description="voxel edge, mm (the particle spacing)"
     )
     window: int = Field(
-        default=6, ge=2, description="frames per window (window − 1 displacement fields)"
+        default=WINDOW, ge=2, description="frames per window (window − 1 displacement fields)"
     )
     displacement: Literal["frame", "first"] = "frame"
     rate: bool = Field(
@@ -104,7 +105,8 @@ class Mech2epModel(torch.nn.Module):
         batch: torch.Tensor,
         batch_size: int,
     ) -> torch.Tensor:
-        """(ΣN, 3) mm, (ΣN, F) mm, (ΣN,) sample index → (ΣN,) voltage in (0, 1)."""
+        """(ΣN, 3) mm, (ΣN, F) mm, (ΣN,) sample index → the head's prediction per point:
+        (ΣN,) voltage in (0, 1) for the ``sigmoid`` head (:mod:`mech2ep.nn.heads`)."""
         voxels = voxelise(
             points, features / self.config.feature_scale, batch, batch_size, self.config.voxel_size
         )
@@ -146,48 +148,76 @@ class Mech2epModel(torch.nn.Module):
         x = np.asarray(positions)
         if x.ndim != 3 or x.shape[2] != 3:
             raise ValueError(f"positions of shape {x.shape}: need (T, N, 3)")
-        w = self.config.window
-        frames, n = x.shape[0], x.shape[1]
         times = None
         if self.config.rate:
             if time is None:
                 raise ValueError("this model takes displacement rates: give the frame times")
             times = np.asarray(time, dtype=np.float64)
-            if times.shape != (frames,):
-                raise ValueError(f"time of shape {times.shape} for {frames} frames")
+            if times.shape != (x.shape[0],):
+                raise ValueError(f"time of shape {times.shape} for {x.shape[0]} frames")
+        seen = Observation(points=x, times=times)
+        return self.predict_observation(seen, batch_size=batch_size, progress=progress)
+
+    @torch.no_grad()
+    def predict_observation(
+        self,
+        observation: Observation,
+        *,
+        batch_size: int = 4,
+        progress: Progress | None = None,
+    ) -> NDArray[np.float32]:
+        """Voltage at every frame of an :class:`~mech2ep.data.observation.Observation`.
+
+        As :meth:`predict`: (T, N) float32, NaN before frame window − 1, and NaN at the
+        points a window does not observe (its mask). An observation with ``query`` points is
+        refused: the model predicts at the observed points.
+        """
+        if observation.query is not None:
+            raise ValueError("prediction at points other than the observed ones is not built yet")
+        if self.config.rate and observation.times is None:
+            raise ValueError("this model takes displacement rates: give the frame times")
+        w = self.config.window
+        frames, n = observation.n_frames, observation.n_points
         out = np.full((frames, n), np.nan, dtype=np.float32)
         targets = list(range(w - 1, frames))
         was_training = self.training
         self.eval()
-        device = self.device
         try:
             chunks = [targets[i : i + batch_size] for i in range(0, len(targets), batch_size)]
             done = 0
             if progress:
                 progress(done, len(targets))
             for chunk in chunks:
-                pts = np.concatenate([x[t] for t in chunk]).astype(np.float32)
-                feats = np.concatenate(
-                    [
-                        window_features(
-                            x[t - w + 1 : t + 1],
-                            self.config.displacement,
-                            None if times is None else times[t - w + 1 : t + 1],
-                        )
-                        for t in chunk
-                    ]
-                )
-                batch = np.repeat(np.arange(len(chunk)), n)
-                v = self(
-                    torch.from_numpy(pts).to(device),
-                    torch.from_numpy(feats).to(device),
-                    torch.from_numpy(batch).to(device),
-                    len(chunk),
-                )
-                out[chunk] = v.float().cpu().numpy().reshape(len(chunk), n)
+                windows = [observation.window(t - w + 1, w) for t in chunk]
+                voltages = self._predict_windows(windows)
+                for t, seen, voltage in zip(chunk, windows, voltages, strict=True):
+                    out[t, seen.observed] = voltage
                 done += len(chunk)
                 if progress:
                     progress(done, len(targets))
         finally:
             self.train(was_training)
         return out
+
+    def _predict_windows(self, windows: list[Observation]) -> list[NDArray[np.float32]]:
+        """One network call on windows of ``config.window`` frames: the voltage at each
+        window's observed points in its last frame (:func:`observation_inputs`)."""
+        config = self.config
+        inputs = [
+            observation_inputs(seen, config.displacement, rate=config.rate) for seen in windows
+        ]
+        points = np.concatenate([x for x, _ in inputs]).astype(np.float32)
+        features = np.concatenate(
+            [np.ascontiguousarray(d.reshape(len(d), -1), dtype=np.float32) for _, d in inputs]
+        )
+        sizes = [len(x) for x, _ in inputs]
+        batch = np.repeat(np.arange(len(windows)), sizes)
+        device = self.device
+        out = self(
+            torch.from_numpy(points).to(device),
+            torch.from_numpy(features).to(device),
+            torch.from_numpy(batch).to(device),
+            len(windows),
+        )
+        voltage = self.network.head_kind.voltage(out).float().cpu().numpy()
+        return np.split(voltage, np.cumsum(sizes)[:-1])

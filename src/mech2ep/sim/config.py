@@ -13,6 +13,12 @@ Example YAML (every key optional)::
     geometry: {template: 3, dp: 2.0, theta_epi: -70}
     electrophysiology: {model: MS, protocol: S1, d_iso: 0.3, d_ratio: 3}
     mechanics: {material: wang, k_a: 1.1, k_t: 100, young: 10}
+
+Every default comes from :mod:`mech2ep.registry`, the one the dataset spec takes too: a key left
+out here means what it means in a dataset's draw. The speed calibration's
+(``electrophysiology.calibrate_cv`` and ``cv_fraction``) depends on the model, the protocol and
+``geometry.dp`` and is filled in when the configuration is validated, so a validated
+configuration (and the store that records it) states the values it ran with.
 """
 
 from __future__ import annotations
@@ -21,25 +27,22 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from pydantic import Field, model_validator
+from pydantic import BaseModel, Field, TypeAdapter, ValidationError, model_validator
 
-from mech2ep.config import Strict, read_yaml, validate, with_overrides
-from mech2ep.sim.ep import (
-    DEFAULT_D_ISO,
-    DEFAULT_DURATION,
-    EPConfig,
-    EPParams,
-    check_frames_fit,
+from mech2ep.config import Strict, canonical_name, read_yaml, validate, with_overrides
+from mech2ep.registry import (
+    DEFAULT_DP,
+    DEFAULT_MODEL,
+    DEFAULT_PROTOCOL,
+    MODELS,
+    PROTOCOLS,
+    calibration,
+    default_duration,
 )
+from mech2ep.sim.ep import EPConfig, EPParams, check_frames_fit
 from mech2ep.sim.solid import SolidConfig
 
-__all__ = [
-    "DEFAULT_DURATION",
-    "DEFAULT_D_ISO",
-    "GeometryParams",
-    "MechanicsParams",
-    "SimulationConfig",
-]
+__all__ = ["GeometryParams", "MechanicsParams", "SimulationConfig", "resolve_calibration"]
 
 
 class GeometryParams(Strict):
@@ -47,7 +50,9 @@ class GeometryParams(Strict):
 
     heart: Path | None = Field(default=None, description="a heart .vtu instead of generating one")
     template: int = Field(default=1, ge=1, description="template number")
-    dp: float = Field(default=2.0, gt=0, allow_inf_nan=False, description="particle spacing, mm")
+    dp: float = Field(
+        default=DEFAULT_DP, gt=0, allow_inf_nan=False, description="particle spacing, mm"
+    )
     n_deform: int | None = Field(default=None, description="FFD control points per axis (8-20)")
     sigma_deform: float | None = Field(
         default=None, description="FFD displacement scale (0.05-0.3)"
@@ -67,7 +72,9 @@ class MechanicsParams(SolidConfig):
 class SimulationConfig(Strict):
     """One simulation: seed, timing, device and the three parameter groups.
 
-    ``duration`` left out takes the protocol's default (2600 ms S1, 3900 ms S1S2).
+    ``duration`` left out takes the protocol's default (2600 ms S1, 3900 ms S1S2); the
+    speed calibration left out takes the model's for the protocol and ``geometry.dp``
+    (:func:`resolve_calibration`).
     """
 
     seed: int = 0
@@ -83,10 +90,15 @@ class SimulationConfig(Strict):
     electrophysiology: EPParams = Field(default_factory=EPParams)
     mechanics: MechanicsParams = Field(default_factory=MechanicsParams)
 
+    @model_validator(mode="before")
+    @classmethod
+    def _calibration_for_spacing(cls, data: Any) -> Any:
+        return resolve_calibration(data) if isinstance(data, dict) else data
+
     @model_validator(mode="after")
     def _frames_fit(self) -> SimulationConfig:
         protocol = self.electrophysiology.protocol
-        check_frames_fit(self.dt_save, self.duration or DEFAULT_DURATION[protocol])
+        check_frames_fit(self.dt_save, self.duration or default_duration(protocol))
         return self
 
     def ep_config(self) -> EPConfig:
@@ -121,3 +133,49 @@ class SimulationConfig(Strict):
         data = {} if path is None else read_yaml(path)
         merged = with_overrides(data, overrides or {})
         return validate(cls, merged, None if path is None else str(path), flags)
+
+
+def resolve_calibration(data: dict[str, Any]) -> dict[str, Any]:
+    """A raw configuration mapping with ``electrophysiology.calibrate_cv`` and ``cv_fraction``
+    filled in where left out (:func:`mech2ep.registry.calibration` for its model, protocol and
+    ``geometry.dp``). A mapping whose values the fields will refuse passes unchanged, for
+    their validation to name the key."""
+    ep = data.get("electrophysiology")
+    given = _mapping({} if ep is None else ep)
+    geometry = _mapping(data.get("geometry") or {})
+    if given is None or geometry is None:
+        return data
+    model = canonical_name(given.get("model", DEFAULT_MODEL))
+    protocol = canonical_name(given.get("protocol", DEFAULT_PROTOCOL))
+    dp = _coerce(_FLOAT, geometry.get("dp", DEFAULT_DP))
+    calibrate = _coerce(_BOOL, given.get("calibrate_cv"))
+    fraction = given.get("cv_fraction")
+    known = model in MODELS and protocol in PROTOCOLS and dp is not None and dp > 0
+    if not known or (calibrate is None and given.get("calibrate_cv") is not None):
+        return data
+    calibrate, default_fraction = calibration(model, protocol, dp, calibrate)
+    update = {
+        "calibrate_cv": calibrate,
+        "cv_fraction": default_fraction if fraction is None else fraction,
+    }
+    return {**data, "electrophysiology": {**given, **update}}
+
+
+_BOOL, _FLOAT = TypeAdapter(bool), TypeAdapter(float)
+
+
+def _coerce(adapter: TypeAdapter[Any], value: Any) -> Any:
+    """``value`` as the field will read it, or None (left out, or a value it will refuse)."""
+    if value is None:
+        return None
+    try:
+        return adapter.validate_python(value)
+    except ValidationError:
+        return None
+
+
+def _mapping(value: Any) -> dict[str, Any] | None:
+    """A section as a mapping of what was given (a validated model's set fields), or None."""
+    if isinstance(value, BaseModel):
+        return value.model_dump(include=value.model_fields_set)
+    return value if isinstance(value, dict) else None

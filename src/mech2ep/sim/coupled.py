@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mech2ep.errors import Mech2epError
+from mech2ep.sim.protocols import QUIET, restart_advice
 from mech2ep.sim.schedule import FrameSchedule
 
 if TYPE_CHECKING:
@@ -37,8 +38,9 @@ if TYPE_CHECKING:
     from mech2ep.sim.ep import EPConfig
     from mech2ep.sim.solid import SolidStepping
 
-#: Below this normalised voltage everywhere (and no pulse pending), excitation has ceased.
-CEASED = 0.05
+#: Below this normalised voltage everywhere (and no pulse pending), excitation has ceased: the
+#: protocols' threshold of silent tissue.
+CEASED = QUIET
 
 
 class WallLimitReached(Mech2epError):
@@ -80,6 +82,10 @@ class EPStepper(Protocol):
 
     @property
     def dt(self) -> float: ...
+
+    @property
+    def dp(self) -> float:
+        """Particle spacing, mm (for the advice when every attempt stopped early)."""
 
     def start(self) -> None:
         """A fresh attempt: resting state, stimulation protocol drawn from the rng."""
@@ -188,10 +194,13 @@ def run(
             return RunResult(restarts, schedule.n_steps, ep.dt, ep.firing_times(), summary)
         restarts += 1
         if restarts > config.max_restarts:
-            hint = (
-                "raise electrophysiology.stimulus_radius or stimulus_scale, or try another seed"
-                if "capture" in ep.stop_cause
-                else "try a larger heart, a lower D_iso or another seed"
+            hint = restart_advice(
+                ep.stop_cause,
+                model=config.model,
+                dp=ep.dp,
+                calibrate_cv=config.calibrate_cv,
+                cv_fraction=config.cv_fraction,
+                s2_radius=config.s2_radius,
             )
             raise Mech2epError(f"{ep.stop_cause} in {restarts} attempts; {hint}")
 

@@ -16,45 +16,52 @@ from __future__ import annotations
 import copy
 import math
 from collections.abc import Callable, Sequence
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
 import numpy as np
 from numpy.typing import NDArray
 from pydantic import Field, field_validator, model_validator
 
 from mech2ep.config import Strict, canonical_name
+from mech2ep.registry import (
+    DEFAULT_MODEL,
+    DEFAULT_PROTOCOL,
+    PROTOCOLS,
+    S2_RADIUS_MM,
+    ModelName,
+    ProtocolName,
+    default_d_iso,
+    default_duration,
+)
 from mech2ep.sim.coupled import CEASED, Frame, RunResult
 from mech2ep.sim.diffusion import DiffusionOperator, diffusion_tensors
 from mech2ep.sim.protocols import Protocol, make_protocol
 
 Observer = Callable[[float, NDArray[np.float64]], None]
 
-
-#: Paper defaults by protocol (Table 3): durations, ms, and D_iso, mm²/ms (focal: the middle
-#: of the drawn 0.2–0.4).
-DEFAULT_DURATION = {"S1": 2600.0, "S1S2": 3900.0}
-DEFAULT_D_ISO = {"S1": 0.3, "S1S2": 0.1}
-
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 
 
 def _protocol_of(data: dict[str, Any]) -> str:
-    """The protocol a raw configuration mapping asks for, for its defaults ("S1" if unknown:
-    the field's own validation then reports a bad name)."""
-    protocol = data.get("protocol", "S1")
-    key = canonical_name(protocol)
-    return key if key in DEFAULT_D_ISO else "S1"
+    """The protocol a raw configuration mapping asks for, for its defaults (the default
+    protocol if unknown: the field's own validation then reports a bad name)."""
+    key = canonical_name(data.get("protocol", DEFAULT_PROTOCOL))
+    return key if key in PROTOCOLS else DEFAULT_PROTOCOL
 
 
 class EPParams(Strict):
     """The electrophysiology of one simulation (YAML section ``electrophysiology``).
 
-    Units: mm, ms, mm²/ms. ``d_iso`` left out (None) takes the protocol's default
-    (:data:`DEFAULT_D_ISO`); the validated value is always a number.
+    Units: mm, ms, mm²/ms. Defaults come from :mod:`mech2ep.registry`: ``d_iso`` left out
+    (None) takes the protocol's (:func:`~mech2ep.registry.default_d_iso`); the validated value
+    is always a number. ``calibrate_cv`` and ``cv_fraction`` left out (None) take the model's
+    setting for the protocol and the heart's spacing
+    (:func:`~mech2ep.registry.calibration`), which :class:`~mech2ep.sim.config.SimulationConfig`
+    fills in from ``geometry.dp``; a solver configuration (:class:`EPConfig`) states them.
     """
 
-    model: Literal["AP", "FK", "MS", "BOCF"] = Field(default="AP", description="ionic model")
-    protocol: Literal["S1", "S1S2"] = Field(default="S1", description="S1 focal, S1S2 reentry")
+    model: ModelName = Field(default=DEFAULT_MODEL, description="ionic model")
+    protocol: ProtocolName = Field(default=DEFAULT_PROTOCOL, description="S1 focal, S1S2 reentry")
     d_iso: Finite = Field(default=None, gt=0, description="mm²/ms (0.2-0.4 S1, 0.1 S1S2)")  # type: ignore[assignment]
     d_ratio: Finite = Field(default=3.0, ge=1, description="fibre/cross-fibre ratio (2-4)")
     xi_h: Finite = Field(default=0.0, ge=0, description="heterogeneity strength (0-0.3)")
@@ -63,9 +70,10 @@ class EPParams(Strict):
         default=3.0, gt=0, description="S1 site radius, mm (at least 2 dp is used)"
     )
     s2_radius: Finite = Field(
-        default=20.0,
+        default=S2_RADIUS_MM,
         gt=0,
-        description="S2 site radius, mm (≥ 20 keeps the S2 wave's ends apart; at least 2 dp)",
+        description="S2 site radius, mm (large enough for the broken S2 front's ends to curl "
+        "into rotors; at least 2 dp)",
     )
     interval: Finite | None = Field(
         default=None, gt=0, description="S1 pacing interval, ms (default drawn from 500-1300)"
@@ -78,17 +86,19 @@ class EPParams(Strict):
         description="fresh draws allowed when a stimulus does not capture or (S1S2) all "
         "excitation ceases early",
     )
-    calibrate_cv: bool = Field(
-        default=False,
-        description="scale D_iso and D_ratio so that plane waves at this dp run at the "
-        "continuum model's speed along and across the fibres (sim.calibration; cached)",
+    calibrate_cv: bool | None = Field(
+        default=None,
+        description="scale D_iso and D_ratio so that plane waves at this dp run at (a fraction "
+        "of) the continuum model's speed along and across the fibres (sim.calibration; cached); "
+        "default by model, protocol and dp (mech2ep.registry.calibration)",
     )
-    cv_fraction: Finite = Field(
-        default=1.0,
+    cv_fraction: Finite | None = Field(
+        default=None,
         gt=0,
         le=1,
         description="with calibrate_cv, the target speed as a fraction of the continuum "
-        "model's along and across (its speed at cv_fraction² × D: the cable's speed scales as √D)",
+        "model's along and across (its speed at cv_fraction² × D: the cable's speed scales as "
+        "√D); default the model's measured fraction where it is calibrated by default, else 1",
     )
     stimulus_scale: Finite = Field(
         default=3.0,
@@ -106,12 +116,12 @@ class EPParams(Strict):
     @classmethod
     def _protocol_defaults(cls, data: Any) -> Any:
         if isinstance(data, dict) and data.get("d_iso") is None:
-            data = {**data, "d_iso": DEFAULT_D_ISO[_protocol_of(data)]}
+            data = {**data, "d_iso": default_d_iso(_protocol_of(data))}
         return data
 
     @model_validator(mode="after")
     def _fraction_needs_calibration(self) -> EPParams:
-        if self.cv_fraction != 1.0 and not self.calibrate_cv:
+        if self.cv_fraction not in (None, 1.0) and self.calibrate_cv is False:
             raise ValueError(
                 f"cv_fraction {self.cv_fraction:g} is a target for the speed calibration; "
                 "set calibrate_cv too (--calibrate-cv)"
@@ -122,9 +132,21 @@ class EPParams(Strict):
 class EPConfig(EPParams):
     """What the EP solver takes: :class:`EPParams` and the run's timing and seed.
 
-    ``duration`` left out takes the protocol's default (:data:`DEFAULT_DURATION`).
+    ``duration`` left out takes the protocol's default
+    (:func:`~mech2ep.registry.default_duration`). The solver does not know which spacing a
+    default speed calibration is for, so ``calibrate_cv`` and ``cv_fraction`` are stated here:
+    :meth:`SimulationConfig.ep_config <mech2ep.sim.config.SimulationConfig.ep_config>` passes
+    the resolved ones, and a configuration built by hand (a slab, a verification case) runs the
+    raw diffusivity unless it asks for calibration.
     """
 
+    calibrate_cv: bool = Field(
+        default=False,
+        description="scale D_iso and D_ratio to (a fraction of) the continuum speed at this dp",
+    )
+    cv_fraction: Finite = Field(
+        default=1.0, gt=0, le=1, description="with calibrate_cv, the target speed's fraction"
+    )
     duration: Finite = Field(default=None, gt=0, description="simulated time, ms")  # type: ignore[assignment]
     dt_save: Finite = Field(default=20.0, gt=0, description="ms between saved frames (13-32)")
     seed: int = Field(default=0, description="seed of every random choice of the run")
@@ -138,7 +160,7 @@ class EPConfig(EPParams):
     @classmethod
     def _default_duration(cls, data: Any) -> Any:
         if isinstance(data, dict) and data.get("duration") is None:
-            data = {**data, "duration": DEFAULT_DURATION[_protocol_of(data)]}
+            data = {**data, "duration": default_duration(_protocol_of(data))}
         return data
 
     @model_validator(mode="after")

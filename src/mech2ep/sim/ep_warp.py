@@ -143,6 +143,11 @@ class WarpEPSimulation:
         return self.reference.dt
 
     @property
+    def dp(self) -> float:
+        """Particle spacing, mm."""
+        return self.reference.dp
+
+    @property
     def model(self) -> IonicModel[Any]:
         """The ionic model."""
         return self.reference.model

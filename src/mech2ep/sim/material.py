@@ -67,7 +67,8 @@ class HolzapfelOgden:
         return np.array([getattr(self, f.name) for f in dataclasses.fields(self)[1:]])
 
 
-#: Paper Table 2 (fits to the porcine shear data of Dokos et al. 2002).
+#: Paper Table 2 (fits to the porcine shear data of Dokos et al. 2002), by the names of
+#: :data:`mech2ep.registry.MATERIALS` (the configurations' choices; tests/test_registry.py).
 MATERIALS: dict[str, HolzapfelOgden] = {
     m.name: m
     for m in (

@@ -46,8 +46,14 @@ silent (v < ``QUIET``) with less than ``s2_fraction`` of it ever excited: the pr
 nothing pending and the simulator restarts with fresh sites.
 
 *Size.* The two free ends must be far enough apart not to meet and annihilate, and sustained
-reentry needs tissue larger than the rotor: hence the default ``s2_radius`` of 20 mm (the
-success rates per radius and slab size are in docs/electrophysiology.md).
+reentry needs tissue larger than the rotor: in slabs 20 mm sites suffice, in hearts the broken
+front must also be longer than the wavelength across the fibres, hence the default
+``s2_radius`` of 40 mm (:data:`mech2ep.registry.S2_RADIUS_MM`; the success rates per radius,
+slab and heart are in docs/electrophysiology.md).
+
+When every attempt stopped early, :func:`restart_advice` names what to change: for an S1–S2
+run whose excitation ceased, the model's measured reentry setting at its spacing
+(:func:`mech2ep.registry.calibration`, 40 mm sites) where the run used another.
 """
 
 from __future__ import annotations
@@ -61,12 +67,15 @@ from scipy.spatial import cKDTree
 
 from mech2ep.config import canonical_name
 from mech2ep.errors import Mech2epError
+from mech2ep.registry import PROTOCOLS, S2_RADIUS_MM, calibration, choices
 
 #: Paper: focal stimulation interval drawn uniformly from 0.5 to 1.3 s.
 S1_INTERVAL_RANGE = (500.0, 1300.0)
 #: Normalised voltage above which a particle counts as excited, below which as repolarised.
 EXCITED, REPOLARISED = 0.5, 0.2
-#: Below this normalised voltage everywhere the tissue is silent (as the simulator's CEASED).
+#: Below this normalised voltage everywhere the tissue is silent: an S2 site the S1 wave never
+#: reached gives up, an uncaptured S1 site is reported, and (the loop's ``CEASED``) an S1–S2
+#: attempt with no pulse pending has ceased.
 QUIET = 0.05
 #: After an S2 pulse, the site watches for its next window from this long after the pulse's
 #: end, ms: tissue the pulse raised without an action potential (still refractory) has decayed
@@ -278,7 +287,7 @@ def make_protocol(
     *,
     excitable: NDArray[np.bool_] | None = None,
     radius: float = 3.0,
-    s2_radius: float = 20.0,
+    s2_radius: float = S2_RADIUS_MM,
     interval: float | None = None,
     n_s2: int | None = None,
     model: str | None = None,
@@ -316,8 +325,8 @@ def make_protocol(
         one of those at least ¾ of the largest distance).
     """
     kind = canonical_name(kind).replace("_", "")
-    if kind not in ("S1", "S1S2"):
-        raise Mech2epError(f"--protocol {kind}: use S1 (focal) or S1S2 (reentry)")
+    if kind not in PROTOCOLS:
+        raise Mech2epError(f"--protocol {kind}: use {choices(PROTOCOLS)} (focal or reentry)")
     if not (radius > 0 and s2_radius > 0 and pulse_ms > 0):
         raise Mech2epError("stimulus radius and pulse duration must be positive (mm, ms)")
     recovery = s2_recovery_ms(model) if s2_recovery is None else float(s2_recovery)
@@ -368,4 +377,41 @@ def make_protocol(
         s2_recovery=recovery,
         s2_fraction=s2_fraction,
         s2_repeats=int(s2_repeats),
+    )
+
+
+def restart_advice(
+    cause: str,
+    *,
+    model: str,
+    dp: float,
+    calibrate_cv: bool,
+    cv_fraction: float,
+    s2_radius: float,
+) -> str:
+    """What to change when every attempt of a run stopped early for ``cause`` (the last
+    attempt's stop cause): for a stimulus that did not capture, a larger or stronger site; for
+    S1–S2 excitation that ceased, the model's measured reentry setting at spacing ``dp`` (mm)
+    where the run used another, else another seed."""
+    if "capture" in cause:
+        return "raise electrophysiology.stimulus_radius or stimulus_scale, or try another seed"
+    calibrate, fraction = calibration(model, "S1S2", dp)
+    change = []
+    if (calibrate, fraction) != (calibrate_cv, cv_fraction):
+        change.append(
+            f"waves at {100 * fraction:g} % of the continuum speed (--calibrate-cv "
+            f"--cv-fraction {fraction:g})"
+            if calibrate
+            else "the raw diffusivity (--no-calibrate-cv)"
+        )
+    if s2_radius < S2_RADIUS_MM:
+        change.append(f"{S2_RADIUS_MM:g} mm S2 sites (electrophysiology.s2_radius)")
+    if change:
+        return (
+            f"{model} reentry at dp {dp:g} mm takes {' and '.join(change)}: the defaults, "
+            'measured in hearts (docs/electrophysiology.md, "Reentry in hearts")'
+        )
+    return (
+        f"this is {model}'s measured reentry setting at dp {dp:g} mm: try another seed or "
+        "raise electrophysiology.max_restarts"
     )

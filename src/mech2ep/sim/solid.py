@@ -21,7 +21,7 @@ and also vanish at rest. Units: mm, ms, kPa; density in kPa·ms²/mm².
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -30,6 +30,7 @@ from pydantic import Field, field_validator
 
 from mech2ep.config import Strict
 from mech2ep.errors import Mech2epError
+from mech2ep.registry import DEFAULT_MATERIAL, MaterialName
 from mech2ep.sim.active import ActiveTension
 from mech2ep.sim.material import DENSITY, POISSON, HolzapfelOgden, bulk_modulus, get_material
 from mech2ep.sim.material import pk1_stress as _pk1
@@ -50,8 +51,8 @@ class SolidConfig(Strict):
     docs/decisions.md.
     """
 
-    material: Literal["holzapfel", "goktepe", "wang", "eriksson"] = Field(
-        default="goktepe", description="Table 2 passive parameter set"
+    material: MaterialName = Field(
+        default=DEFAULT_MATERIAL, description="Table 2 passive parameter set"
     )
     k_a: Finite = Field(default=1.0, gt=0, description="scale of a, a_f, a_s, a_fs (0.8-1.2)")
     young: Finite = Field(default=10.0, gt=0, description="E, kPa (5-15): μ_k = E/(3(1 − 2ν))")

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from mech2ep.registry import MODELS
 from mech2ep.sim.conduction import (
     analytic_speed,
     cable_speed,
@@ -216,7 +217,7 @@ def asymptotic_range(dps: NDArray[np.float64], values: NDArray[np.float64]) -> b
 
 def verify_ep(
     quick: bool = False,
-    models: tuple[str, ...] = ("AP", "FK", "MS", "BOCF"),
+    models: tuple[str, ...] = MODELS,
     d_iso: float = 0.1,
     d_ratio: float = 3.0,
     progress: Callable[[str], None] | None = None,

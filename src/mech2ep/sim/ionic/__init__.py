@@ -5,8 +5,9 @@ a NumPy reference step ``react`` (float64) and the same step as a Warp kernel ``
 (float32, CPU or CUDA). State arrays have shape (n_states, n); row 0 is the excitatory
 variable u. Time in ms throughout (AP's dimensionless time is rescaled inside, 12.9 ms per
 unit). Equations, parameter values and sources: docs/models.md; time stepping and measured
-values: docs/ionic.md. A new model subclasses ``IonicModel`` and is registered by name in
-``_registry.py`` (docs/architecture.md).
+values: docs/ionic.md. A new model subclasses ``IonicModel``, its name joins
+:data:`mech2ep.registry.ModelName` (every configuration, spec and help takes its choices from
+there) and it is registered under that name in ``_registry.py`` (docs/architecture.md).
 """
 
 from mech2ep.sim.ionic._base import IonicModel, ModelParams

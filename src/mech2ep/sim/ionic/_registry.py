@@ -1,4 +1,8 @@
-"""Model lookup by name, with parameter overrides checked against the parameter set."""
+"""Model lookup by name, with parameter overrides checked against the parameter set.
+
+The names are :data:`mech2ep.registry.MODELS` (the configurations' choices); each is
+registered here with its class and parameter set (tests/test_registry.py checks both lists).
+"""
 
 from __future__ import annotations
 
@@ -6,13 +10,14 @@ from dataclasses import fields
 from typing import Any
 
 from mech2ep.errors import Mech2epError
+from mech2ep.registry import MODELS
 from mech2ep.sim.ionic._base import IonicModel
 from mech2ep.sim.ionic.aliev_panfilov import AlievPanfilov, APParams
 from mech2ep.sim.ionic.bueno_orovio import BOCFParams, BuenoOrovioCherryFenton
 from mech2ep.sim.ionic.fenton_karma import FentonKarma, FKParams
 from mech2ep.sim.ionic.mitchell_schaeffer import MitchellSchaeffer, MSParams
 
-MODELS: tuple[str, ...] = ("AP", "FK", "MS", "BOCF")
+__all__ = ["MODELS", "get_model"]
 
 _REGISTRY: dict[str, tuple[type[IonicModel[Any]], type[Any]]] = {
     "AP": (AlievPanfilov, APParams),
@@ -27,7 +32,7 @@ def get_model(name: str, **overrides: float) -> IonicModel[Any]:
 
     Parameters
     ----------
-    name : one of ``MODELS``: "AP", "FK", "MS", "BOCF".
+    name : one of :data:`~mech2ep.registry.MODELS` ("AP", "FK", "MS", "BOCF").
     **overrides : parameter values replacing the defaults, by field name of the model's
         parameter set (e.g. ``get_model("MS", tau_close=120.0)``); units as documented there.
 
