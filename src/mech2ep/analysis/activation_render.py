@@ -19,17 +19,11 @@ from typing import Any, Final
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from mech2ep.analysis.heart_render import (
-    VIEW_SIZE,
-    ColourScale,
-    _Grid,
-    _layout_figure,
-    _Panel,
-    _png_bytes,
-    _render_panels,
-)
 from mech2ep.analysis.particle_mesh import ParticleMesh, build_particle_mesh
 from mech2ep.analysis.scene import check_png_path, check_window_size, write_atomically
+from mech2ep.analysis.surface.colours import ColourScale
+from mech2ep.analysis.surface.layout import Grid, layout_figure, png_bytes
+from mech2ep.analysis.surface.panels import VIEW_SIZE, Panel, render_panels
 from mech2ep.errors import Mech2epError
 
 __all__ = ["ACTIVATION_CMAP", "FirstBeat", "first_beat", "render_activation_comparison"]
@@ -150,15 +144,15 @@ def render_activation_comparison(
     scale = _time_scale(beat, (float(predicted[0]), float(predicted[-1])))
     x = ref.astype(np.float64)
     panels = [
-        _Panel(ref, values, scale, focal_origin(values, x) if np.isfinite(values).any() else None)
+        Panel(ref, values, scale, focal_origin(values, x) if np.isfinite(values).any() else None)
         for values in (beat.truth, beat.prediction)
     ]
-    image, rings = _render_panels(mesh, panels, 2, reference=ref, view_size=size)
+    image, rings = render_panels(mesh, panels, 2, reference=ref, view_size=size)
     window = (max(beat.start, float(predicted[0])), min(beat.end, float(predicted[-1])))
-    grid = _Grid([f"first beat\n{window[0]:.0f}–{window[1]:.0f} ms"], ["true", "predicted"], size)
-    laid_out = _layout_figure(image, grid, [scale], _summary(title, beat, panels))
+    grid = Grid([f"first beat\n{window[0]:.0f}–{window[1]:.0f} ms"], ["true", "predicted"], size)
+    laid_out = layout_figure(image, grid, [scale], _summary(title, beat, panels))
     _draw_rings(laid_out.views.axes, rings)
-    write_atomically(path, _png_bytes(laid_out))
+    write_atomically(path, png_bytes(laid_out))
     return path
 
 
@@ -174,7 +168,7 @@ def _time_scale(beat: FirstBeat, span: tuple[float, float]) -> ColourScale:
     return ColourScale(label, ACTIVATION_CMAP, (low, high), ticks=None)
 
 
-def _summary(title: str, beat: FirstBeat, panels: list[_Panel]) -> str:
+def _summary(title: str, beat: FirstBeat, panels: list[Panel]) -> str:
     """``title`` followed by the maps' agreement: r, RMS difference and origins' distance."""
     parts = []
     r, rms = beat.correlation(), beat.rms_ms()

@@ -21,6 +21,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mech2ep._atomic import atomic_path
+from mech2ep.analysis.mp4 import check_video_output, pad_to_macro_block
+from mech2ep.analysis.mp4 import open_video_writer as _open_video_writer  # replaceable in tests
 from mech2ep.analysis.scene import (
     FONT,
     TEXT_COLOUR,
@@ -62,9 +64,6 @@ BAR_ROOM = 0.17
 POINT_FACTOR = 0.9
 #: Window size the font sizes below are chosen for, pixels.
 _BASE_SIZE = (1200, 900)
-#: Video frames are padded (with the background colour) to multiples of this, pixels, which
-#: H.264 encoders and players expect.
-MACRO_BLOCK = 16
 
 
 @dataclass(frozen=True)
@@ -120,7 +119,7 @@ def render_frame(
     """
     path = check_png_path(png)
     size = check_window_size(window_size)
-    store = _open(store_path_or_store)
+    store = open_with_frames(store_path_or_store)
     n_frames = len(store.time)
     if not -n_frames <= frame < n_frames:
         raise Mech2epError(f"frame {frame}: the store has frames 0..{n_frames - 1}")
@@ -128,7 +127,7 @@ def render_frame(
     reference = store.reference("positions").astype(np.float32)
     previous = _positions(store, index - 1, reference) if index > 0 else reference
     shown = _frame(store, index, reference, previous)
-    scale = _arrow_scale(particle_spacing(reference), shown.max_step) if arrows else None
+    scale = arrow_scale(particle_spacing(reference), shown.max_step) if arrows else None
     scene = _Scene(store, reference, _corners(_drawn_points(shown, scale)), size, n_frames)
     try:
         scene.draw(shown, scale)
@@ -177,14 +176,14 @@ def write_video(
     """
     path = check_video_output(mp4, fps)
     size = check_window_size(window_size)
-    store = _open(store_path_or_store)
+    store = open_with_frames(store_path_or_store)
     n_frames = len(store.time)
     reference = store.reference("positions").astype(np.float32)
 
     # Two passes before drawing: the largest motion (the arrow scale), then the extent of
     # the heart and its arrows over all frames (the camera).
     largest = max(shown.max_step for shown in _frames(store, reference))
-    scale = _arrow_scale(particle_spacing(reference), largest) if arrows else None
+    scale = arrow_scale(particle_spacing(reference), largest) if arrows else None
     lo, hi = reference.min(axis=0), reference.max(axis=0)
     for shown in _frames(store, reference):
         drawn = _drawn_points(shown, scale)
@@ -207,7 +206,7 @@ def write_video(
                     for scene, one in zip(scenes, side_by_side, strict=True):
                         scene.draw(one, scale)
                         images.append(scene.image())
-                    writer.append_data(_pad(np.hstack(images)))
+                    writer.append_data(pad_to_macro_block(np.hstack(images)))
                     if progress is not None:
                         progress(done, n_frames)
             finally:
@@ -215,17 +214,6 @@ def write_video(
     finally:
         for scene in scenes:
             scene.close()
-    return path
-
-
-def check_video_output(mp4: str | Path, fps: int) -> Path:
-    """The video's path, or a one-line error for a name not ending in ``.mp4`` or an ``fps``
-    (frames per second) that is not a whole number ≥ 1."""
-    path = Path(mp4)
-    if path.suffix.lower() != ".mp4":
-        raise Mech2epError(f"{path}: the video is written as MP4; use a .mp4 file name")
-    if isinstance(fps, bool) or not isinstance(fps, int | np.integer) or fps < 1:
-        raise Mech2epError(f"fps = {fps!r}: must be a whole number ≥ 1")
     return path
 
 
@@ -444,8 +432,9 @@ class _Scene:
         self.plotter.close()
 
 
-def _open(store: str | Path | SimulationStore) -> SimulationStore:
-    """An opened store (a path or URL is opened; an incomplete store is refused)."""
+def open_with_frames(store: str | Path | SimulationStore) -> SimulationStore:
+    """An opened store with at least one frame (a path or URL is opened; an incomplete store
+    or one without frames is refused)."""
     opened = store if isinstance(store, SimulationStore) else open_store(store)
     if len(opened.time) == 0:
         raise Mech2epError(f"{opened.where}: the store has no frames")
@@ -492,8 +481,9 @@ def _frames(
         yield shown
 
 
-def _arrow_scale(spacing: float, largest: float) -> float:
-    """Arrow length per mm of motion: the largest motion is ARROW_SPACINGS spacings long."""
+def arrow_scale(spacing: float, largest: float) -> float:
+    """Arrow length per mm of motion (``spacing``, ``largest``: the particle spacing and the
+    largest motion, mm): the largest motion is :data:`ARROW_SPACINGS` spacings long."""
     return ARROW_SPACINGS * spacing / largest if largest > 0 else 1.0
 
 
@@ -516,28 +506,3 @@ def _corners(positions: NDArray[Any]) -> NDArray[np.float64]:
     points = np.asarray(positions, dtype=np.float64)
     lo, hi = points.min(axis=0), points.max(axis=0)
     return np.array(list(itertools.product(*zip(lo, hi, strict=True))), dtype=np.float64)
-
-
-def _pad(image: NDArray[np.uint8]) -> NDArray[np.uint8]:
-    """Pad an (H, W, 3) image with white to multiples of MACRO_BLOCK pixels."""
-    height, width = image.shape[:2]
-    pad_h, pad_w = -height % MACRO_BLOCK, -width % MACRO_BLOCK
-    if pad_h == pad_w == 0:
-        return image
-    return np.pad(image, ((0, pad_h), (0, pad_w), (0, 0)), constant_values=255)
-
-
-def _open_video_writer(path: Path, fps: int) -> Any:
-    """imageio's ffmpeg writer: H.264, yuv420p, no resizing (frames come padded), quiet."""
-    import imageio.v2 as imageio
-
-    options: dict[str, Any] = {
-        "format": "FFMPEG",  # the imageio-ffmpeg plugin, whichever others are installed
-        "mode": "I",
-        "fps": fps,
-        "codec": "libx264",
-        "pixelformat": "yuv420p",
-        "macro_block_size": 1,
-        "ffmpeg_log_level": "error",
-    }
-    return imageio.get_writer(path, **options)

@@ -1,9 +1,10 @@
 """Training samples: windows of consecutive frames from simulation stores (docs/samples.md).
 
-A sample is a window of ``window`` (6) consecutive saved frames f₀…f₅ of one store. The input is
-5 displacement vector fields per point (15 values): x(f_k) − x(f_{k−1}) frame-to-frame by
-default, or x(f_k) − x(f₀) relative to the window's first frame, k = 1…5 — the same at train and
-predict time, and no undeformed reference configuration is needed (as in the paper). The points
+A sample is a window of ``window`` (:data:`~mech2ep.registry.WINDOW`, 6) consecutive saved
+frames f₀…f₅ of one store. The input is 5 displacement vector fields per point (15 values):
+x(f_k) − x(f_{k−1}) frame-to-frame by default, or x(f_k) − x(f₀) relative to the window's
+first frame, k = 1…5 — the same at train and predict time, and no undeformed reference
+configuration is needed (as in the paper). The points
 are the deformed positions at the target frame; the target is the normalised voltage per point
 at that frame (the window's last by default). Windows overlap with a configurable stride.
 
@@ -26,8 +27,10 @@ from numpy.typing import NDArray
 from torch.utils.data import Dataset
 
 from mech2ep.data.augment import Augmentation, apply_augmentation
+from mech2ep.data.observation import Observation
 from mech2ep.data.store import SimulationStore, open_store
 from mech2ep.errors import Mech2epError
+from mech2ep.registry import WINDOW
 
 __all__ = [
     "REFERENCE_DT_MS",
@@ -35,6 +38,7 @@ __all__ = [
     "Sample",
     "SampleDataset",
     "collate",
+    "observation_inputs",
     "split_by_simulation",
     "window_displacements",
 ]
@@ -118,6 +122,28 @@ def window_displacements(
     return np.ascontiguousarray(d.transpose(1, 0, 2))
 
 
+def observation_inputs(
+    observation: Observation,
+    displacement: Literal["frame", "first"],
+    *,
+    rate: bool = False,
+    target_frame: int = -1,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """A window's observation → the network's inputs at its observed points
+    (:attr:`~mech2ep.data.observation.Observation.observed`): their positions at
+    ``target_frame`` (N′, 3) mm and their displacements (N′, W−1, 3) mm
+    (:func:`window_displacements`; with ``rate``, per 20 ms from the observation's times)."""
+    x = np.asarray(observation.points, dtype=np.float64)
+    if observation.mask is not None:
+        x = x[:, observation.observed]
+    times = None
+    if rate:
+        if observation.times is None:
+            raise Mech2epError("displacement rates need the frame times of the observation")
+        times = observation.times
+    return x[target_frame], window_displacements(x, displacement, times)
+
+
 def collate(samples: list[Sample]) -> Batch:
     """Batch variable-size point clouds: concatenate points and record each point's sample.
 
@@ -167,7 +193,7 @@ class SampleDataset(Dataset[Sample]):
         self,
         stores: Sequence[StoreLike],
         *,
-        window: int = 6,
+        window: int = WINDOW,
         stride: int = 1,
         displacement: Literal["frame", "first"] = "frame",
         rate: bool = False,
@@ -231,14 +257,17 @@ class SampleDataset(Dataset[Sample]):
     def window_arrays(
         self, k: int
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float32]]:
-        """Sample k before augmentation: points (N, 3), displacements (N, window−1, 3), target."""
+        """Sample k before augmentation: points (N, 3), displacements (N, window−1, 3), target
+        (N,), from the store's :class:`~mech2ep.data.observation.Observation` of the window."""
         s, t0 = (int(v) for v in self.index[k])
         store = self._store(s)
-        x = store.positions(slice(t0, t0 + self.window)).astype(np.float64)
-        points = x[self.target_frame]
+        frames = slice(t0, t0 + self.window)
+        seen = Observation.from_store(store, frames, times=self.times[s][frames])
+        points, d = observation_inputs(
+            seen, self.displacement, rate=self.rate, target_frame=self.target_frame
+        )
         target = store.voltage(t0 + self.target_frame).astype(np.float32)
-        times = self.times[s][t0 : t0 + self.window] if self.rate else None
-        return points, window_displacements(x, self.displacement, times), target
+        return points, d, seen.observed_values(target)
 
     def __getitem__(self, k: int) -> Sample:
         if not -len(self) <= k < len(self):

@@ -165,7 +165,8 @@ def dense_forward(
 ) -> torch.Tensor:
     """``network(voxels.features, voxels.octree, voxels.depth)`` computed on dense grids.
 
-    Returns the (V,) output of each non-empty leaf in ocnn's leaf order, in (0, 1). Train or
+    Returns the head's output of each non-empty leaf in ocnn's leaf order ((V,) in (0, 1)
+    for the ``sigmoid`` head, :meth:`~mech2ep.nn.network.ResUNet.finish`). Train or
     eval mode follow ``network`` (batch norm on the non-empty voxels, as the sparse path);
     gradients reach ``network``'s own parameters. ``layout`` defaults to
     :func:`dense_layout` of the batch.
@@ -185,4 +186,4 @@ def dense_forward(
         x = _conv_norm(up, x, layout, d)  # type: ignore[arg-type]
         d += 1
         x = _stage(stage, torch.cat([x, skip], dim=1), layout, d)
-    return torch.sigmoid(network.head(x)).squeeze(1)
+    return network.finish(x)

@@ -26,7 +26,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from mech2ep.data.observation import Observation
 from mech2ep.errors import Mech2epError
+from mech2ep.registry import WINDOW
 
 __all__ = ["MAX_EXTENT_MM", "MIN_EXTENT_MM", "Motion", "check_frames", "read_motion"]
 
@@ -64,8 +66,13 @@ class Motion:
     def n_points(self) -> int:
         return int(self.positions.shape[1])
 
+    def observation(self) -> Observation:
+        """What the motion observed (:class:`~mech2ep.data.observation.Observation`): every
+        point in every frame, at the frame times when the input has them."""
+        return Observation(points=self.positions, times=self.time)
 
-def read_motion(path: str | Path, *, min_frames: int = 6) -> Motion:
+
+def read_motion(path: str | Path, *, min_frames: int = WINDOW) -> Motion:
     """Read and check the motion at ``path`` (see the module docstring for the kinds).
 
     Parameters

@@ -5,7 +5,8 @@ and after; a 1×1×1 convolution of the block input added before the last ReLU),
 stride-2 convolution keeping the block's filters. A latent residual block at the coarsest level.
 Decoder: per level a 2×2×2 stride-2 transposed convolution keeping the filters of the block
 before it, the encoder output of that level concatenated, and a residual block. A final 1×1×1
-convolution to one filter and a sigmoid gives the normalised voltage.
+convolution to one filter and a sigmoid gives the normalised voltage (the ``sigmoid`` head;
+:mod:`mech2ep.nn.heads` holds the others).
 
 With the paper's widths (64, 128, 256; latent 512; decoder 256, 128, 64) this has 27.2 million
 parameters, the paper's "27 million" (docs/decisions.md says how the text was read). All
@@ -14,27 +15,29 @@ convolutions act on non-empty voxels only (``nempty=True``), like MinkowskiEngin
 
 from __future__ import annotations
 
-from typing import Literal
-
 import torch
 from ocnn.nn import OctreeConv, OctreeDeconv
 from ocnn.octree import Octree
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
 
+from mech2ep.config import Strict
+from mech2ep.nn.heads import HeadName, get_head
 from mech2ep.nn.voxel import LEVELS_BELOW
+from mech2ep.registry import FEATURES, NetworkSize
 
 __all__ = ["SIZES", "NetworkConfig", "ResUNet", "network_config", "parameter_table"]
 
-SizeName = Literal["tiny", "small", "paper"]
+SizeName = NetworkSize
 
 
-class NetworkConfig(BaseModel):
+class NetworkConfig(Strict):
     """Widths and depths of the ResUNet (``encoder`` reversed is the decoder)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
     in_channels: int = Field(
-        default=15, ge=1, description="input features per point (5 displacements)"
+        default=FEATURES,
+        ge=1,
+        description="input features per point (3 per displacement field of a window: "
+        "mech2ep.registry.FEATURES)",
     )
     encoder: tuple[int, ...] = Field(
         default=(64, 128, 256), description="filters per encoder level"
@@ -42,6 +45,11 @@ class NetworkConfig(BaseModel):
     latent: int = Field(default=512, ge=1, description="filters of the latent residual block")
     blocks: int = Field(default=1, ge=1, description="residual blocks per level")
     batch_norm_momentum: float = Field(default=0.1, gt=0.0, le=1.0)
+    head: HeadName = Field(
+        default="sigmoid",
+        description="output head (mech2ep.nn.heads): sigmoid (the voltage) or gaussian (the "
+        "voltage and its log-variance)",
+    )
 
     @model_validator(mode="after")
     def _levels(self) -> NetworkConfig:
@@ -149,7 +157,8 @@ class ResUNet(torch.nn.Module):
             self.up.append(_Conv(cin, cin, 2, 2, m, transposed=True))
             self.decoder.append(_Stage(cin + w, w, n, m))
             cin = w
-        self.head = torch.nn.Linear(cin, 1)
+        self.head_kind = get_head(config.head)
+        self.head = torch.nn.Linear(cin, self.head_kind.outputs)
 
     def forward(self, x: torch.Tensor, octree: Octree, depth: int) -> torch.Tensor:
         skips = []
@@ -164,7 +173,12 @@ class ResUNet(torch.nn.Module):
             x = up(x, octree, d)
             d += 1
             x = block(torch.cat([x, skip], dim=1), octree, d)
-        return torch.sigmoid(self.head(x)).squeeze(1)
+        return self.finish(x)
+
+    def finish(self, x: torch.Tensor) -> torch.Tensor:
+        """The head on the last decoder level's features (V, C): its prediction per voxel,
+        (V,) voltage in (0, 1) for ``sigmoid`` (:attr:`NetworkConfig.head`)."""
+        return self.head_kind.activate(self.head(x))
 
 
 def parameter_table(model: torch.nn.Module) -> list[tuple[str, str, int]]:

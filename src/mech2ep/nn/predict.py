@@ -171,8 +171,8 @@ def predict(
             f"{input_path}: no frame times, and {model_path} takes displacement rates; give "
             "motion with times (a store, an .npz with time (T,) ms, or a .pvd)"
         )
-    voltage_pred = model.predict(
-        motion.positions, time=motion.time, batch_size=batch_size, progress=progress
+    voltage_pred = model.predict_observation(
+        motion.observation(), batch_size=batch_size, progress=progress
     )
 
     n_frames, n = motion.n_frames, motion.n_points

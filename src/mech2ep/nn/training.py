@@ -29,19 +29,22 @@ from typing import Any, Literal
 import numpy as np
 import torch
 import yaml
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
 from mech2ep._atomic import atomic_path
-from mech2ep.config import read_yaml, validate
+from mech2ep.config import Strict, read_yaml, validate
 from mech2ep.data.augment import TRAINING_DEFAULT, Augmentation
 from mech2ep.data.samples import Batch, SampleDataset, collate, split_by_simulation
 from mech2ep.data.store import open_store
 from mech2ep.errors import Mech2epError
 from mech2ep.nn.checkpoint import read_checkpoint, save_checkpoint
 from mech2ep.nn.distributed import Distributed, device_from_name
+from mech2ep.nn.heads import get_head
+from mech2ep.nn.losses import LossName, ValidationSums, get_loss
 from mech2ep.nn.model import Mech2epModel, ModelConfig
 from mech2ep.nn.network import NetworkConfig, network_config
 from mech2ep.nn.run_log import RunLog
+from mech2ep.registry import DEFAULT_SIZE, WINDOW, NetworkSize
 
 __all__ = ["EpochReport", "TrainConfig", "TrainProgress", "collect_stores", "load_config", "train"]
 
@@ -58,10 +61,9 @@ _SCALE_SAMPLES = 64  # samples (evenly spaced) that set the displacement scale
 _BASELINE_SAMPLES = 256  # samples (evenly spaced) that set the training-mean baseline
 
 
-class TrainConfig(BaseModel):
-    """Everything a training run depends on (saved as ``RUN/config.yaml``)."""
-
-    model_config = ConfigDict(extra="forbid")
+class TrainConfig(Strict):
+    """Everything a training run depends on (saved as ``RUN/config.yaml``); unknown keys are
+    refused, and a validated configuration is frozen (``model_copy(update=...)`` changes one)."""
 
     data: list[str] = Field(..., min_length=1, description="dataset dirs, store dirs or stores")
     val: list[str] | None = Field(
@@ -71,7 +73,7 @@ class TrainConfig(BaseModel):
         default=0.1, ge=0, lt=1, description="held-out simulations if no val"
     )
     out: str = Field(..., description="run directory")
-    size: Literal["tiny", "small", "paper"] = "tiny"
+    size: NetworkSize = DEFAULT_SIZE
     network: NetworkConfig | None = Field(default=None, description="overrides size")
     voxel_size: float | None = Field(
         default=None, gt=0, description="mm; default the stores' dp_mm"
@@ -81,7 +83,7 @@ class TrainConfig(BaseModel):
         default=False,
         description="displacements divided by each window's frame interval, × 20 ms",
     )
-    window: int = Field(default=6, ge=2)
+    window: int = Field(default=WINDOW, ge=2, description="frames per sample window")
     stride: int = Field(default=1, ge=1, description="frames between consecutive windows")
     epochs: int = Field(default=64, ge=1)
     batch_size: int = Field(
@@ -91,6 +93,11 @@ class TrainConfig(BaseModel):
     lr: float = Field(default=1e-3, gt=0)
     weight_decay: float = Field(default=0.01, ge=0)
     scheduler: Literal["constant", "cosine"] = "constant"
+    loss: LossName = Field(
+        default="mse",
+        description="training loss (mech2ep.nn.losses): mse, or gaussian_nll (the network's "
+        "head becomes gaussian: voltage and log-variance)",
+    )
     augment: bool = True
     augmentation: dict[str, Any] = Field(
         default_factory=lambda: dict(TRAINING_DEFAULT),
@@ -231,8 +238,10 @@ def _check_init(payload: dict[str, Any], config: TrainConfig, stores: list[str])
     """One line if the checkpoint of ``config.init`` is not the model this run would build."""
     saved = ModelConfig.model_validate(payload["model_config"])
     voxel = config.voxel_size if config.voxel_size is not None else _dp_of(stores[0])
+    network = _network(config)
     pairs = [
-        ("network", _widths(saved.network), _widths(config.network_config())),
+        ("network", _widths(saved.network), _widths(network)),
+        ("head", saved.network.head, network.head),
         ("voxel size", saved.voxel_size, voxel),
         ("window", saved.window, config.window),
         ("displacement", saved.displacement, config.displacement),
@@ -250,6 +259,20 @@ def _widths(network: NetworkConfig) -> str:
     """A network by its shape, e.g. "8-16-32/64 x1 (15 in)"."""
     widths = "-".join(map(str, network.encoder))
     return f"{widths}/{network.latent} x{network.blocks} ({network.in_channels} in)"
+
+
+def _network(config: TrainConfig) -> NetworkConfig:
+    """The run's network with the head its loss scores (:attr:`~mech2ep.nn.losses.Loss.head`);
+    a network given with a head other than the default (``sigmoid``) and the loss's is
+    refused."""
+    network = config.network_config()
+    head = get_loss(config.loss).head
+    if network.head not in (head, NetworkConfig().head):
+        raise Mech2epError(
+            f"network head {network.head}: the {config.loss} loss scores the {head} head; "
+            "leave the head out or choose another loss"
+        )
+    return network.model_copy(update={"head": head})
 
 
 def _model_and_data(
@@ -276,7 +299,7 @@ def _model_and_data(
         return ModelConfig.model_validate(saved), train_set, val_set
     voxel = config.voxel_size if config.voxel_size is not None else _dp_of(stores[0])
     model_config = ModelConfig(
-        network=config.network_config(),
+        network=_network(config),
         voxel_size=voxel,
         window=config.window,
         displacement=config.displacement,
@@ -287,35 +310,41 @@ def _model_and_data(
 
 
 def _forward(model: torch.nn.Module, batch: Batch) -> torch.Tensor:
+    """The head's prediction per point of ``batch`` (:meth:`Mech2epModel.forward`)."""
     out: torch.Tensor = model(batch.points, batch.features, batch.batch, len(batch))
     return out
 
 
+def _validation_batches(n: int, batch_size: int, dist: Distributed) -> list[list[int]]:
+    """This process's share of ``n`` validation samples (every ``world``-th), in batches."""
+    ks = list(range(n))[dist.rank :: dist.world]
+    return [ks[i : i + batch_size] for i in range(0, len(ks), batch_size)]
+
+
 @torch.no_grad()
 def _validate(
-    model: torch.nn.Module,
+    model: Mech2epModel,
     dataset: SampleDataset,
     config: TrainConfig,
     dist: Distributed,
     autocast: Callable[[], Any],
     target_mean: float,
 ) -> dict[str, float]:
+    """``model``'s validation metrics on ``dataset`` over every process
+    (:meth:`~mech2ep.nn.losses.ValidationSums.metrics`: ``val_loss``, ``val_mae``,
+    ``val_mae_mean``)."""
+    loss = get_loss(config.loss)
+    head = get_head(model.config.network.head)
     model.eval()
-    ks = list(range(len(dataset)))[dist.rank :: dist.world]
-    batches = [ks[i : i + config.batch_size] for i in range(0, len(ks), config.batch_size)]
-    sq = ab = base = count = 0.0
+    sums = ValidationSums()
+    batches = _validation_batches(len(dataset), config.batch_size, dist)
     for batch in _loader(dataset, batches, config.workers):
         batch = batch.to(dist.device)
         with autocast():
-            pred = _forward(model, batch).float()
-        err = pred - batch.target
-        sq += float((err * err).sum())
-        ab += float(err.abs().sum())
-        base += float((batch.target - target_mean).abs().sum())
-        count += len(err)
-    sq, ab, base, count = dist.sum([sq, ab, base, count])
+            prediction = _forward(model, batch).float()
+        sums.add(prediction, batch.target, loss, head, target_mean)
     model.train()
-    return {"val_loss": sq / count, "val_mae": ab / count, "val_mae_mean": base / count}
+    return ValidationSums(*dist.sum(sums.totals())).metrics()
 
 
 def train(
@@ -341,54 +370,22 @@ def train(
     """
     run = Path(config.out)
     dist = Distributed(device_from_name(config.device))
-    device = dist.device
-    last = run / "last.pt"
-    saved: dict[str, Any] | None = None
-    if resume:
-        if not last.is_file():
-            raise Mech2epError(f"{run}: nothing to resume (no last.pt)")
-        saved = read_checkpoint(last)
-        _check_resume(saved["train_config"], config, run)
-    elif last.exists():
-        raise Mech2epError(f"{run} already holds a run; pass --resume or choose another --out")
-
-    stores = collect_stores(config.data)
-    if config.val is not None:
-        val_stores = collect_stores(config.val)
-        overlap = set(stores) & set(val_stores)
-        if overlap:
-            raise Mech2epError(f"{sorted(overlap)[0]}: in both the training and validation data")
-    elif config.val_fraction > 0 and len(stores) > 1:
-        f = config.val_fraction
-        stores, val_stores = split_by_simulation(stores, (1 - f, f), seed=config.seed)
-        if not val_stores:
-            stores, val_stores = stores[:-1], stores[-1:]
-    else:
-        val_stores = []
-
+    saved = _previous(run, config, resume)
+    stores, val_stores = _split_stores(config)
     initial = None
     if saved is None and config.init is not None:
         initial = read_checkpoint(config.init)
         _check_init(initial, config, stores)
-    torch.manual_seed(config.seed)
+    torch.manual_seed(config.seed)  # the initial weights
     source = saved if saved is not None else initial  # the model configuration's source
     model_config, train_set, val_set = _model_and_data(
         config, stores, val_stores, None if source is None else source["model_config"]
     )
-    model = Mech2epModel(model_config).to(device)
+    model = Mech2epModel(model_config).to(dist.device)
     if initial is not None:
         model.load_state_dict(initial["model"])
-    optimizer = torch.optim.AdamW(
-        model.parameters(), lr=config.lr, weight_decay=config.weight_decay
-    )
-    batches0 = _epoch_batches(len(train_set), config, 0, dist)
-    total_steps = config.epochs * len(batches0)
-    if config.scheduler == "cosine":
-        scheduler: torch.optim.lr_scheduler.LRScheduler = (
-            torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, T_max=max(total_steps, 1))
-        )
-    else:
-        scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, lambda _: 1.0)
+    steps = len(_epoch_batches(len(train_set), config, 0, dist))
+    optimizer, scheduler = _optimiser(model, config, steps)
     history: list[dict[str, Any]] = []
     best: dict[str, Any] | None = None
     start = 0
@@ -397,42 +394,22 @@ def train(
         optimizer.load_state_dict(saved["optimizer"])
         scheduler.load_state_dict(saved["scheduler"])
         history, best, start = list(saved["history"]), saved["best"], int(saved["epoch"])
-    use_amp = config.amp and device.type == "cuda"
-
-    def autocast() -> Any:
-        return torch.autocast("cuda", dtype=torch.bfloat16) if use_amp else nullcontext()
-
+    autocast = _autocast(config, dist.device)
     model.backend = config.backend  # how batches run; the checkpoint is the same either way
-    net: torch.nn.Module = model
-    if dist.world > 1:
-        net = torch.nn.parallel.DistributedDataParallel(
-            model, device_ids=[device.index] if device.type == "cuda" else None
-        )
+    net = _parallel(model, dist)
     target_mean = _target_mean(train_set)
     split = {
         "train_stores": list(stores),
         "val_stores": list(val_stores),
         "target_mean": target_mean,
     }
-    metrics = None
-    if dist.main:
-        run.mkdir(parents=True, exist_ok=True)
-        with atomic_path(run / "config.yaml") as temp:
-            temp.write_text(yaml.safe_dump(config.model_dump(mode="json"), sort_keys=False))
-        metrics = RunLog(run, start)
+    metrics = _open_run(run, config, start) if dist.main else None
     end = config.epochs if stop_after is None else min(config.epochs, start + stop_after)
     try:
         for epoch in range(start, end):
+            shown = progress if dist.main else None
             row = _train_epoch(
-                net,
-                optimizer,
-                scheduler,
-                train_set,
-                config,
-                epoch,
-                dist,
-                autocast,
-                progress if dist.main else None,
+                net, optimizer, scheduler, train_set, config, epoch, dist, autocast, shown
             )
             if val_set is not None and len(val_set) > 0:
                 # the bare model: ranks may hold different numbers of validation batches, and a
@@ -440,13 +417,9 @@ def train(
                 row.update(_validate(model, val_set, config, dist, autocast, target_mean))
             row["lr"] = float(optimizer.param_groups[0]["lr"])
             history.append(row)
-            key = "val_mae" if "val_mae" in row else "train_loss"
-            improved = best is None or row[key] < best["value"]
-            if improved:
-                best = {"epoch": epoch + 1, "by": key, "value": row[key]}
-            if dist.main and metrics is not None:
-                names = ["last.pt", "best.pt"] if improved else ["last.pt"]
-                for name in names:
+            best, improved = _best(best, row, epoch)
+            if metrics is not None:
+                for name in ["last.pt", "best.pt"] if improved else ["last.pt"]:
                     state = (optimizer, scheduler, config, history, best, epoch, name)
                     _save_epoch(run, model, *state, data=split)
                 metrics.write(history)
@@ -457,6 +430,99 @@ def train(
         if metrics is not None:
             metrics.close()
     return history
+
+
+def _previous(run: Path, config: TrainConfig, resume: bool) -> dict[str, Any] | None:
+    """With ``resume``, the checkpoint ``run/last.pt``, checked to be ``config``'s run; else
+    None, once ``run`` is seen to hold no run."""
+    last = run / "last.pt"
+    if not resume:
+        if last.exists():
+            raise Mech2epError(f"{run} already holds a run; pass --resume or choose another --out")
+        return None
+    if not last.is_file():
+        raise Mech2epError(f"{run}: nothing to resume (no last.pt)")
+    saved = read_checkpoint(last)
+    _check_resume(saved["train_config"], config, run)
+    return saved
+
+
+def _split_stores(config: TrainConfig) -> tuple[list[str], list[str]]:
+    """The training and validation stores: ``config.val``'s, else a seeded split of
+    ``config.data`` by simulation (``val_fraction``; at least one store when there are two)."""
+    stores = collect_stores(config.data)
+    if config.val is not None:
+        val_stores = collect_stores(config.val)
+        overlap = set(stores) & set(val_stores)
+        if overlap:
+            raise Mech2epError(f"{sorted(overlap)[0]}: in both the training and validation data")
+        return stores, val_stores
+    if config.val_fraction > 0 and len(stores) > 1:
+        f = config.val_fraction
+        stores, val_stores = split_by_simulation(stores, (1 - f, f), seed=config.seed)
+        if not val_stores:
+            stores, val_stores = stores[:-1], stores[-1:]
+        return stores, val_stores
+    return stores, []
+
+
+def _optimiser(
+    model: torch.nn.Module, config: TrainConfig, steps_per_epoch: int
+) -> tuple[torch.optim.Optimizer, torch.optim.lr_scheduler.LRScheduler]:
+    """AdamW (``lr``, ``weight_decay``) and its learning-rate schedule over every step of
+    ``config.epochs`` epochs (``constant`` or ``cosine``)."""
+    optimizer = torch.optim.AdamW(
+        model.parameters(), lr=config.lr, weight_decay=config.weight_decay
+    )
+    total_steps = config.epochs * steps_per_epoch
+    if config.scheduler == "cosine":
+        scheduler: torch.optim.lr_scheduler.LRScheduler = (
+            torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, T_max=max(total_steps, 1))
+        )
+    else:
+        scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, lambda _: 1.0)
+    return optimizer, scheduler
+
+
+def _autocast(config: TrainConfig, device: torch.device) -> Callable[[], Any]:
+    """A context factory: bfloat16 autocast on CUDA with ``config.amp``, else nothing."""
+    use_amp = config.amp and device.type == "cuda"
+
+    def autocast() -> Any:
+        return torch.autocast("cuda", dtype=torch.bfloat16) if use_amp else nullcontext()
+
+    return autocast
+
+
+def _parallel(model: Mech2epModel, dist: Distributed) -> torch.nn.Module:
+    """``model`` under DistributedDataParallel with more than one process, else itself."""
+    if dist.world == 1:
+        return model
+    device = dist.device
+    return torch.nn.parallel.DistributedDataParallel(
+        model, device_ids=[device.index] if device.type == "cuda" else None
+    )
+
+
+def _open_run(run: Path, config: TrainConfig, start: int) -> RunLog:
+    """The run directory with its ``config.yaml`` written, and its metrics from epoch
+    ``start`` on."""
+    run.mkdir(parents=True, exist_ok=True)
+    with atomic_path(run / "config.yaml") as temp:
+        temp.write_text(yaml.safe_dump(config.model_dump(mode="json"), sort_keys=False))
+    return RunLog(run, start)
+
+
+def _best(
+    best: dict[str, Any] | None, row: dict[str, Any], epoch: int
+) -> tuple[dict[str, Any] | None, bool]:
+    """The best epoch so far after ``row`` of ``epoch`` (0-based; by ``val_mae``, else by
+    ``train_loss``), and whether ``row`` is it."""
+    key = "val_mae" if "val_mae" in row else "train_loss"
+    improved = best is None or row[key] < best["value"]
+    if improved:
+        best = {"epoch": epoch + 1, "by": key, "value": row[key]}
+    return best, improved
 
 
 def _save_epoch(
@@ -471,6 +537,8 @@ def _save_epoch(
     name: str = "last.pt",
     data: dict[str, Any] | None = None,
 ) -> None:
+    """The checkpoint ``run/name`` after ``epoch`` (0-based): weights, optimiser, schedule,
+    random state, configuration, history, the best epoch and the data split."""
     save_checkpoint(
         run / name,
         model,
@@ -496,6 +564,10 @@ def _train_epoch(
     autocast: Callable[[], Any],
     progress: TrainProgress | None,
 ) -> dict[str, Any]:
+    """One epoch of this process's batches (:func:`_epoch_batches`), minimising
+    ``config.loss``; its row of the history (``train_loss`` per point over every process,
+    ``samples``, ``samples_per_s``, ``wall_s``)."""
+    loss_of = get_loss(config.loss).mean
     dataset.set_epoch(epoch)
     batches = _epoch_batches(len(dataset), config, epoch, dist)
     net.train()
@@ -508,7 +580,7 @@ def _train_epoch(
         batch = batch.to(dist.device)
         with autocast():
             pred = _forward(net, batch).float()
-        loss = torch.nn.functional.mse_loss(pred, batch.target)
+        loss = loss_of(pred, batch.target)
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         optimizer.step()
