@@ -49,6 +49,7 @@ from mech2ep.data.lock import build_lock
 from mech2ep.data.remote import is_url
 from mech2ep.data.spec import DatasetSpec, check_count, draw, spec_hash, spec_to_yaml
 from mech2ep.errors import Mech2epError
+from mech2ep.registry import WINDOW
 from mech2ep.sim.config import SimulationConfig
 
 #: ``progress(done, failed, total)``: called once before the first task and after each one.
@@ -706,15 +707,11 @@ def dask_client(scheduler: str | None, workers: int) -> Iterator[Any]:
         cluster.close()
 
 
-#: Frames per sample window (docs/samples.md: 6 consecutive frames give 5 displacement fields).
-WINDOW = 6
-
-
 def dataset_info(out: str | Path) -> dict[str, Any]:
     """Counts by (model, protocol, scar), frames, windows, disk size and failures.
 
-    ``out`` is a dataset directory or URL. ``samples`` counts windows of 6 consecutive frames
-    with stride 1 in complete stores.
+    ``out`` is a dataset directory or URL. ``samples`` counts windows of
+    :data:`~mech2ep.registry.WINDOW` (6) consecutive frames with stride 1 in complete stores.
     """
     target = dataset_dir(out)
     record = read_record(target)
