@@ -145,7 +145,7 @@ class Packed4EPSimulation(WarpEPSimulation):
 
     def _record_step(self) -> list[Any]:
         launches = super()._record_step()
-        off4, idx4, w4 = pack4(self.reference.operator)
+        off4, idx4, w4 = pack4(self.setup.operator)
         d = self.device
         self._packed = [
             wp.array(off4, dtype=wp.int32, device=d),
@@ -154,7 +154,7 @@ class Packed4EPSimulation(WarpEPSimulation):
         ]
         for slot, (u, out) in ((1, (self._u, self._rate)), (3, (self._first, self._rate))):
             launches[slot] = wp.launch(
-                csr_packed4, dim=self.n, inputs=[*self._packed, u], outputs=[out], device=d,
+                csr_packed4, dim=self.setup.n, inputs=[*self._packed, u], outputs=[out], device=d,
                 record_cmd=True,
             )  # fmt: skip
         return launches
@@ -293,7 +293,7 @@ def simulations(
     probe = EPSimulation(*args, EPConfig(model=model, duration=1.0, dt_save=1.0))
     span = n_steps * probe.dt  # frames at 0 and at the end only
     config = EPConfig(model=model, protocol="S1", duration=span, dt_save=span)
-    plane = Protocol("S1", probe.pulse_ms, [Site("S1", np.flatnonzero(x[:, 0] < 1.0), 0.0)])
+    plane = Protocol("S1", probe.setup.pulse_ms, [Site("S1", np.flatnonzero(x[:, 0] < 1.0), 0.0)])
     reference = EPSimulation(*args, config, plane)
     warp_sims: dict[str, WarpEPSimulation] = {
         d: WarpEPSimulation(*args, config, plane, device=d) for d in devices
@@ -375,7 +375,7 @@ def diffusion_row(op: DiffusionOperator, devices: list[str], rounds: int) -> dic
 
 def react_ms(sim: EPSimulation, devices: list[str]) -> dict[str, float]:
     """ms per reaction half-step of ``sim``'s model on its N cells (NumPy, each Warp device)."""
-    model, n, half = sim.model, sim.n, 0.5 * sim.dt
+    model, n, half = sim.setup.model, sim.setup.n, 0.5 * sim.dt
     state = model.initial_state(n)
     stim, gate = np.zeros(n), np.ones(n)
     out = {"numpy": 1e3 * best(lambda: model.react(state, half, stim, gate))}

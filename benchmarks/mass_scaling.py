@@ -32,7 +32,7 @@ DEFAULTS = SolidConfig()
 
 def run(heart, ep_config: EPConfig, solid_config: SolidConfig, device: str) -> dict:
     ep = EPSimulation(heart.positions, heart.volume, heart.fiber, heart.dp, ep_config)
-    solid = heart_solid(heart, solid_config, ep.het.scar, device=device)
+    solid = heart_solid(heart, solid_config, ep.setup.het.scar, device=device)
     frames: list[np.ndarray] = []
 
     def record(frame: Frame) -> None:

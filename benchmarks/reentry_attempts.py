@@ -24,6 +24,7 @@ import numpy as np
 from mech2ep.data.build import simulation_config
 from mech2ep.data.simulation import build_heart
 from mech2ep.errors import Mech2epError
+from mech2ep.sim.config import simulated_diffusivity
 from mech2ep.sim.ep import EPSimulation
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -49,7 +50,7 @@ class Trace:
                 self.s2.append(self.latest)
             self.frames.append([])
         self.frames[-1].append((t, float(np.mean(voltage > EXCITED))))
-        self.latest = self.sim._protocol.s2_report()
+        self.latest = self.sim.protocol.s2_report()
 
 
 def describe(trace: list[tuple[float, float]], s2: list[dict[str, Any]]) -> str:
@@ -99,13 +100,15 @@ def main() -> None:
     for index in range(args.draws):
         config = simulation_config(spec, args.seed, index, duration=args.duration)
         update: dict[str, Any] = {"max_restarts": args.attempts - 1, **overrides}
-        if args.cv_fraction is not None:  # the solver calibrates to f × the continuum speed
+        if args.cv_fraction is not None:  # calibrated to f × the continuum speed
             update.update(calibrate_cv=True, cv_fraction=args.cv_fraction)
         ep_config = config.ep_config().model_copy(update=update)
         heart = build_heart(config)
+        dp = config.geometry.dp
         sim = EPSimulation(
-            heart.positions, heart.volume, heart.fiber, config.geometry.dp, ep_config
-        )
+            heart.positions, heart.volume, heart.fiber, dp, ep_config,
+            diffusivity=simulated_diffusivity(ep_config, dp),
+        )  # fmt: skip
         trace = Trace(sim)
         began = time.perf_counter()
         try:
@@ -113,10 +116,10 @@ def main() -> None:
             outcome = "alive at the end"
         except Mech2epError as exc:
             outcome = str(exc).split(";")[0]
-        trace.s2.append(sim._protocol.s2_report())
-        d_iso, ratio = sim.diffusivity
+        trace.s2.append(sim.protocol.s2_report())
+        d_iso, ratio = sim.setup.diffusivity
         print(
-            f"draw {index}: template {config.geometry.template}, {sim.n} particles, D_iso "
+            f"draw {index}: template {config.geometry.template}, {sim.setup.n} particles, D_iso "
             f"{ep_config.d_iso:.3f} (as run {d_iso:.3f}), D_ratio {ratio:.2f}, "
             f"{time.perf_counter() - began:.0f} s: {outcome}",
             flush=True,

@@ -60,7 +60,7 @@ def planar_wave_speed(
     )
     plane = Site("S1", np.flatnonzero(x[:, 0] < 1.0), start=0.0)
     sim = EPSimulation(x, np.full(n, dp**3), np.tile(np.asarray(fibre, float), (n, 1)), dp, config)
-    sim.fixed_protocol = Protocol("S1", sim.pulse_ms, [plane])
+    sim.setup.fixed_protocol = Protocol("S1", sim.setup.pulse_ms, [plane])
     times = ActivationTimes(n)
     sim.run([times])
     window = (x[:, 0] > FIT_WINDOW[0]) & (x[:, 0] < FIT_WINDOW[1]) & np.isfinite(times.times)

@@ -15,6 +15,7 @@ from mech2ep.errors import Mech2epError
 from mech2ep.sim import calibration
 from mech2ep.sim.calibration import cache_path, calibrated_diffusivity, speed_factor
 from mech2ep.sim.conduction import cable_speed, planar_wave_speed, slab
+from mech2ep.sim.config import simulated_diffusivity
 from mech2ep.sim.ep import EPConfig, EPSimulation
 
 DP, D_ISO, D_RATIO = 3.0, 0.1, 3.0  # Table 3's reentry diffusivity, where AP blocks across
@@ -74,11 +75,16 @@ def test_the_solver_uses_the_calibrated_values_and_the_cache(
     n = len(x)
     config = EPConfig(model="AP", protocol="S1", d_iso=D_ISO, d_ratio=D_RATIO, duration=10.0,
                       dt_save=5.0, calibrate_cv=True)  # fmt: skip
-    sim = EPSimulation(x, np.full(n, DP**3), np.tile([1.0, 0.0, 0.0], (n, 1)), DP, config)
-    assert sim.diffusivity == calibrated
-    plain = EPSimulation(x, np.full(n, DP**3), np.tile([1.0, 0.0, 0.0], (n, 1)), DP,
-                         config.model_copy(update={"calibrate_cv": False}))  # fmt: skip
-    assert plain.diffusivity == (D_ISO, D_RATIO)
+    args = (x, np.full(n, DP**3), np.tile([1.0, 0.0, 0.0], (n, 1)), DP)
+    diffusivity = simulated_diffusivity(config, DP)  # resolved before the solver is built
+    assert diffusivity == calibrated
+    sim = EPSimulation(*args, config, diffusivity=diffusivity)
+    assert sim.setup.diffusivity == calibrated
+    with pytest.raises(ValueError, match="calibrate_cv: give the solver its calibrated"):
+        EPSimulation(*args, config)  # the solver does not calibrate
+    raw = config.model_copy(update={"calibrate_cv": False})
+    assert simulated_diffusivity(raw, DP) == (D_ISO, D_RATIO)
+    assert EPSimulation(*args, raw).setup.diffusivity == (D_ISO, D_RATIO)
 
 
 def test_a_speed_no_factor_reaches_is_a_one_line_error(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -140,9 +146,12 @@ def test_a_fractional_target_runs_at_that_fraction_of_the_continuum_speed() -> N
     n = len(x)
     config = EPConfig(model="AP", protocol="S1", d_iso=d, d_ratio=1.0, duration=10.0,
                       dt_save=5.0, calibrate_cv=True, cv_fraction=f)  # fmt: skip
-    sim = EPSimulation(x, np.full(n, DP**3), np.tile([1.0, 0.0, 0.0], (n, 1)), DP, config)
-    assert sim.diffusivity == calibrated_diffusivity("AP", DP, f**2 * d, 1.0)
-    along, _ = _measured("AP", *sim.diffusivity)
+    diffusivity = simulated_diffusivity(config, DP)
+    sim = EPSimulation(x, np.full(n, DP**3), np.tile([1.0, 0.0, 0.0], (n, 1)), DP, config,
+                       diffusivity=diffusivity)  # fmt: skip
+    assert sim.setup.diffusivity == diffusivity
+    assert diffusivity == calibrated_diffusivity("AP", DP, f**2 * d, 1.0)
+    along, _ = _measured("AP", *diffusivity)
     assert along == pytest.approx(f * cable_speed("AP", d), rel=0.05)
     with pytest.raises(Mech2epError, match="set calibrate_cv too"):
         EPConfig(model="AP", cv_fraction=f)

@@ -108,7 +108,7 @@ def island_seed(x: NDArray[np.float64], island: NDArray[np.bool_]) -> int:
     for seed in range(200):
         sim = ep_sim(x, seed=seed, duration=1000.0, interval=900.0)
         sim.start()
-        if island[sim._protocol.sites[0].particles].all():
+        if island[sim.protocol.sites[0].particles].all():
             return seed
     raise AssertionError("no seed draws its first site in the island")
 
@@ -148,7 +148,7 @@ def test_a_site_that_cannot_capture_is_drawn_again(
 
     result = sim.run([observe])
     assert result.restarts >= 1
-    assert not island[sim._protocol.sites[0].particles].any()  # the last draw: in the slab
+    assert not island[sim.protocol.sites[0].particles].any()  # the last draw: in the slab
     assert ever[~island].mean() > 0.9  # and its wave crossed the slab
 
 

@@ -8,8 +8,11 @@ import numpy as np
 import pytest
 
 from mech2ep.errors import Mech2epError
-from mech2ep.sim.coupled import Frame, WallLimitReached, run
+from mech2ep.geometry.heart import Heart
+from mech2ep.sim.config import SimulationConfig, simulated_diffusivity
+from mech2ep.sim.coupled import CoupledSimulation
 from mech2ep.sim.ep import EPConfig, EPSimulation
+from mech2ep.sim.loop import EPStepper, Frame, WallLimitReached, run
 from mech2ep.sim.solid import SolidConfig, SPHSolid
 
 DP = 1.0  # mm
@@ -72,3 +75,67 @@ def test_wall_limit_stops_before_recording() -> None:
     with pytest.raises(WallLimitReached, match="max_wall 1e-09 s reached at t = 0 of 100 ms"):
         run(ep_on(x, duration=100.0), None, [frames.append], max_wall=1e-9)
     assert frames == []
+
+
+class Countdown:
+    """A stepper with only :class:`~mech2ep.sim.loop.EPStepper`'s members: every particle's
+    voltage is ``left`` / 10, one less each step; the attempt is lost when it reaches 0, but
+    from the ``lives``-th attempt on never."""
+
+    def __init__(self, config: EPConfig, lives: int) -> None:
+        self.config, self.dt, self.dp = config, 1.0, DP
+        self.lives, self.attempts = lives, 0
+
+    def start(self) -> None:
+        self.attempts += 1
+        self.left = 10
+
+    def voltage(self) -> np.ndarray:
+        return np.full(4, self.left / 10)
+
+    def advance(self, t: float, frame: bool) -> str | None:
+        if self.attempts < self.lives and self.left == 0:
+            return f"S1: gone at t = {t:g} ms"
+        self.left -= 1
+        return None
+
+    def firing_times(self) -> dict[str, Any]:
+        return {"S1#0": 0.0}
+
+
+def test_the_loop_needs_only_the_stepper_protocol() -> None:
+    """Seven members run the loop: frames of each attempt from index 0, a lost attempt
+    restarted, the cause of the last one named when every attempt is lost."""
+    config = EPConfig(duration=20.0, dt_save=5.0, max_restarts=2)
+    stepper: EPStepper = Countdown(config, lives=2)
+    frames: list[Frame] = []
+    result = run(stepper, None, [frames.append])
+    assert result.restarts == 1 and result.steps == 20 and result.protocol == {"S1#0": 0.0}
+    assert [(f.attempt, f.index) for f in frames] == [(0, 0), (0, 1), (0, 2), (1, 0), (1, 1),
+                                                      (1, 2), (1, 3), (1, 4)]  # fmt: skip
+    with pytest.raises(Mech2epError, match=r"^S1: gone at t = 10 ms in 3 attempts; "):
+        run(Countdown(config, lives=9), None)
+
+
+def test_a_coupled_simulation_shows_what_a_store_records(heart3: Heart) -> None:
+    """The accessors a simulator adapter reads: scar, heterogeneity, the diffusivity as
+    simulated (calibrated before the solver is built: AP S1-S2 at dp 3 runs at the continuum
+    speed), backends, step and frames."""
+    config = SimulationConfig.model_validate(
+        {
+            "duration": 100.0,
+            "dt_save": 20.0,
+            "device": "numpy",
+            "geometry": {"dp": heart3.dp},
+            "electrophysiology": {"protocol": "S1S2", "p_scar": 0.1},
+            "mechanics": {"enabled": False},
+        }
+    )
+    sim = CoupledSimulation(heart3, config)
+    assert sim.ep_config.calibrate_cv and sim.solid is None
+    assert sim.diffusivity == simulated_diffusivity(sim.ep_config, heart3.dp)
+    assert sim.diffusivity != (sim.ep_config.d_iso, sim.ep_config.d_ratio)
+    assert sim.scar.shape == (heart3.n_particles,) and sim.scar.dtype == bool and sim.scar.any()
+    assert sim.heterogeneity_provenance()["p_scar"] == 0.1
+    assert (sim.ep_backend, sim.mechanics_backend) == ("numpy", "numpy")
+    assert sim.dt == sim.ep.dt and sim.duration == 100.0 and sim.n_frames == 6

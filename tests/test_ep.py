@@ -134,10 +134,10 @@ def test_s1_pacing_fires_at_its_site_every_interval() -> None:
 
 def test_scar_stays_at_rest_while_tissue_around_it_fires() -> None:
     sim = _small_slab_sim(p_scar=0.2, duration=80.0, dt_save=2.0)
-    peak = np.zeros(sim.n)
+    peak = np.zeros(sim.setup.n)
     sim.run([lambda t, v: np.maximum(peak, v, out=peak)])
-    scar = ~sim.excitable
-    assert scar.sum() > 0.15 * sim.n
+    scar = ~sim.setup.excitable
+    assert scar.sum() > 0.15 * sim.setup.n
     assert np.all(peak[scar] == 0.0)
     assert peak[~scar].max() > 0.9
 

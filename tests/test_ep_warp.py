@@ -54,7 +54,7 @@ def _plane_pair(model: str, device: str):
     sims = []
     for make in (EPSimulation, lambda *a: WarpEPSimulation(*a, device=device)):
         sim = make(X, np.ones(N), FIBRES, 1.0, config, Protocol("S1", 1.0, [plane]))
-        sim.fixed_protocol = Protocol("S1", sim.pulse_ms, [plane])
+        sim.setup.fixed_protocol = Protocol("S1", sim.setup.pulse_ms, [plane])
         sims.append(sim)
     return sims
 
@@ -96,13 +96,13 @@ def test_same_seed_same_voltage_and_scar_stays_at_rest(device: str) -> None:
         assert np.abs(runs[0] - runs[1]).max() < DV_TOL
     reference = _record(EPSimulation(X, np.ones(N), FIBRES, 1.0, config))[2]
     assert np.abs(runs[0] - reference).max() < DV_TOL
-    scar = ~sim.excitable
+    scar = ~sim.setup.excitable
     assert scar.sum() > 0.15 * N
     assert np.all(runs[0][:, scar] == 0.0)
     assert runs[0][:, ~scar].max() > 0.9  # tissue around the scar fired
     # scar holds the exact rest state on the device, every variable
     state = sim._state.numpy()
-    rest = sim.model.rest_state().astype(np.float32)
+    rest = sim.setup.model.rest_state().astype(np.float32)
     assert np.array_equal(state[:, scar], np.repeat(rest[:, None], scar.sum(), axis=1))
 
 

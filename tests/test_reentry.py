@@ -17,6 +17,7 @@ import pytest
 from numpy.typing import NDArray
 
 from mech2ep.errors import Mech2epError
+from mech2ep.sim.config import simulated_diffusivity
 from mech2ep.sim.ep import EPConfig, EPSimulation
 from mech2ep.sim.protocols import (
     EXCITED,
@@ -195,7 +196,9 @@ def _strip_run(d_iso: float) -> tuple[float, Activations, NDArray[np.float64]]:
     site = np.flatnonzero(np.linalg.norm(x - S2_CENTRE, axis=1) <= S2_RADIUS)
     sim = slab_sim(x, model="MS", d_iso=d_iso, duration=620.0, dt_save=0.4)
     sites = [Site("S1", np.flatnonzero(x[:, 0] < 2.0), start=0.0), Site("S2", site)]
-    sim.fixed_protocol = Protocol("S1S2", sim.pulse_ms, sites, s2_recovery=s2_recovery_ms("MS"))
+    sim.setup.fixed_protocol = Protocol(
+        "S1S2", sim.setup.pulse_ms, sites, s2_recovery=s2_recovery_ms("MS")
+    )
     obs = Activations(len(x), watch=site)
     result = sim.run([obs])
     start = result.protocol["S2#1"]
@@ -315,11 +318,11 @@ def test_s1s2_induces_sustained_reentry(model: str, record_property: Any) -> Non
     x = thin_slab(side, side, 3)
     nx = round(side / DP)
     sim = slab_sim(x, model=model, duration=2000.0, dt_save=2.0, seed=seed, max_restarts=0)
-    sim.fixed_protocol = make_protocol(
+    sim.setup.fixed_protocol = make_protocol(
         "S1S2",
         x,
         np.random.default_rng(seed),
-        sim.pulse_ms,
+        sim.setup.pulse_ms,
         s2_radius=s2_radius,
         n_s2=1,
         model=model,
@@ -393,8 +396,8 @@ def _repeated_s2_run(repeats: int, duration: float) -> tuple[float, list[float],
     nx = round(side / DP)
     mid = np.flatnonzero(np.isclose(x[:, 2], 1.5))
     sim = slab_sim(x, model="MS", duration=duration, dt_save=2.0, seed=seed, max_restarts=0)
-    sim.fixed_protocol = make_protocol(
-        "S1S2", x, np.random.default_rng(seed), sim.pulse_ms, s2_radius=s2_radius,
+    sim.setup.fixed_protocol = make_protocol(
+        "S1S2", x, np.random.default_rng(seed), sim.setup.pulse_ms, s2_radius=s2_radius,
         n_s2=1, model="MS", s2_repeats=repeats,
     )  # fmt: skip
     obs = Activations(len(x), plane=mid)
@@ -462,9 +465,9 @@ def _heart_outcome(config: Any) -> str:
     from mech2ep.data.simulation import build_heart
 
     heart = build_heart(config)
-    sim = EPSimulation(
-        heart.positions, heart.volume, heart.fiber, config.geometry.dp, config.ep_config()
-    )
+    ep, dp = config.ep_config(), config.geometry.dp
+    diffusivity = simulated_diffusivity(ep, dp)
+    sim = EPSimulation(heart.positions, heart.volume, heart.fiber, dp, ep, diffusivity=diffusivity)
     try:
         sim.run()
     except Mech2epError as exc:

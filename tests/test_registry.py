@@ -16,7 +16,7 @@ from typer.testing import CliRunner
 from mech2ep import registry
 from mech2ep.cli.main import app
 from mech2ep.cli.simulate import simulation_settings
-from mech2ep.data.spec import DatasetSpec, EPSpace, draw
+from mech2ep.data.spec import DatasetSpec, EPSpace, configure, draw
 from mech2ep.errors import Mech2epError
 from mech2ep.registry import MATERIALS, MODELS, PROTOCOLS, S2_RADIUS_MM, WINDOW
 from mech2ep.sim import material, protocols
@@ -115,7 +115,7 @@ def test_simulate_and_the_dataset_spec_resolve_the_same_electrophysiology(
     ``simulate`` with the same three flags: the same speed calibration, S2 sites, stimulus
     and restarts; the diffusivities a single run takes are the middle of the drawn ranges."""
     spec = DatasetSpec(dp=dp, electrophysiology=EPSpace(models=(model,), protocols=(protocol,)))
-    drawn = draw(spec, 0, 0)
+    drawn = configure(spec, draw(spec, 0, 0))
     given = _simulate_defaults(model, protocol, dp)
     a, b = drawn.ep_config(), given.ep_config()
     same = (

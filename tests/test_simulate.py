@@ -34,7 +34,7 @@ def test_the_wave_causes_the_contraction(heart3) -> None:
         heart3.dp,
         EPConfig(duration=160.0, dt_save=20.0, interval=1000.0, seed=1, d_iso=0.2),
     )
-    solid = heart_solid(heart3, SolidConfig(), ep.het.scar, device="cpu")
+    solid = heart_solid(heart3, SolidConfig(), ep.setup.het.scar, device="cpu")
     times = ActivationTimes(heart3.n_particles)
     run_coupled(ep, solid, [frame_observer(times)])
     stretch = np.linalg.norm(
@@ -180,7 +180,7 @@ def test_mechanics_failure_names_time_and_particle(heart3) -> None:
     solid = heart_solid(
         heart3,
         SolidConfig(material="holzapfel", k_a=0.8, k_t=120, tension_scale=100.0, young=5.0),
-        ep.het.scar,
+        ep.setup.het.scar,
         device="cpu",
     )
     with pytest.raises(

@@ -13,6 +13,7 @@ from mech2ep.cli.main import app
 from mech2ep.data.spec import (
     DatasetSpec,
     EPSpace,
+    configure,
     draw,
     load_spec,
     parse_spec,
@@ -82,10 +83,7 @@ def test_bad_spec_refused_with_its_key(data, words):
 
 def test_balanced_design_n16():
     s = DatasetSpec(n=16)
-    counts = Counter(
-        (c.electrophysiology.model, c.electrophysiology.protocol)
-        for c in (draw(s, 0, i) for i in range(s.n))
-    )
+    counts = Counter((c.model, c.protocol) for c in (draw(s, 0, i) for i in range(s.n)))
     assert len(counts) == 8 and set(counts.values()) == {2}
 
 
@@ -94,7 +92,7 @@ def test_draw_reproducible_and_distinct():
     assert draw(s, 5, 3) == draw(DatasetSpec(n=7), 5, 3)  # n does not enter a draw
     configs = [draw(s, 5, i) for i in range(8)]
     assert len({c.seed for c in configs}) == 8
-    assert len({c.geometry.sigma_deform for c in configs}) == 8
+    assert len({c.sigma_deform for c in configs}) == 8
     assert draw(s, 6, 3).seed != configs[3].seed
 
 
@@ -103,29 +101,29 @@ def test_draws_within_ranges_and_scar_switch():
     scarred = DatasetSpec(scar=True)
     for i in range(40):
         c = draw(s, 1, i)
-        g, ep, m = c.geometry, c.electrophysiology, c.mechanics
-        assert 1 <= g.template <= 10 and 8 <= g.n_deform <= 20
-        assert 0.05 <= g.sigma_deform <= 0.3 and -90 <= g.theta_epi <= -60
-        assert 80 <= g.theta_endo - g.theta_epi <= 120
-        assert 2 <= ep.d_ratio <= 4 and 0 <= ep.xi_h <= 0.3 and ep.p_scar == 0
-        if ep.protocol == "S1":
-            assert 0.2 <= ep.d_iso <= 0.4 and c.duration == 2600
+        assert 1 <= c.template <= 10 and 8 <= c.n_deform <= 20
+        assert 0.05 <= c.sigma_deform <= 0.3 and -90 <= c.theta_epi <= -60
+        assert 80 <= c.theta_endo - c.theta_epi <= 120
+        assert 2 <= c.d_ratio <= 4 and 0 <= c.xi_h <= 0.3 and c.p_scar == 0
+        if c.protocol == "S1":
+            assert 0.2 <= c.d_iso <= 0.4 and c.duration == 2600
         else:
-            assert ep.d_iso == pytest.approx(0.1) and c.duration == 3900
-        assert 0.8 <= m.k_a <= 1.2 and 80 <= m.k_t <= 120 and 5 <= m.young <= 15
+            assert c.d_iso == pytest.approx(0.1) and c.duration == 3900
+        assert 0.8 <= c.k_a <= 1.2 and 80 <= c.k_t <= 120 and 5 <= c.young <= 15
         assert 13 <= c.dt_save <= 32
         with_scar = draw(scarred, 1, i)
-        assert 0 <= with_scar.electrophysiology.p_scar <= 0.2
+        assert 0 <= with_scar.p_scar <= 0.2
         # the switch changes p_scar only
-        assert with_scar.model_dump(exclude={"electrophysiology"}) == c.model_dump(
-            exclude={"electrophysiology"}
-        )
-    assert any(draw(scarred, 1, i).electrophysiology.p_scar > 0 for i in range(40))
+        assert with_scar.model_dump(exclude={"p_scar"}) == c.model_dump(exclude={"p_scar"})
+    assert any(draw(scarred, 1, i).p_scar > 0 for i in range(40))
 
 
 def test_fixed_replaces_drawn_values():
     s = parse_spec({"fixed": {"mechanics.material": "wang", "electrophysiology.max_restarts": 2}})
-    assert {draw(s, 0, i).mechanics.material for i in range(10)} == {"wang"}
+    assert {draw(s, 0, i).material for i in range(10)} == {"wang"}
+    # a key that is no Table 3 parameter is a setting of the simulator's configuration
+    assert draw(s, 0, 0).settings == {"electrophysiology.max_restarts": 2}
+    assert configure(s, draw(s, 0, 0)).electrophysiology.max_restarts == 2
 
 
 def test_hash_changes_with_spec_not_n():
@@ -152,7 +150,7 @@ def test_default_s1s2_draws_calibrate_by_model_and_spacing_with_40_mm_sites(dp, 
     s = DatasetSpec(dp=dp)
     seen = {}
     for i in range(8):
-        ep = draw(s, 0, i).electrophysiology
+        ep = configure(s, draw(s, 0, i)).electrophysiology
         seen[(ep.model, ep.protocol)] = (ep.calibrate_cv, ep.cv_fraction, ep.s2_radius)
     expected = {"AP": (True, 1.0), "MS": (True, 1.0), "BOCF": (True, 0.35), "FK": fk}
     for model, (calibrated, fraction) in expected.items():
@@ -184,14 +182,14 @@ def test_the_calibrated_models_field_reads_names_and_fractions_and_fixed_still_w
     # the field reads names as the other fields do; a fixed value still wins
     t = parse_spec({"electrophysiology": {"calibrate_cv": {"s1-s2": ["fk"], "S1": ["ap"]}}})
     assert t.electrophysiology.calibrate_cv == {"S1S2": {"FK": 1.0}, "S1": {"AP": 1.0}}
-    assert [draw(t, 0, i).electrophysiology.calibrate_cv for i in range(4)] == [
+    assert [draw(t, 0, i).calibrate_cv for i in range(4)] == [
         True, False, False, True,  # AP S1, AP S1S2, FK S1, FK S1S2
     ]  # fmt: skip
     u = parse_spec({"fixed": {"electrophysiology.calibrate_cv": False}})
-    assert not any(draw(u, 0, i).electrophysiology.calibrate_cv for i in range(8))
+    assert not any(draw(u, 0, i).calibrate_cv for i in range(8))
     # a mapping gives each model its target as a fraction of the continuum speed
     v = parse_spec({"electrophysiology": {"calibrate_cv": {"S1S2": {"bocf": 0.35, "AP": 1}}}})
-    ep = {(e.model, e.protocol): e for e in (draw(v, 0, i).electrophysiology for i in range(8))}
+    ep = {(e.model, e.protocol): e for e in (draw(v, 0, i) for i in range(8))}
     assert (ep["BOCF", "S1S2"].calibrate_cv, ep["BOCF", "S1S2"].cv_fraction) == (True, 0.35)
     assert (ep["AP", "S1S2"].calibrate_cv, ep["AP", "S1S2"].cv_fraction) == (True, 1.0)
     assert (ep["BOCF", "S1"].calibrate_cv, ep["BOCF", "S1"].cv_fraction) == (False, 1.0)

@@ -6,6 +6,8 @@ YAML mapping safely from text, :func:`read_yaml` from a file, and :func:`validat
 mapping into a model with a one-line :class:`~mech2ep.errors.Mech2epError` that names the
 configuration key by its YAML path (``electrophysiology.d_iso``), or the command-line flag
 where the user typed one. :func:`canonical_name` is the one spelling of model and protocol names.
+:func:`with_overrides` applies dotted keys (``"mechanics.k_t"``) to a nested mapping and
+:func:`flatten` turns a nested mapping into them.
 """
 
 from __future__ import annotations
@@ -154,3 +156,16 @@ def with_overrides(data: Mapping[str, Any], overrides: Mapping[str, Any]) -> dic
 
 def _copy(data: Mapping[str, Any]) -> dict[str, Any]:
     return {k: _copy(v) if isinstance(v, Mapping) else v for k, v in data.items()}
+
+
+def flatten(data: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """A nested mapping as dotted keys (``{"mechanics.k_t": 100, ...}``), the inverse of
+    :func:`with_overrides` on an empty mapping."""
+    flat: dict[str, Any] = {}
+    for key, value in data.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            flat.update(flatten(value, f"{name}."))
+        else:
+            flat[name] = value
+    return flat

@@ -13,6 +13,8 @@ texts before any work.
 - :data:`PROTOCOLS`: S1 focal pacing, S1S2 reentry induction (``sim/protocols.py``);
 - :data:`MATERIALS`: the passive parameter sets of Table 2 (``sim/material.py``);
 - :data:`NETWORK_SIZES`: the named ResUNet sizes (``nn/network.py``);
+- :data:`SIMULATORS`: the forward models that write stores (``data/simulator.py``: ``sph`` in
+  ``sim/simulator.py``, ``fem`` next);
 - :data:`WINDOW`: frames per sample, and :data:`FEATURES` = 3 (WINDOW − 1) displacement values
   per point (the network's input channels).
 
@@ -37,6 +39,7 @@ __all__ = [
     "DEFAULT_MATERIAL",
     "DEFAULT_MODEL",
     "DEFAULT_PROTOCOL",
+    "DEFAULT_SIMULATOR",
     "DEFAULT_SIZE",
     "DURATION_MS",
     "D_ISO",
@@ -47,11 +50,13 @@ __all__ = [
     "NETWORK_SIZES",
     "PROTOCOLS",
     "S2_RADIUS_MM",
+    "SIMULATORS",
     "WINDOW",
     "MaterialName",
     "ModelName",
     "NetworkSize",
     "ProtocolName",
+    "SimulatorName",
     "calibration",
     "calibration_table",
     "choices",
@@ -65,6 +70,7 @@ ModelName = Literal["AP", "FK", "MS", "BOCF"]
 ProtocolName = Literal["S1", "S1S2"]
 MaterialName = Literal["holzapfel", "goktepe", "wang", "eriksson"]
 NetworkSize = Literal["tiny", "small", "paper"]
+SimulatorName = Literal["sph"]
 
 #: Ionic models: Aliev–Panfilov, Fenton–Karma, Mitchell–Schaeffer, Bueno-Orovio–Cherry–Fenton.
 MODELS: tuple[ModelName, ...] = get_args(ModelName)
@@ -74,6 +80,8 @@ PROTOCOLS: tuple[ProtocolName, ...] = get_args(ProtocolName)
 MATERIALS: tuple[MaterialName, ...] = get_args(MaterialName)
 #: Named network sizes (``tiny`` for CPUs and tests, ``paper``: 27.2 million parameters).
 NETWORK_SIZES: tuple[NetworkSize, ...] = get_args(NetworkSize)
+#: Simulators: total-Lagrangian SPH electromechanics (``mech2ep.sim``); ``fem`` comes next.
+SIMULATORS: tuple[SimulatorName, ...] = get_args(SimulatorName)
 
 #: Frames per sample window: 6 consecutive frames give 5 displacement fields (the paper's).
 WINDOW = 6
@@ -85,6 +93,7 @@ DEFAULT_MODEL: ModelName = "AP"
 DEFAULT_PROTOCOL: ProtocolName = "S1"
 DEFAULT_MATERIAL: MaterialName = "goktepe"
 DEFAULT_SIZE: NetworkSize = "tiny"
+DEFAULT_SIMULATOR: SimulatorName = "sph"
 #: Particle spacing, mm (the paper's).
 DEFAULT_DP = 2.0
 #: Simulated time per protocol, ms (Table 3).

@@ -23,31 +23,33 @@ from numpy.typing import NDArray
 from mech2ep.analysis.metrics import aggregate, score_simulation
 from mech2ep.errors import Mech2epError
 
-#: Table 3 parameters copied into each row: (row key, dotted key of the recorded config).
+#: Table 3 parameters copied into each row, by their :class:`~mech2ep.data.scenario.Scenario`
+#: names (read through the store's attribute schema, whichever simulator wrote it).
 PARAMETERS = (
-    ("model", "electrophysiology.model"),
-    ("protocol", "electrophysiology.protocol"),
-    ("d_iso", "electrophysiology.d_iso"),
-    ("d_ratio", "electrophysiology.d_ratio"),
-    ("xi_h", "electrophysiology.xi_h"),
-    ("p_scar", "electrophysiology.p_scar"),
-    ("material", "mechanics.material"),
-    ("k_a", "mechanics.k_a"),
-    ("k_t", "mechanics.k_t"),
-    ("young", "mechanics.young"),
-    ("dt_save", "dt_save"),
-    ("template", "geometry.template"),
-    ("dp", "geometry.dp"),
+    "model",
+    "protocol",
+    "d_iso",
+    "d_ratio",
+    "xi_h",
+    "p_scar",
+    "material",
+    "k_a",
+    "k_t",
+    "young",
+    "dt_save",
+    "template",
+    "dp",
 )
 
 
-def store_parameters(attrs: dict[str, Any]) -> dict[str, Any]:
-    """The Table 3 parameters of a store, from its recorded configuration."""
-    from mech2ep.data.build import flatten
+def store_parameters(attrs: dict[str, Any], where: str = "store") -> dict[str, Any]:
+    """The Table 3 parameters of a store and whether it has a scar (None where it does not
+    say), from its attributes (:func:`mech2ep.data.schema.read_attrs`: any schema version)."""
+    from mech2ep.data.schema import read_attrs
 
-    config = flatten(attrs.get("config", {}))
-    row: dict[str, Any] = {key: config.get(dotted) for key, dotted in PARAMETERS}
-    row["scar"] = bool((row.get("p_scar") or 0) > 0)
+    info = read_attrs(attrs, where)
+    row: dict[str, Any] = {key: info.parameters.get(key) for key in PARAMETERS}
+    row["scar"] = info.scar
     return row
 
 
@@ -137,15 +139,30 @@ def _evaluate_store(model: Any, number: int, path: str, job: _Job) -> dict[str, 
     score = score_simulation(
         truth, prediction, store.time, store.reference("positions"), job.mean_value
     )
-    row = {"store": path, **store_parameters(store.attrs), **score.as_dict()}
+    row = {"store": path, **store_parameters(store.attrs, path), **score.as_dict()}
     name = f"sim{number:03d}"
-    if job.viewer_folder is not None and number <= job.viewer_count:
+    viewer = job.viewer_folder is not None and number <= job.viewer_count
+    figures = job.figure_folder is not None and number <= job.figure_count
+    if not (viewer or figures):
+        return row
+    from mech2ep.analysis.heart_render import mesh_for_store
+
+    mesh = mesh_for_store(store)  # one mesh of the reference positions for all it draws
+    if job.viewer_folder is not None and viewer:
         row["viewer"] = _write_viewer(
-            job.viewer_folder, name, store, row, positions, truth, prediction
+            job.viewer_folder, name, store, row, positions, truth, prediction, mesh=mesh
         )
-    if job.figure_folder is not None and number <= job.figure_count:
+    if job.figure_folder is not None and figures:
         pictures = _write_pictures(
-            job.figure_folder, name, store, row, positions, truth, prediction, videos=job.videos
+            job.figure_folder,
+            name,
+            store,
+            row,
+            positions,
+            truth,
+            prediction,
+            mesh=mesh,
+            videos=job.videos,
         )
         row.update(pictures)
     return row
@@ -273,14 +290,25 @@ def _write_viewer(
     positions: NDArray[Any],
     truth: NDArray[Any],
     prediction: NDArray[Any],
+    *,
+    mesh: Any = None,
 ) -> str:
-    """The viewer's data of one evaluated store (its motion and voltages as already read)."""
+    """The viewer's data of one evaluated store (its motion and voltages as already read),
+    on ``mesh`` (the store's reference positions meshed, as for its pictures; None: meshed
+    here from them)."""
     from mech2ep.analysis.frames import store_spacing
     from mech2ep.analysis.viewer import viewer_data, write_viewer_data
 
     label = f"{_kind(row)}: {row['store']}"
     data = viewer_data(
-        positions, truth, prediction, store.time, label=label, spacing=store_spacing(store)
+        positions,
+        truth,
+        prediction,
+        store.time,
+        label=label,
+        spacing=store_spacing(store),
+        reference=store.reference("positions"),
+        mesh=mesh,
     )
     write_viewer_data(folder, name, data)
     return name
@@ -303,11 +331,13 @@ def _write_pictures(
     truth: NDArray[Any],
     prediction: NDArray[Any],
     *,
+    mesh: Any = None,
     videos: bool,
 ) -> dict[str, str]:
     """One evaluated store's voltage figure, activation figure and (``videos``) MP4 in
-    ``folder``, from its motion and voltages as already read; their names by row key
-    (``figure``, ``activation_figure``, ``video``)."""
+    ``folder``, from its motion and voltages as already read, on ``mesh`` (None: the
+    store's, built here); their names by row key (``figure``, ``activation_figure``,
+    ``video``)."""
     from mech2ep.analysis.activation_render import render_activation_comparison
     from mech2ep.analysis.heart_render import (
         mesh_for_store,
@@ -315,7 +345,8 @@ def _write_pictures(
         write_comparison_video,
     )
 
-    mesh = mesh_for_store(store)  # one mesh for every picture of the store
+    if mesh is None:
+        mesh = mesh_for_store(store)  # one mesh for every picture of the store
     reference, time = store.reference("positions"), store.time
     kind = f"{name}: {_kind(row)} ({Path(str(row['store'])).name})"
     names = {"figure": f"{name}_voltage.png", "activation_figure": f"{name}_activation.png"}

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from mech2ep.analysis.activation import activation_times
 from mech2ep.analysis.dynamics import excited_regions, neighbour_pairs, temporal_change
 from mech2ep.errors import Mech2epError
 
@@ -40,8 +41,8 @@ def upstrokes(
     voltage: NDArray[np.floating], time: NDArray[np.floating], threshold: float = 0.5
 ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
     """Every upward crossing of ``threshold``: (point index, time ms) pairs, sorted by time,
-    linear between frames (the rule of :class:`~mech2ep.sim.ep.ActivationTimes`: below, then
-    at or above). ``voltage`` (T, N), ``time`` (T,) ms."""
+    linear between frames (the rule of :class:`~mech2ep.activation.ActivationTimes`: below,
+    then at or above). ``voltage`` (T, N), ``time`` (T,) ms."""
     v = np.asarray(voltage, dtype=np.float64)
     t = np.asarray(time, dtype=np.float64)
     frame, point = np.nonzero((v[:-1] < threshold) & (v[1:] >= threshold))
@@ -120,28 +121,6 @@ def beat_maps(
         )
         for start, end, _ in chosen
     ]
-
-
-def activation_times(
-    voltage: NDArray[np.floating], time: NDArray[np.floating], threshold: float = 0.5
-) -> NDArray[np.float64]:
-    """First upward crossing of ``threshold`` per point, ms (linear between frames; NaN where
-    it never crosses, or where it starts above it).
-
-    Parameters
-    ----------
-    voltage : (T, N) normalised voltage (NaN frames are skipped)
-    time : (T,) frame times, ms
-    """
-    from mech2ep.sim.ep import ActivationTimes
-
-    v = np.asarray(voltage, dtype=np.float64)
-    t = np.asarray(time, dtype=np.float64)
-    keep = np.isfinite(v).all(axis=1)
-    observer = ActivationTimes(v.shape[1], threshold)  # the simulator's own rule, frame by frame
-    for time_ms, frame in zip(t[keep], v[keep], strict=True):
-        observer(float(time_ms), frame)
-    return observer.times
 
 
 @dataclass(frozen=True)

@@ -8,6 +8,8 @@ from typing import Any
 
 import typer
 
+from mech2ep.registry import DEFAULT_SIMULATOR, SIMULATORS, choices
+
 dataset_app = typer.Typer(
     help="Datasets of simulations: the Table 3 parameter space, built in parallel on Dask.",
     no_args_is_help=True,
@@ -50,6 +52,11 @@ def build_command(
         "--allow-failures",
         help="Exit 0 even if some simulations failed (they stay recorded as failed).",
     ),
+    simulator: str | None = _opt(
+        f"The simulator of every simulation: {choices(SIMULATORS)} "
+        f"\\[the spec's; its default {DEFAULT_SIMULATOR}].",
+        "--simulator",
+    ),
 ) -> None:
     """Simulate every index not yet complete; rerun the same command to resume.
 
@@ -65,6 +72,10 @@ def build_command(
 
     if not is_url(out):  # a folder to create or resume: not a file, not under one, writable
         check_output(out, what="--out", overwrite=None, folder=True)
+    if simulator is not None:  # an unknown name fails in one line naming the flag
+        from mech2ep.data.simulator import get_simulator
+
+        get_simulator(simulator, "--simulator")
     the_spec = load_spec(spec) if spec is not None else None
     bar = _BuildBar()
     try:
@@ -79,6 +90,7 @@ def build_command(
             duration=duration,
             device=device,
             progress=bar,
+            simulator=simulator,
         )
     finally:
         bar.close()
@@ -244,7 +256,9 @@ def info_command(
 
 @dataset_app.command("samples")
 def samples_command(
-    directory: Path = typer.Argument(..., help="Dataset directory (from `dataset build`)."),
+    directory: str = typer.Argument(
+        ..., help="A dataset directory or URL (from `dataset build`), or a folder of stores."
+    ),
     png: Path = typer.Option(
         ..., "--png", help="Output PNG of a few samples, augmented as `mech2ep train` does."
     ),
@@ -257,15 +271,14 @@ def samples_command(
     from mech2ep.analysis.scene import check_png_path
     from mech2ep.cli.checks import check_output
     from mech2ep.data.augment import TRAINING_DEFAULT, Augmentation
+    from mech2ep.data.collect import collect_stores
     from mech2ep.data.samples import SampleDataset
     from mech2ep.errors import Mech2epError
 
     if n < 1:
         raise Mech2epError(f"--n {n}: must be ≥ 1")
     check_output(check_png_path(png), what="--png", overwrite=None)
-    stores: list[Any] = sorted((directory / "sims").glob("*.zarr"))
-    if not stores:
-        raise Mech2epError(f"{directory}: no simulation stores under sims/ (build it first)")
+    stores: list[Any] = list(collect_stores([directory]))
     augment = None if plain else Augmentation(**TRAINING_DEFAULT)
     dataset = SampleDataset(stores, augment=augment, seed=seed)
     if len(dataset) == 0:

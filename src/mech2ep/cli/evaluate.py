@@ -58,10 +58,10 @@ def evaluate(
     from mech2ep.analysis.metrics import aggregate
     from mech2ep.cli.checks import check_output, made_folder
     from mech2ep.cli.progress import count_bar
+    from mech2ep.data.collect import collect_stores
     from mech2ep.errors import Mech2epError
     from mech2ep.nn.checkpoint import read_checkpoint
     from mech2ep.nn.model import check_backend
-    from mech2ep.nn.training import collect_stores
 
     _check_counts(viewer=viewer, figures=figures, workers=workers)
     check_backend(backend, "--backend")  # before any work, not in each worker

@@ -1,7 +1,9 @@
 """``mech2ep simulate``: a heart, its electrophysiology and mechanics, one store.
 
 The flags' choices and defaults, and their help, come from :mod:`mech2ep.registry`, as the
-YAML configuration's and the dataset spec's do.
+YAML configuration's and the dataset spec's do. ``--simulator`` picks the simulator
+(:mod:`mech2ep.data.simulator`, ``sph`` by default), which reads the YAML file (its own
+configuration) and the flags (by their dotted keys).
 """
 
 from __future__ import annotations
@@ -19,15 +21,17 @@ from mech2ep.registry import (
     DEFAULT_MATERIAL,
     DEFAULT_MODEL,
     DEFAULT_PROTOCOL,
+    DEFAULT_SIMULATOR,
     DURATION_MS,
     MATERIALS,
     MODELS,
     PROTOCOLS,
+    SIMULATORS,
     choices,
 )
 
 if TYPE_CHECKING:
-    from mech2ep.sim.config import SimulationConfig
+    from mech2ep.data.simulator import Simulator
 
 
 def _opt(help_text: str, *names: str) -> Any:
@@ -115,6 +119,11 @@ def simulate(
         "--device",
     ),
     max_wall: float | None = _opt("Stop (no store written) after this many seconds.", "--max-wall"),
+    simulator: str = typer.Option(
+        DEFAULT_SIMULATOR,
+        "--simulator",
+        help=f"The simulator: {choices(SIMULATORS)} (SPH electromechanics).",
+    ),
     out: Path = typer.Option(
         Path("sim.zarr"), "--out", "-o", help="Output simulation store (a .zarr directory)."
     ),
@@ -152,11 +161,11 @@ def simulate(
     if no_mechanics:
         given["mechanics.enabled"] = ("--no-mechanics", False)
     refuse_empty_config(config)
-    settings, flags = simulation_settings(config, given)
-    if settings.device not in ("numpy", "auto"):
-        from mech2ep.sim._warp import resolve_device
+    from mech2ep.data.simulator import get_simulator
 
-        resolve_device(settings.device)  # an unavailable device fails before any work
+    chosen = get_simulator(simulator, "--simulator")
+    # an unavailable device, or a heart file that does not read, fails before any work
+    settings, flags = simulation_settings(config, given, chosen)
     if out.suffix != ".zarr":
         raise Mech2epError(f"--out {out}: a simulation store is a .zarr directory")
     check_output(out, what="--out", overwrite=overwrite, folder=True)
@@ -166,9 +175,9 @@ def simulate(
     from mech2ep.data.simulation import build_heart, simulate_to_store
     from mech2ep.sim.coupled import WallLimitReached
 
-    the_heart = build_heart(settings)  # a heart file VTK cannot read: one line (load_heart)
-    ep = settings.ep_config()
-    mechanics = settings.mechanics.enabled
+    the_heart = build_heart(settings, chosen)  # a heart VTK cannot read: one line (load_heart)
+    run = chosen.describe(settings)
+    mechanics = run.mechanics
     columns = (
         TextColumn("{task.description}"),
         BarColumn(),
@@ -176,8 +185,8 @@ def simulate(
         TimeRemainingColumn(),
     )
     with Progress(*columns, transient=True) as bar:
-        label = f"{ep.model} {ep.protocol}{' + mechanics' if mechanics else ''}"
-        task = bar.add_task(label, total=ep.duration)
+        label = f"{run.model} {run.protocol}{' + mechanics' if mechanics else ''}"
+        task = bar.add_task(label, total=run.duration)
         try:
             written = simulate_to_store(
                 the_heart,
@@ -185,6 +194,7 @@ def simulate(
                 out,
                 overwrite=overwrite,
                 progress=lambda t, total: bar.update(task, completed=t),
+                simulator=chosen,
             )
         except WallLimitReached as exc:
             name = flags.get("max_wall", "max_wall")
@@ -192,25 +202,32 @@ def simulate(
                 f"{name} {exc.limit:g} s reached at t = {exc.t:.0f} of {exc.duration:g} ms; "
                 "stopped, no store written"
             ) from None
+    from mech2ep.data.schema import read_attrs
+    from mech2ep.data.store import open_store
+
     what = "voltage and positions" if mechanics else "voltage"
+    particles = read_attrs(open_store(written).attrs, str(written)).particles
     typer.echo(
-        f"wrote {written}: {the_heart.n_particles} particles, {ep.model} {ep.protocol}, "
-        f"{ep.duration:g} ms, {what} every {ep.dt_save:g} ms"
+        f"wrote {written}: {particles} particles, {run.model} {run.protocol}, "
+        f"{run.duration:g} ms, {what} every {run.dt_save:g} ms"
     )
 
 
 def simulation_settings(
-    config: Path | None, given: Mapping[str, tuple[str, Any]]
-) -> tuple[SimulationConfig, dict[str, str]]:
+    config: Path | None,
+    given: Mapping[str, tuple[str, Any]],
+    simulator: Simulator | None = None,
+) -> tuple[Any, dict[str, str]]:
     """The run's configuration from a YAML file (or none) and the typed flags, and the flags
     by configuration key (for errors). ``given`` maps dotted keys to (flag, value), the value
     None where the flag was not typed: that key takes the file's value or the registry's
-    default."""
-    from mech2ep.sim.config import SimulationConfig
+    default. ``simulator`` (None: the default) reads them; with a heart file, the spacing is
+    the heart's, so the defaults that depend on it follow the heart."""
+    from mech2ep.data.simulator import get_simulator
 
     typed = {key: pair for key, pair in given.items() if pair[1] is not None}
     overrides = {key: value for key, (_, value) in typed.items()}
     flags = {key: flag for key, (flag, _) in typed.items()}
     if overrides.get("electrophysiology.calibrate_cv") is False:
         flags["electrophysiology.calibrate_cv"] = "--no-calibrate-cv"
-    return SimulationConfig.from_sources(config, overrides, flags), flags
+    return get_simulator(simulator).from_sources(config, overrides, flags), flags

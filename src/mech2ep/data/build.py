@@ -5,6 +5,15 @@ A dataset directory ``DIR`` (its layout: :mod:`mech2ep.data.location`) holds the
 overrides, n and version, one simulation store per index (complete or absent) and one
 manifest row per simulation (parameters, status, wall time, restarts, error).
 
+Each index's :class:`~mech2ep.data.scenario.Scenario` is drawn from the spec
+(:func:`~mech2ep.data.spec.draw`) and turned into a configuration by the spec's simulator
+(:mod:`mech2ep.data.simulator`, ``sph`` unless the spec or ``--simulator`` names another),
+which also checks the whole plan before any work; a task on a worker runs it through
+:func:`~mech2ep.data.simulation.simulate_to_store`. Nothing here knows a simulator's
+configuration: manifest rows hold it as dotted keys (:func:`~mech2ep.data.schema.row_parameters`),
+and ``dataset info`` reads their Table 3 parameters by name
+(:func:`~mech2ep.data.schema.row_scenario`).
+
 A simulation store is written under a temporary name and renamed when complete
 (:class:`~mech2ep.data.store.StoreWriter`), so after any interrupt only complete stores have
 final names. Manifest rows are written by the client, one file per simulation, each replaced
@@ -47,10 +56,19 @@ from mech2ep.data.location import (
 )
 from mech2ep.data.lock import build_lock
 from mech2ep.data.remote import is_url
-from mech2ep.data.spec import DatasetSpec, check_count, draw, spec_hash, spec_to_yaml
+from mech2ep.data.schema import row_parameters, row_scenario
+from mech2ep.data.simulator import get_simulator
+from mech2ep.data.spec import (
+    DatasetSpec,
+    check_count,
+    configure,
+    draw,
+    parse_spec,
+    spec_hash,
+    spec_to_yaml,
+)
 from mech2ep.errors import Mech2epError
 from mech2ep.registry import WINDOW
-from mech2ep.sim.config import SimulationConfig
 
 #: ``progress(done, failed, total)``: called once before the first task and after each one.
 BuildProgress = Callable[[int, int, int], None]
@@ -72,18 +90,6 @@ class BuildSummary:
     rows: list[dict[str, Any]] = field(default_factory=list)
 
 
-def flatten(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    """A nested mapping as dotted keys (``{"mechanics.k_t": 100, ...}``)."""
-    flat: dict[str, Any] = {}
-    for key, value in data.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, dict):
-            flat.update(flatten(value, f"{name}."))
-        else:
-            flat[name] = value
-    return flat
-
-
 def simulation_config(
     spec: DatasetSpec,
     seed: int,
@@ -92,15 +98,14 @@ def simulation_config(
     dp: float | None = None,
     duration: float | None = None,
     device: str = "auto",
-) -> SimulationConfig:
-    """The drawn configuration of ``index`` with the build's overrides applied."""
-    data = draw(spec, seed, index).model_dump(mode="json")
-    if dp is not None:
-        data["geometry"]["dp"] = dp
-    if duration is not None:
-        data["duration"] = duration
-    data["device"] = device
-    return SimulationConfig.model_validate(data)
+) -> Any:
+    """The configuration of ``index`` by the spec's simulator: its drawn scenario with the
+    build's overrides (``dp`` mm, ``duration`` ms) applied, on ``device``."""
+    scenario = draw(spec, seed, index)
+    update = {k: v for k, v in (("dp", dp), ("duration", duration)) if v is not None}
+    if update:
+        scenario = scenario.model_copy(update=update)
+    return configure(spec, scenario, device=device)
 
 
 def _one_line(exc: BaseException) -> str:
@@ -126,11 +131,9 @@ _FILE_ERRNOS = frozenset({errno.ENOENT, errno.EACCES, errno.EPERM, errno.EISDIR,
 
 def failure_kind(exc: BaseException) -> str:
     """:data:`DETERMINISTIC` or :data:`TRANSIENT`: whether a rerun would fail the same way."""
-    from mech2ep.sim.coupled import WallLimitReached
-
-    if isinstance(exc, WallLimitReached | MemoryError | TimeoutError | ConnectionError):
+    if isinstance(exc, MemoryError | TimeoutError | ConnectionError):
         return TRANSIENT
-    if type(exc).__name__ in _TRANSIENT_NAMES:
+    if type(exc).__name__ in _TRANSIENT_NAMES | {"WallLimitReached"}:  # a simulator's limit
         return TRANSIENT
     if isinstance(exc, OSError) and exc.errno is not None and exc.errno not in _FILE_ERRNOS:
         return TRANSIENT
@@ -150,7 +153,16 @@ def row_failure(row: dict[str, Any]) -> str | None:
     return TRANSIENT if error.split(":", 1)[0] in transient else DETERMINISTIC
 
 
-def _row(index: int, config: dict[str, Any], status: str, **extra: Any) -> dict[str, Any]:
+def _row(
+    index: int,
+    config: dict[str, Any],
+    status: str,
+    *,
+    scenario: dict[str, Any] | None = None,
+    **extra: Any,
+) -> dict[str, Any]:
+    """A manifest row: ``parameters`` are the configuration's dotted keys (and any Table 3
+    parameter of ``scenario`` it does not name)."""
     from mech2ep import __version__
 
     row: dict[str, Any] = {
@@ -164,7 +176,7 @@ def _row(index: int, config: dict[str, Any], status: str, **extra: Any) -> dict[
         "error": None,
         "failure": None,
         "version": __version__,
-        "parameters": flatten(config),
+        "parameters": row_parameters(config, scenario),
     }
     row.update(extra)
     return row
@@ -189,10 +201,12 @@ def _row_from_store(index: int, path: str | Path) -> dict[str, Any] | None:
     except Mech2epError:
         return None
     attrs = store.attrs
+    scenario = attrs.get("scenario")
     return _row(
         index,
         attrs.get("config", {}),
         "complete",
+        scenario=scenario if isinstance(scenario, dict) else None,
         wall_s=attrs.get("wall_s"),
         restarts=attrs.get("restarts"),
         frames=int(store.group["frames/time"].shape[0]),
@@ -201,7 +215,7 @@ def _row_from_store(index: int, path: str | Path) -> dict[str, Any] | None:
     )
 
 
-def _simulate_and_upload(heart: Any, settings: SimulationConfig, url: str) -> None:
+def _simulate_and_upload(heart: Any, settings: Any, url: str) -> None:
     """Simulate into a local scratch store, then upload it to ``url``, root zarr.json last."""
     from mech2ep.data.remote import open_url, scratch_directory, upload_store
     from mech2ep.data.simulation import simulate_to_store
@@ -214,13 +228,16 @@ def _simulate_and_upload(heart: Any, settings: SimulationConfig, url: str) -> No
             upload_store(local, fs, root.rstrip("/"))
 
 
-def run_simulation(index: int, config: dict[str, Any], store: str) -> dict[str, Any]:
+def run_simulation(
+    index: int, config: dict[str, Any], store: str, simulator: str | None = None
+) -> dict[str, Any]:
     """One task on a worker: build the heart, simulate into ``store``, return the row.
 
-    ``store`` is a local path (written in place, renamed when complete) or an fsspec URL
-    (written to local scratch, then uploaded with its root zarr.json last). An exception
-    becomes a failed row (its one-line message in ``error``); a store that another build
-    completed meanwhile is reported complete and left alone.
+    ``config`` is the configuration of ``simulator`` (None: the default) as JSON. ``store``
+    is a local path (written in place, renamed when complete) or an fsspec URL (written to
+    local scratch, then uploaded with its root zarr.json last). An exception becomes a
+    failed row (its one-line message in ``error``); a store that another build completed
+    meanwhile is reported complete and left alone.
     """
     from mech2ep.data.simulation import build_heart, simulate_to_store
 
@@ -229,8 +246,11 @@ def run_simulation(index: int, config: dict[str, Any], store: str) -> dict[str, 
     done = _row_from_store(index, path)
     if done is not None:
         return done
+    scenario = None
     try:
-        settings = SimulationConfig.model_validate(config)
+        sim = get_simulator(simulator)
+        settings = sim.load(config)
+        scenario = sim.describe(settings).model_dump(mode="json")
         heart = build_heart(settings)
         if isinstance(path, Path):
             simulate_to_store(heart, settings, path, overwrite=path.exists())
@@ -242,11 +262,23 @@ def run_simulation(index: int, config: dict[str, Any], store: str) -> dict[str, 
             return done
         wall = round(time.perf_counter() - started, 3)
         return _row(
-            index, config, "failed", wall_s=wall, error=_one_line(exc), failure=failure_kind(exc)
+            index,
+            config,
+            "failed",
+            scenario=scenario,
+            wall_s=wall,
+            error=_one_line(exc),
+            failure=failure_kind(exc),
         )
     row = _row_from_store(index, path)
     if row is None:  # pragma: no cover - only complete stores are renamed or uploaded
-        return _row(index, config, "failed", error=f"{path}: not complete after the run")
+        return _row(
+            index,
+            config,
+            "failed",
+            scenario=scenario,
+            error=f"{path}: not complete after the run",
+        )
     row["wall_s"] = round(time.perf_counter() - started, 3)  # heart build included
     return row
 
@@ -387,8 +419,9 @@ def _check_arguments(
 def _planned_configs(
     spec: DatasetSpec, n: int, seed: int, overrides: Overrides, device: str
 ) -> dict[int, dict[str, Any]]:
-    """Every simulation's configuration, checked before any work: each draw valid, each heart
-    file readable, each calibrated speed reachable (:func:`_check_calibration`)."""
+    """Every simulation's configuration (as JSON), checked before any work: each draw valid
+    and the whole plan accepted by the spec's simulator (``Simulator.check``: for SPH, each
+    heart file readable and each calibrated speed reachable)."""
     duration = overrides.get("duration")
     longest = spec.dt_save[1]
     if duration is not None and duration < longest and "dt_save" not in spec.fixed:
@@ -396,6 +429,7 @@ def _planned_configs(
             f"--duration {duration:g}: shorter than the spec's longest dt_save ({longest:g} ms), "
             f"so some simulations would save one frame; pass --duration {longest:g} or more"
         )
+    simulator = get_simulator(spec.simulator)
     configs = {}
     for index in range(n):
         try:
@@ -404,82 +438,9 @@ def _planned_configs(
             )
         except Mech2epError as exc:
             raise Mech2epError(f"simulation {index:05d} of the spec: {exc}") from None
-        configs[index] = config.model_dump(mode="json")
-    spacings = _check_heart_files(configs)
-    _check_calibration(spec, configs, spacings)
+        configs[index] = simulator.dump(config)
+    simulator.check(configs, spec.fixed.keys())
     return configs
-
-
-def _check_heart_files(configs: dict[int, dict[str, Any]]) -> dict[str, float]:
-    """The spacing (mm) of each heart file the spec names (``fixed.geometry.heart``), each
-    read once here, so an unreadable one fails in one line before any draw runs."""
-    from mech2ep.geometry import load_heart
-
-    paths = {c["geometry"]["heart"] for c in configs.values() if c["geometry"]["heart"]}
-    spacings = {}
-    for path in sorted(paths):
-        where = f"dataset spec fixed.geometry.heart {path}"
-        if not Path(path).is_file():
-            raise Mech2epError(f"{where}: no such file")
-        if not os.access(path, os.R_OK):
-            raise Mech2epError(f"{where}: cannot be read (permission denied)")
-        try:
-            spacings[path] = load_heart(path).dp  # VTK's own output silenced there
-        except Exception as exc:  # pyvista and VTK raise what they like
-            reason = _one_line(exc).removeprefix(f"{path}: ")
-            raise Mech2epError(f"{where}: not a readable heart ({reason})") from None
-    return spacings
-
-
-def _check_calibration(
-    spec: DatasetSpec, configs: dict[int, dict[str, Any]], spacings: dict[str, float]
-) -> None:
-    """Refuse, before any work, a calibrated model whose slowest drawn wave the speed
-    calibration cannot reach at the build's spacing (docs/decisions.md, issue 30).
-
-    At a coarse spacing the discrete wave blocks below some diffusivity and runs faster than
-    the continuum above it, so the smallest calibrated diffusivity of each (model, dp) is the
-    one that fails; it is looked up in the shipped table or searched (and cached) here.
-    """
-    from mech2ep.sim.calibration import speed_factor
-
-    slowest: dict[tuple[str, float], tuple[float, set[str]]] = {}
-    for config in configs.values():
-        ep = config["electrophysiology"]
-        if not ep["calibrate_cv"]:
-            continue
-        heart = config["geometry"]["heart"]
-        dp = spacings[heart] if heart else float(config["geometry"]["dp"])
-        d = ep["cv_fraction"] ** 2 * ep["d_iso"] * min(1.0, ep["d_ratio"])
-        least, protocols = slowest.get((ep["model"], dp), (math.inf, set()))
-        slowest[(ep["model"], dp)] = (min(least, d), protocols | {ep["protocol"]})
-    failures = []
-    for (model, dp), (d, protocols) in sorted(slowest.items()):
-        try:
-            speed_factor(model, dp, d)
-        except Mech2epError:
-            failures.append((model, dp, d, protocols))
-    if failures:
-        fixed = "electrophysiology.calibrate_cv" in spec.fixed
-        raise Mech2epError(_unserved(failures, fixed))
-
-
-def _unserved(failures: list[tuple[str, float, float, set[str]]], fixed: bool) -> str:
-    """The one-line refusal of calibrated (model, dp, D, protocols) that no factor serves."""
-    from mech2ep.sim.calibration import FACTOR_RANGE, table_spacings
-
-    waves = " or ".join(f"{m} at dp {dp:g} mm, D {d:g} mm²/ms" for m, dp, d, _ in failures)
-    protocols = "/".join(sorted(set().union(*(f[3] for f in failures))))
-    key = "fixed.electrophysiology.calibrate_cv" if fixed else "electrophysiology.calibrate_cv"
-    models = sorted({f[0] for f in failures})
-    served = "; ".join(
-        f"{m} at dp {', '.join(f'{x:g}' for x in table_spacings(m)) or 'none'} mm" for m in models
-    )
-    return (
-        f"speed calibration: no factor in {FACTOR_RANGE} reaches the continuum speed of {waves}, "
-        f"which {key} ({protocols}) asks for; build at a spacing the calibration serves "
-        f"(its table: {served}) or leave {', '.join(models)} out of {key}"
-    )
 
 
 def _same_build(
@@ -533,6 +494,7 @@ def build_dataset(
     duration: float | None = None,
     device: str = "auto",
     progress: BuildProgress | None = None,
+    simulator: str | None = None,
 ) -> BuildSummary:
     """Simulate every index of a dataset not yet complete, one Dask task per simulation.
 
@@ -548,6 +510,9 @@ def build_dataset(
     dp, duration : override the spec's particle spacing (mm) and durations (ms)
     device : simulation device of every task (see ``mech2ep simulate --device``)
     progress : ``progress(done, failed, total)`` after each finished task
+    simulator : the simulator of every task (:func:`~mech2ep.data.simulator.get_simulator`);
+        None: the spec's (``sph`` unless it names another). A new spec's is set to it; a
+        dataset's recorded one must agree
 
     Raises
     ------
@@ -560,11 +525,10 @@ def build_dataset(
     """
     started = time.perf_counter()
     _check_arguments(out, n=n, seed=seed, workers=workers, dp=dp, duration=duration)
-    if scheduler is None and device not in ("auto", "numpy"):
-        from mech2ep.sim._warp import resolve_device
-
-        resolve_device(device)  # local workers: an unavailable device fails before any work
     target = dataset_dir(out)
+    spec = _with_simulator(target, spec, simulator)
+    if scheduler is None:  # local workers: an unavailable device fails before any work
+        get_simulator(spec.simulator if spec is not None else None).check_device(device)
     planned = _resolved(target, spec, n, seed, dp, duration)[:4]  # nothing written yet
     every = _planned_configs(*planned, device)
     out = str(out) if is_url(out) else Path(out)
@@ -604,7 +568,9 @@ def build_dataset(
             with _sigterm_as_interrupt():
                 try:
                     with dask_client(scheduler, workers) as client:
-                        done, failed = _run_tasks(client, target, configs, progress)
+                        done, failed = _run_tasks(
+                            client, target, configs, progress, resolved[0].simulator
+                        )
                 except BaseException:
                     if scheduler is None:  # our workers are gone: their temporary stores too
                         target.remove_leftovers()
@@ -628,6 +594,7 @@ def _run_tasks(
     out: DatasetLocation,
     configs: dict[int, dict[str, Any]],
     progress: BuildProgress | None,
+    simulator: str,
 ) -> tuple[int, int]:
     """Submit one task per index, write each row as it arrives; (complete, failed)."""
     from distributed import as_completed
@@ -640,6 +607,7 @@ def _run_tasks(
             i,
             config,
             str(out.store_ref(i)),
+            simulator,
             key=f"mech2ep-sim-{i:05d}-{token}",
             pure=False,
         ): i
@@ -655,6 +623,7 @@ def _run_tasks(
                     index,
                     configs[index],
                     "failed",
+                    scenario=_scenario_of(simulator, configs[index]),
                     error=_one_line(exc),
                     failure=failure_kind(exc),
                 )
@@ -669,6 +638,36 @@ def _run_tasks(
         client.cancel(list(futures), force=True)
         raise
     return done, failed
+
+
+def _scenario_of(simulator: str, config: dict[str, Any]) -> dict[str, Any] | None:
+    """The scenario of a planned configuration, for a failed row (None if it does not read)."""
+    try:
+        sim = get_simulator(simulator)
+        return sim.describe(sim.load(config)).model_dump(mode="json")
+    except Exception:
+        return None
+
+
+def _with_simulator(
+    target: DatasetLocation, spec: DatasetSpec | None, simulator: str | None
+) -> DatasetSpec | None:
+    """The build's spec with ``simulator`` set (None: as it is). Resuming with no spec given,
+    the recorded spec's simulator must be ``simulator``."""
+    if simulator is None:
+        return spec
+    if spec is None and read_record(target) is not None:
+        recorded = read_spec(target)
+        if recorded.simulator != simulator:
+            raise Mech2epError(
+                f"{target.display(RECORD)}: this dataset was built with --simulator "
+                f"{recorded.simulator}, not {simulator}; build into a new --out"
+            )
+        return None
+    base = spec if spec is not None else DatasetSpec()
+    if base.simulator == simulator:
+        return base
+    return parse_spec({**base.model_dump(mode="json"), "simulator": simulator}, "--simulator")
 
 
 @contextmanager
@@ -729,12 +728,8 @@ def dataset_info(out: str | Path) -> dict[str, Any]:
         if row is None:
             missing.append(index)
             continue
-        p = row.get("parameters", {})
-        key = (
-            str(p.get("electrophysiology.model")),
-            str(p.get("electrophysiology.protocol")),
-            float(p.get("electrophysiology.p_scar") or 0.0) > 0,
-        )
+        p = row_scenario(row)
+        key = (str(p["model"]), str(p["protocol"]), float(p["p_scar"] or 0.0) > 0)
         cell = counts.setdefault(key, {"complete": 0, "failed": 0})
         complete = row.get("status") == "complete" and index in present
         # the cheap integrity check (mech2ep.data.integrity): a damaged store is not complete

@@ -8,8 +8,10 @@ unknown keys are errors; the default reproduces Table 3 of the paper with our 10
 The design is balanced: index ``i`` gets the ``i mod 8``-th (model, protocol) combination,
 so 1,000 simulations give 125 per ionic model and protocol as in the paper. Everything else
 is drawn by :func:`draw` from ``numpy.random.default_rng([dataset_seed, index])``, so one
-simulation's configuration depends on (spec, dataset seed, index) alone — not on ``n``, the
-order of execution or the other simulations.
+simulation's :class:`~mech2ep.data.scenario.Scenario` depends on (spec, dataset seed, index)
+alone — not on ``n``, the order of execution or the other simulations. The spec's
+``simulator`` (:mod:`mech2ep.data.simulator`, ``sph`` by default) turns each scenario into its
+own configuration.
 """
 
 from __future__ import annotations
@@ -23,10 +25,12 @@ import numpy as np
 from pydantic import Field, field_validator, model_validator
 
 from mech2ep.config import Strict, canonical_name, read_yaml, validate
+from mech2ep.data.scenario import DOTTED, Scenario
 from mech2ep.errors import Mech2epError
 from mech2ep.registry import (
     D_ISO_RANGE,
     DEFAULT_DP,
+    DEFAULT_SIMULATOR,
     DURATION_MS,
     MATERIALS,
     MODELS,
@@ -37,7 +41,6 @@ from mech2ep.registry import (
 from mech2ep.registry import MaterialName as Material
 from mech2ep.registry import ModelName as Model
 from mech2ep.registry import ProtocolName as Protocol
-from mech2ep.sim.config import SimulationConfig
 
 Pair = tuple[float, float]
 
@@ -200,11 +203,18 @@ class MechanicsSpace(Strict):
 class DatasetSpec(Strict):
     """A dataset: its size, the Table 3 ranges and the fixed settings of every simulation.
 
-    ``fixed`` holds dotted :class:`~mech2ep.sim.config.SimulationConfig` keys applied after
-    the draws (``{"mechanics.mass_scaling": 50}``); a fixed value replaces a drawn one.
+    ``fixed`` holds dotted keys applied after the draws: a Table 3 parameter's
+    (:data:`~mech2ep.data.scenario.DOTTED`, ``electrophysiology.d_iso``) replaces the drawn
+    value, any other is a setting of the simulator's configuration
+    (:class:`~mech2ep.sim.config.SimulationConfig`'s ``{"mechanics.mass_scaling": 50}`` for
+    SPH) and goes to the scenario's ``settings``. ``simulator`` names the simulator
+    (:func:`~mech2ep.data.simulator.get_simulator`) that runs every scenario.
     """
 
     n: int = Field(default=1000, ge=1, description="simulations in the dataset")
+    simulator: str = Field(
+        default=DEFAULT_SIMULATOR, description="the simulator of every simulation (sph)"
+    )
     scar: bool = Field(default=False, description="draw scars (p_scar); false: no scar")
     dp: float = Field(default=DEFAULT_DP, gt=0, description="particle spacing, mm")
     dt_save: Pair = Field(default=(13.0, 32.0), description="ms between saved frames")
@@ -225,16 +235,32 @@ class DatasetSpec(Strict):
         except Mech2epError as exc:
             raise ValueError(str(exc).removeprefix(f"n {value}: ")) from None
 
+    @field_validator("simulator")
+    @classmethod
+    def _known_simulator(cls, value: str) -> str:
+        from mech2ep.data.simulator import simulator_names
+        from mech2ep.registry import choices
+
+        if value not in simulator_names():
+            raise ValueError(f"{value!r}: choose {choices(simulator_names())}")
+        return value
+
     @model_validator(mode="before")
     @classmethod
     def _calibration_for_spacing(cls, data: Any) -> Any:
-        """A spec that leaves ``electrophysiology.calibrate_cv`` out gets its dp's default
-        (:func:`mech2ep.registry.calibration_table`)."""
+        """A spec that leaves ``electrophysiology.calibrate_cv`` out gets the default of its
+        spacing (:func:`mech2ep.registry.calibration_table`): its fixed heart file's, where
+        ``fixed`` names one that reads, else its ``dp``."""
         if not isinstance(data, dict):
             return data
         dp = data.get("dp", cls.model_fields["dp"].default)
         if not isinstance(dp, int | float) or isinstance(dp, bool) or dp <= 0:
             return data  # the field's own validation names the problem
+        fixed = data.get("fixed")
+        heart = fixed.get(DOTTED["heart"]) if isinstance(fixed, dict) else None
+        ep_given = data.get("electrophysiology")
+        if isinstance(heart, str | Path) and not _states_calibration(ep_given):
+            dp = _heart_spacing(heart) or dp
         ep = data.get("electrophysiology")
         if ep is None:
             ep = {}
@@ -263,7 +289,7 @@ class DatasetSpec(Strict):
         missing = [p for p in self.electrophysiology.protocols if p not in self.duration]
         if missing:
             raise ValueError(f"duration has no value for protocol {', '.join(missing)}")
-        draw(self, 0, 0)  # a fixed key that SimulationConfig refuses fails here, at load time
+        configure(self, draw(self, 0, 0))  # a fixed key the simulator refuses fails at load
         return self
 
     @property
@@ -274,11 +300,13 @@ class DatasetSpec(Strict):
         ]
 
 
-def draw(spec: DatasetSpec, dataset_seed: int, index: int) -> SimulationConfig:
-    """The configuration of simulation ``index``: a function of (spec, seed, index) alone.
+def draw(spec: DatasetSpec, dataset_seed: int, index: int) -> Scenario:
+    """The scenario of simulation ``index``: a function of (spec, seed, index) alone.
 
     The draws happen in a fixed order whatever the spec says (a fixed or unused parameter
     still consumes its draw), so changing one range leaves the other parameters unchanged.
+    The spec's ``fixed`` keys replace drawn values, or become the scenario's ``settings``
+    (:class:`DatasetSpec`). An error names the dotted key.
     """
     if index < 0:
         raise Mech2epError(f"index {index}: must be >= 0")
@@ -337,8 +365,17 @@ def draw(spec: DatasetSpec, dataset_seed: int, index: int) -> SimulationConfig:
         and "electrophysiology.cv_fraction" not in spec.fixed
     ):
         values["electrophysiology.cv_fraction"] = 1.0  # fixed: {calibrate_cv: false} wins
+    fields = {name: values.pop(key) for name, key in DOTTED.items() if key in values}
+    return validate(Scenario, {**fields, "settings": values}, "dataset spec", DOTTED)
+
+
+def configure(spec: DatasetSpec, scenario: Scenario, *, device: str | None = None) -> Any:
+    """The spec's simulator's configuration of a drawn scenario (``device``: None, the spec's
+    fixed one or ``auto``); an error is one line naming the dotted key."""
+    from mech2ep.data.simulator import get_simulator
+
     try:
-        return SimulationConfig.from_sources(None, values)
+        return get_simulator(spec.simulator).configure(scenario, device=device)
     except Mech2epError as exc:
         raise Mech2epError(f"dataset spec: {exc}") from None
 
@@ -347,9 +384,9 @@ def spec_hash(spec: DatasetSpec) -> str:
     """sha256 of the spec's canonical JSON, ``n`` left out (a draw does not depend on n).
 
     ``electrophysiology.calibrate_cv`` enters as what it does to the spec's own (model,
-    protocol) pairs, and ``s2_radius`` only where S1S2 is drawn; both are left out where they
-    act as their legacy values, so a dataset built before those fields existed keeps its
-    recorded hash.
+    protocol) pairs, ``s2_radius`` only where S1S2 is drawn and ``simulator`` only where it
+    is not the default; each is left out where it acts as its legacy value, so a dataset
+    built before those fields existed keeps its recorded hash.
     """
     data = spec.model_dump(mode="json", exclude={"n"})
     ep = data["electrophysiology"]
@@ -366,6 +403,8 @@ def spec_hash(spec: DatasetSpec) -> str:
         del ep["calibrate_cv"]
     if "S1S2" not in ep["protocols"] or ep["s2_radius"] == LEGACY_S2_RADIUS:
         del ep["s2_radius"]
+    if data["simulator"] == DEFAULT_SIMULATOR:
+        del data["simulator"]  # a spec from before simulators were named keeps its hash
     text = json.dumps(data, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()
 
@@ -394,6 +433,24 @@ def parse_recorded_spec(data: dict[str, Any], source: str) -> DatasetSpec:
             ep.setdefault("s2_radius", LEGACY_S2_RADIUS)
             data = {**data, "electrophysiology": ep}
     return parse_spec(data, source)
+
+
+def _states_calibration(ep: Any) -> bool:
+    """Whether a raw ``electrophysiology`` section states ``calibrate_cv``."""
+    if isinstance(ep, EPSpace):
+        return ep.calibrate_cv is not None
+    return isinstance(ep, dict) and ep.get("calibrate_cv") is not None
+
+
+def _heart_spacing(path: str | Path) -> float | None:
+    """The particle spacing of a heart file, mm, or None where it does not read (the build
+    then refuses it in one line, :meth:`~mech2ep.sim.simulator.SPHSimulator.check`)."""
+    from mech2ep.geometry import load_heart
+
+    try:
+        return float(load_heart(path).dp)
+    except Exception:  # pyvista and VTK raise what they like; the build names the problem
+        return None
 
 
 def load_spec(path: str | Path) -> DatasetSpec:

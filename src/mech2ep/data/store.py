@@ -10,7 +10,9 @@
 | frames/positions | (T, N, 3) | f32 | deformed positions, mm (only with mechanics) |
 | frames/voltage | (T, N) | f16 | normalised transmembrane voltage |
 
-Attributes hold the full configuration, seed, package version, status and wall time. A store
+Attributes hold the full configuration, seed, package version, status and wall time, as
+the store's attribute schema declares them (:mod:`mech2ep.data.schema`: versioned; a store
+that states its ``schema`` is checked against it before it is kept). A store
 is written under a temporary name beside its final one and renamed when complete, so a reader
 never sees half a simulation; an existing store is replaced only when asked to, and only once
 the new one is complete. The root attributes also record the size and CRC-32 of every file
@@ -37,6 +39,7 @@ from numpy.typing import NDArray
 
 from mech2ep.data.integrity import RECORD_KEY, check_on_open, make_record, read_failure
 from mech2ep.data.remote import first_line
+from mech2ep.data.schema import check_attrs
 from mech2ep.errors import Mech2epError
 
 REFERENCE_ARRAYS = ("positions", "fiber", "sheet", "scar", "region")
@@ -210,16 +213,20 @@ class StoreWriter:
             raise Mech2epError(
                 f"{self.path}: only {self.written} of {self.n_frames} frames written"
             )
+        attrs = {
+            **self.attrs,
+            **extra,
+            "status": "complete",
+            "wall_s": round(time.perf_counter() - self.started, 3),
+        }
+        if "schema" in attrs:  # the schema's layout (data.schema): checked before it is kept
+            try:
+                check_attrs(attrs, str(self.path))
+            except Mech2epError:
+                shutil.rmtree(self.temp, ignore_errors=True)
+                raise
         with self._disk_errors():
-            self.group.attrs.update(
-                {
-                    **self.attrs,
-                    **extra,
-                    "status": "complete",
-                    "wall_s": round(time.perf_counter() - self.started, 3),
-                    RECORD_KEY: make_record(self.temp),
-                }
-            )
+            self.group.attrs.update({**attrs, RECORD_KEY: make_record(self.temp)})
         old = None
         if self.path.exists():
             old = self.path.with_name(f".{self.path.name}.old-{os.getpid()}")

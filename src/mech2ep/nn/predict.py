@@ -93,12 +93,14 @@ def predict_to_store(
       every frame (attribute ``ground_truth`` False, as for an input store whose voltage is
       not finite everywhere, e.g. an earlier prediction of foreign motion);
     * ``frames/voltage_pred``: the prediction, float32, NaN before frame ``window − 1``;
-    * attributes: ``kind`` = ``"prediction"``, ``model`` (checkpoint path), ``model_config``,
-      ``model_epoch``, ``input`` (what was read), ``version``, ``predict_wall_s`` (load,
-      read, predict and write), ``wall_s`` (writing), ``ground_truth``, and with ground
-      truth ``mae``: the mean absolute error of ``voltage_pred`` against ``voltage`` over the
-      predicted frames. An input store's ``config`` and ``seed`` are copied, its other
-      attributes kept under ``input_attrs``.
+    * attributes (the prediction kind of the store's attribute schema,
+      :mod:`mech2ep.data.schema`): ``schema``, ``kind`` = ``"prediction"``, ``model``
+      (checkpoint path), ``model_config``, ``model_epoch``, ``input`` (what was read),
+      ``version``, ``predict_wall_s`` (load, read, predict and write), ``wall_s`` (writing),
+      ``ground_truth``, and with ground truth ``mae``: the mean absolute error of
+      ``voltage_pred`` against ``voltage`` over the predicted frames. What an input store
+      simulated (:data:`~mech2ep.data.schema.DESCRIBING`: ``simulator``, ``scenario``,
+      ``config``, ``seed``) is copied, its other attributes kept under ``input_attrs``.
 
     The store is written under a temporary name and renamed when complete: an interrupted or
     failed run leaves no partial store and any old ``out_path`` as it was.
@@ -145,10 +147,13 @@ def predict(
         and out.resolve() == Path(input_path).resolve()
     ):
         raise Mech2epError(f"{out}: the output would replace the input; choose another --out")
+    from mech2ep.data.schema import DESCRIBING, SCHEMA_VERSION, read_attrs
     from mech2ep.nn.inputs import check_frames, read_motion
 
     # The motion first: its checks need no torch, so a bad input is reported in a moment.
     motion = read_motion(input_path, min_frames=2)
+    if motion.attrs is not None:  # a store of a newer schema, or a broken one: one line
+        read_attrs(motion.attrs, str(input_path))
 
     from mech2ep.nn.checkpoint import model_from_checkpoint, read_checkpoint
     from mech2ep.nn.distributed import device_from_name
@@ -190,6 +195,7 @@ def predict(
     )
     times = motion.time if motion.time is not None else np.arange(n_frames, dtype=np.float32)
     attrs: dict[str, Any] = {
+        "schema": SCHEMA_VERSION,
         "kind": "prediction",
         "model": str(model_path),
         "model_config": model.config.model_dump(mode="json"),
@@ -201,13 +207,11 @@ def predict(
         or bool((motion.attrs or {}).get("time_is_frame_index", False)),
         "particles": n,
     }
-    if motion.attrs is not None:
-        for key in ("config", "seed"):
+    if motion.attrs is not None:  # what the input simulated, for the readers of this store
+        for key in DESCRIBING:
             if key in motion.attrs:
                 attrs[key] = motion.attrs[key]
-        attrs["input_attrs"] = {
-            k: v for k, v in motion.attrs.items() if k not in ("config", "seed")
-        }
+        attrs["input_attrs"] = {k: v for k, v in motion.attrs.items() if k not in DESCRIBING}
     if mae is not None:
         attrs["mae"] = mae
 

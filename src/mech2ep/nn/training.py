@@ -34,6 +34,7 @@ from pydantic import Field
 from mech2ep._atomic import atomic_path
 from mech2ep.config import Strict, read_yaml, validate
 from mech2ep.data.augment import TRAINING_DEFAULT, Augmentation
+from mech2ep.data.collect import collect_stores
 from mech2ep.data.samples import Batch, SampleDataset, collate, split_by_simulation
 from mech2ep.data.store import open_store
 from mech2ep.errors import Mech2epError
@@ -129,25 +130,6 @@ class TrainConfig(Strict):
             return Augmentation(**self.augmentation)
         except TypeError as exc:
             raise Mech2epError(f"augmentation settings: {exc}") from None
-
-
-def collect_stores(paths: list[str]) -> list[str]:
-    """Simulation stores named by ``paths``: a store itself, a dataset directory (its
-    ``sims/*.zarr``) or a directory of ``*.zarr`` stores; in name order, each once."""
-    found: list[str] = []
-    for given in paths:
-        path = Path(given)
-        if not path.exists():
-            raise Mech2epError(f"{path}: no such dataset or store")
-        if (path / "frames").is_dir():
-            found.append(str(path))
-            continue
-        folder = path / "sims" if (path / "sims").is_dir() else path
-        stores = sorted(str(p) for p in folder.glob("*.zarr") if (p / "frames").is_dir())
-        if not stores:
-            raise Mech2epError(f"{path}: holds no simulation stores (*.zarr)")
-        found.extend(stores)
-    return list(dict.fromkeys(found))
 
 
 def _dp_of(store: str) -> float:

@@ -10,6 +10,8 @@ from contextlib import contextmanager
 from functools import cache
 from typing import Any
 
+from mech2ep.errors import Mech2epError
+
 
 @cache
 def warp() -> Any:
@@ -53,8 +55,6 @@ def available_devices() -> list[str]:
 
 def resolve_device(device: str | None) -> str:
     """``None``/``"auto"`` → CUDA when present, else CPU; otherwise the name, checked."""
-    from mech2ep.errors import Mech2epError
-
     devices = available_devices()
     if device in (None, "auto"):
         return next((d for d in devices if d.startswith("cuda")), "cpu")

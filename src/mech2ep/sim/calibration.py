@@ -31,6 +31,7 @@ import numpy as np
 
 from mech2ep._atomic import atomic_path
 from mech2ep.errors import Mech2epError
+from mech2ep.sim.conduction import cable_speed, planar_wave_speed
 
 __all__ = [
     "SPEED_TOLERANCE",
@@ -89,8 +90,6 @@ def _write_cache(key: str, factor: float) -> None:
 
 def _slab_speed(model: str, dp: float, diffusivity: float) -> float:
     """Plane-wave speed (mm/ms) at spacing dp with isotropic ``diffusivity``; 0 if it blocks."""
-    from mech2ep.sim.conduction import planar_wave_speed
-
     speed = planar_wave_speed(
         model, dp, diffusivity, 1.0, (1.0, 0.0, 0.0), length=LENGTH, window=WINDOW,
         dt_max=None, dt_save=1.0, duration=1.3 * WINDOW[1] / 0.05,
@@ -150,8 +149,6 @@ def searched_factor(model: str, dp: float, diffusivity: float) -> float:
         if no factor in :data:`FACTOR_RANGE` reaches the target speed (a search that
         failed is cached too, as factor 0, and fails again at once).
     """
-    from mech2ep.sim.conduction import cable_speed
-
     key = _key(model, dp, diffusivity)
     cached = _read_cache().get(key)
     if cached is not None and cached > 0:

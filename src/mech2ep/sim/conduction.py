@@ -13,7 +13,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mech2ep.sim.ep import ActivationTimes, EPConfig, EPSimulation
+from mech2ep.activation import ActivationTimes
+from mech2ep.sim.ep import EPConfig, EPSimulation
+from mech2ep.sim.ionic import get_model
 from mech2ep.sim.protocols import Protocol, Site
 
 __all__ = [
@@ -91,7 +93,7 @@ def planar_wave_speed(
     plane = Site("S1", np.flatnonzero(x[:, 0] < stimulated), start=0.0)
     fibres = np.tile(np.asarray(fibre, float), (n, 1))
     sim = EPSimulation(x, np.full(n, dp**3), fibres, dp, config)
-    sim.fixed_protocol = Protocol("S1", sim.pulse_ms, [plane])
+    sim.setup.fixed_protocol = Protocol("S1", sim.setup.pulse_ms, [plane])
     times = ActivationTimes(n)
     sim.run([times])
     fit = (x[:, 0] > window[0]) & (x[:, 0] < window[1]) & np.isfinite(times.times)
@@ -128,8 +130,6 @@ def cable_speed(model: str, diffusivity: float, dx: float = 0.05, length: float 
     particle discretisation (the reaction is shared). ``diffusivity`` in mm²/ms, ``dx`` and
     ``length`` in mm.
     """
-    from mech2ep.sim.ionic import get_model
-
     m = get_model(model)
     n = round(length / dx)
     x = (np.arange(n) + 0.5) * dx

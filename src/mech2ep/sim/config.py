@@ -18,7 +18,8 @@ Every default comes from :mod:`mech2ep.registry`, the one the dataset spec takes
 out here means what it means in a dataset's draw. The speed calibration's
 (``electrophysiology.calibrate_cv`` and ``cv_fraction``) depends on the model, the protocol and
 ``geometry.dp`` and is filled in when the configuration is validated, so a validated
-configuration (and the store that records it) states the values it ran with.
+configuration (and the store that records it) states the values it ran with; the diffusivity
+it asks for is computed before a solver is built (:func:`simulated_diffusivity`).
 """
 
 from __future__ import annotations
@@ -39,10 +40,17 @@ from mech2ep.registry import (
     calibration,
     default_duration,
 )
-from mech2ep.sim.ep import EPConfig, EPParams, check_frames_fit
+from mech2ep.sim.calibration import calibrated_diffusivity
+from mech2ep.sim.ep_config import Diffusivity, EPConfig, EPParams, check_frames_fit
 from mech2ep.sim.solid import SolidConfig
 
-__all__ = ["GeometryParams", "MechanicsParams", "SimulationConfig", "resolve_calibration"]
+__all__ = [
+    "GeometryParams",
+    "MechanicsParams",
+    "SimulationConfig",
+    "resolve_calibration",
+    "simulated_diffusivity",
+]
 
 
 class GeometryParams(Strict):
@@ -133,6 +141,18 @@ class SimulationConfig(Strict):
         data = {} if path is None else read_yaml(path)
         merged = with_overrides(data, overrides or {})
         return validate(cls, merged, None if path is None else str(path), flags)
+
+
+def simulated_diffusivity(config: EPConfig, dp: float) -> Diffusivity:
+    """The diffusivity a solver at spacing ``dp`` (mm) simulates for ``config``: its
+    ``d_iso`` (mm²/ms) and ``d_ratio``, or, with ``calibrate_cv``, those whose plane waves at
+    ``dp`` run at ``cv_fraction`` of the continuum speed (the continuum's at cv_fraction² ×
+    D_iso, :func:`~mech2ep.sim.calibration.calibrated_diffusivity`: the shipped table, else a
+    search, cached). Resolved before the solver is built, which takes plain numbers."""
+    if not config.calibrate_cv:
+        return Diffusivity(config.d_iso, config.d_ratio)
+    d_iso = config.cv_fraction**2 * config.d_iso
+    return Diffusivity(*calibrated_diffusivity(config.model, dp, d_iso, config.d_ratio))
 
 
 def resolve_calibration(data: dict[str, Any]) -> dict[str, Any]:

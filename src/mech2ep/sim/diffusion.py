@@ -26,9 +26,11 @@ from functools import cached_property
 
 import numpy as np
 import scipy.sparse as sp
+import scipy.sparse.linalg as sla
 from numpy.typing import NDArray
 
 from mech2ep.errors import Mech2epError
+from mech2ep.sim._warp import warp
 from mech2ep.sim.neighbours import (
     Neighbours,
     build_neighbours,
@@ -108,8 +110,6 @@ def _stabilise(
     weights left the operator is a weighted graph Laplacian, negative semi-definite, so the
     loop ends; away from the growing modes the weights stay consistent.
     """
-    import scipy.sparse.linalg as sla
-
     i, j = nb.row, nb.index
     n = len(nb.offsets) - 1
     w = np.where(clip[i] | clip[j], np.maximum(weights, 0.0), weights)
@@ -242,8 +242,6 @@ class WarpDiffusion:
     """
 
     def __init__(self, operator: DiffusionOperator, device: str) -> None:
-        from mech2ep.sim._warp import warp
-
         wp = warp()
         nb = operator.neighbours
         self.device = device
@@ -253,14 +251,12 @@ class WarpDiffusion:
         self.weights = wp.array(
             operator.weights.astype(np.float32), dtype=wp.float32, device=device
         )
-        from mech2ep.sim.kernels.diffusion import diffuse
+        from mech2ep.sim.kernels.diffusion import diffuse  # initialises Warp
 
         self._kernel = diffuse
 
     def apply(self, u: object, out: object) -> None:
         """out ← L u (per ms)."""
-        from mech2ep.sim._warp import warp
-
         warp().launch(
             self._kernel,
             dim=self.n,

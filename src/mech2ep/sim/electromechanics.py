@@ -1,6 +1,6 @@
 """The solid of a heart: which particles are held, which contract.
 
-The coupled loop (:mod:`mech2ep.sim.coupled`) advances it with the voltage at every EP step:
+The coupled loop (:mod:`mech2ep.sim.loop`) advances it with the voltage at every EP step:
 T_a is updated with the voltage at the step's end held fixed (the exact exponential step of
 :mod:`mech2ep.sim.active`), then the solid takes as many whole steps of its stable step as fit
 and carries the remainder into the next EP step; at a frame it integrates the remainder, so
@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 
 from mech2ep.geometry.labels import Region
 from mech2ep.sim.solid import SolidConfig, SolidStepping, SPHSolid
+from mech2ep.sim.solid_warp import WarpSolid
 
 if TYPE_CHECKING:
     from mech2ep.geometry.heart import Heart
@@ -67,6 +68,4 @@ def heart_solid(
     args = (heart.positions, heart.volume, heart.fiber, heart.sheet, heart.dp, config)
     if device == "numpy":
         return SPHSolid(*args, base=base, contractile=contractile)
-    from mech2ep.sim.solid_warp import WarpSolid
-
     return WarpSolid(*args, base=base, contractile=contractile, device=device, by_pair=by_pair)

@@ -1,9 +1,9 @@
 """The monodomain EP time loop of :mod:`mech2ep.sim.ep` on a Warp device (float32).
 
-Set-up is the NumPy path's: a :class:`~mech2ep.sim.ep.EPSimulation` is built for the
-heterogeneity, scar, diffusion operator, time step and protocol (so one seed gives the same
+Set-up is the NumPy path's: an :class:`~mech2ep.sim.ep_setup.EPSetup` holds the
+heterogeneity, scar, diffusion operator, time step and protocols (so one seed gives the same
 tissue and the same protocol on both paths), and only the state is integrated on the device.
-One step is the reference's, kernel by kernel:
+One step is the NumPy path's, kernel by kernel:
 
     stimulus → react ½dt → Heun diffusion over dt → react ½dt → scar particles reset to rest
 
@@ -25,12 +25,12 @@ pair weights and indices are uploaded once by ``WarpDiffusion``. Per step:
   steps where an S2 site has neither fired nor given up (its firing time is read from the
   voltage, see :class:`~mech2ep.sim.protocols.Protocol`). Otherwise the
   protocol does not read the voltage, and it is passed the last downloaded one;
-- **ceased check** (S1S2 only, once no pulse is pending): the reference tests
+- **ceased check** (S1S2 only, once no pulse is pending): the NumPy path tests
   ``v.max() < CEASED`` every step. Here a kernel sets a device flag per step if any particle
   is still excited, and the flags of all steps since the last frame (a few int32) are read
-  at the next save frame (or the last step). If one step had ceased, the attempt is
-  abandoned there, before that frame is observed: observers see the same frames as on the
-  NumPy path, and the restart (fresh sites from the same rng) is the same.
+  after the step before the next save frame (or the last step). If one step had ceased, the
+  attempt is abandoned there, before that frame is observed: observers see the same frames
+  as on the NumPy path, and the restart (fresh sites from the same rng) is the same.
 
 On CPU the kernels run serially, so a run is bit-for-bit reproducible for a given seed. On
 CUDA the launches are asynchronous; the downloads above are the only synchronisation points.
@@ -39,25 +39,23 @@ CUDA the launches are asynchronous; the downloads above are the only synchronisa
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from mech2ep.sim.coupled import CEASED, RunResult
-from mech2ep.sim.ep import (
-    EPConfig,
-    EPSimulation,
-    Observer,
-    capture_failure,
-    ceased_cause,
-    frame_observer,
-)
+from mech2ep.sim._warp import resolve_device, warp
+from mech2ep.sim.diffusion import WarpDiffusion
+from mech2ep.sim.ep import Observer, capture_failure, ceased_cause, frame_observer
+from mech2ep.sim.ep_config import Diffusivity, EPConfig
+from mech2ep.sim.ep_setup import EPSetup
+from mech2ep.sim.heterogeneity import Heterogeneity
+from mech2ep.sim.ionic._base import warp_params
+from mech2ep.sim.loop import CEASED, RunResult, run
 from mech2ep.sim.protocols import Protocol
+from mech2ep.sim.schedule import FrameSchedule
 
-if TYPE_CHECKING:
-    from mech2ep.sim.heterogeneity import Heterogeneity
-    from mech2ep.sim.ionic import IonicModel
+__all__ = ["WarpEPSimulation"]
 
 
 class WarpEPSimulation:
@@ -74,10 +72,13 @@ class WarpEPSimulation:
     protocol : a fixed stimulation protocol (e.g. a plane for conduction-velocity tests);
         default: drawn from ``config.protocol`` and the seed
     device : Warp device ("cpu", "cuda", "cuda:0", …; "auto" or None: CUDA when present)
+    diffusivity : the diffusivity to simulate (default the configuration's; a calibrated
+        configuration must be given it, :func:`mech2ep.sim.config.simulated_diffusivity`)
 
     Attributes
     ----------
-    reference : the NumPy simulation used for set-up (heterogeneity, operator, dt, protocol)
+    setup : the set-up (:class:`~mech2ep.sim.ep_setup.EPSetup`: model, heterogeneity,
+        operator, dt, stimulus, fixed protocol), as on the NumPy path
     device : the resolved Warp device name
     uploads, downloads, device_checks : host ↔ device traffic of the last attempt: stimulus
         uploads, voltage downloads and device-side ceased checks
@@ -92,23 +93,24 @@ class WarpEPSimulation:
         config: EPConfig,
         protocol: Protocol | None = None,
         device: str | None = "cpu",
+        *,
+        diffusivity: Diffusivity | tuple[float, float] | None = None,
     ) -> None:
-        from mech2ep.sim._warp import resolve_device, warp
-        from mech2ep.sim.diffusion import WarpDiffusion
-
         self.device = resolve_device(device)
-        self.reference = EPSimulation(positions, volume, fiber, dp, config, protocol)
+        self.setup = setup = EPSetup(
+            positions, volume, fiber, dp, config, protocol, diffusivity=diffusivity
+        )
         wp = warp()
-        ref, n, where = self.reference, self.reference.n, self.device
-        n_states = ref.model.n_states
-        rest = ref.model.rest_state()
+        n, where = setup.n, self.device
+        n_states = setup.model.n_states
+        rest = setup.model.rest_state()
         self._u_rest = float(rest[0])
-        self._scar_index = np.flatnonzero(~ref.excitable).astype(np.int32)
+        self._scar_index = np.flatnonzero(~setup.excitable).astype(np.int32)
         self._state = wp.zeros((n_states, n), dtype=wp.float32, device=where)
         self._u = self._state[0]  # a 1-D view of row 0 (u), contiguous
         self._stim = wp.zeros(n, dtype=wp.float32, device=where)
         self._gate = wp.array(
-            np.broadcast_to(ref.het.gate_scale, (n,)).astype(np.float32),
+            np.broadcast_to(setup.het.gate_scale, (n,)).astype(np.float32),
             dtype=wp.float32,
             device=where,
         )
@@ -116,172 +118,146 @@ class WarpEPSimulation:
         self._scar = wp.array(self._scar_index, dtype=wp.int32, device=where)
         self._rate = wp.zeros(n, dtype=wp.float32, device=where)
         self._first = wp.zeros(n, dtype=wp.float32, device=where)
-        steps_per_save = round(config.dt_save / ref.dt)
-        self._flags = wp.zeros(max(steps_per_save, 1), dtype=wp.int32, device=where)
-        self._diffusion = WarpDiffusion(ref.operator, where)
+        self._schedule = FrameSchedule(config.duration, config.dt_save, setup.dt)
+        self._flags = wp.zeros(max(self._schedule.steps_per_frame, 1), dtype=wp.int32, device=where)
+        self._diffusion = WarpDiffusion(setup.operator, where)
         self._launches: list[Any] | None = None  # the step's recorded launches, see _step
         self._s1s2 = config.protocol == "S1S2"
-        self._inv_range = 1.0 / (ref.model.u_peak - self._u_rest)
+        self._inv_range = 1.0 / (setup.model.u_peak - self._u_rest)
         # Traffic of the last attempt (for tests and benchmarks): stimulus uploads, voltage
         # downloads and device-side ceased checks (each followed by a few bytes at a frame).
         self.uploads = self.downloads = self.device_checks = 0
 
-    # The set-up lives in the reference; these read (and, for the protocol, write) it.
     @property
     def config(self) -> EPConfig:
         """The parameters."""
-        return self.reference.config
-
-    @property
-    def n(self) -> int:
-        """Number of particles."""
-        return self.reference.n
+        return self.setup.config
 
     @property
     def dt(self) -> float:
-        """Time step, ms (the reference's: dividing ``dt_save``, within both stability bounds)."""
-        return self.reference.dt
+        """Time step, ms (the set-up's: dividing ``dt_save``, within both stability bounds)."""
+        return self.setup.dt
 
     @property
     def dp(self) -> float:
         """Particle spacing, mm."""
-        return self.reference.dp
+        return self.setup.dp
 
     @property
-    def model(self) -> IonicModel[Any]:
-        """The ionic model."""
-        return self.reference.model
+    def protocol(self) -> Protocol:
+        """The stimulation protocol of the current attempt (after :meth:`start`)."""
+        return self._protocol
 
-    @property
-    def diffusivity(self) -> tuple[float, float]:
-        """(D_iso mm²/ms, D_ratio) as simulated (calibrated when ``calibrate_cv``)."""
-        return self.reference.diffusivity
-
+    # kept for mech2ep.data.simulation until it reads CoupledSimulation's accessors
     @property
     def het(self) -> Heterogeneity:
-        """The heterogeneity fields and scar of the run."""
-        return self.reference.het
+        """The heterogeneity fields and scar (``setup.het``)."""
+        return self.setup.het
 
     @property
-    def excitable(self) -> NDArray[np.bool_]:
-        """(N,) bool, False on scar."""
-        return self.reference.excitable
-
-    @property
-    def amplitude(self) -> float:
-        """Stimulus current, u per ms."""
-        return self.reference.amplitude
-
-    @property
-    def pulse_ms(self) -> float:
-        """Stimulus pulse duration, ms."""
-        return self.reference.pulse_ms
-
-    @property
-    def fixed_protocol(self) -> Protocol | None:
-        """The fixed protocol, if any (settable, as on the NumPy path)."""
-        return self.reference.fixed_protocol
-
-    @fixed_protocol.setter
-    def fixed_protocol(self, protocol: Protocol | None) -> None:
-        self.reference.fixed_protocol = protocol
+    def diffusivity(self) -> Diffusivity:
+        """The diffusivity as simulated (``setup.diffusivity``)."""
+        return self.setup.diffusivity
 
     def run(self, observers: Sequence[Observer] = ()) -> RunResult:
         """Integrate to ``duration`` through the coupled loop without a solid; each observer
         is called with (t ms, float64 voltage) at every saved frame (t back at 0 after a
         restart)."""
-        from mech2ep.sim.coupled import run
-
         return run(self, None, [frame_observer(observe) for observe in observers])
 
-    def voltage(self) -> NDArray[np.float64]:
-        """The normalised voltage now (float64, 0 on scar): one device → host copy of u."""
-        u = np.array(self._u.numpy(), dtype=np.float64)  # a copy, also on CPU
-        v = self.model.voltage(u[None, :])
-        v[~self.excitable] = 0.0
-        self.downloads += 1
-        return np.asarray(v, dtype=np.float64)
-
-    # ---- the steps the coupled loop (mech2ep.sim.coupled) takes -----------------------------
+    # ---- the steps the coupled loop (mech2ep.sim.loop) takes --------------------------------
     def start(self) -> None:
-        """A fresh attempt: the reference's resting state and protocol, on the device."""
-        state, self._protocol = self.reference._fresh()
-        self.reference.stop_cause = ""
+        """A fresh attempt: the set-up's resting state and protocol, on the device."""
+        state, self._protocol = self.setup.fresh_attempt()
+        n = self.setup.n
         self._state.assign(state.astype(np.float32))
         self._flags.zero_()
         self.uploads = self.downloads = self.device_checks = 0
-        self._stim_host = np.zeros(self.n, dtype=np.float32)
+        self._stim_host = np.zeros(n, dtype=np.float32)
         self._on: NDArray[np.int64] | None = None  # particles stimulated now (None: unset)
         self._checks = 0  # device ceased-checks since the last frame
-        self._v = np.zeros(self.n)
+        self._steps = 0  # steps taken in this attempt
+        self._v = np.zeros(n)  # the last voltage downloaded
+        self._v_now = False  # whether it is the voltage of the state now
 
-    def observe_voltage(self, needed: bool) -> NDArray[np.float64]:
-        """Downloaded if ``needed`` or the protocol reads it this step; else the last one."""
-        if needed or _reads_voltage(self._protocol):
-            self._v = self.voltage()
+    def voltage(self) -> NDArray[np.float64]:
+        """The normalised voltage now (float64, 0 on scar): one device → host copy of u, at
+        most once per step."""
+        if not self._v_now:
+            self._v, self._v_now = self._download(), True
         return self._v
 
-    def ceased_since_check(self, check: bool) -> bool:
-        """Reads the device flags of the steps since the last frame (if ``check``)."""
-        if not (self._checks and check):
-            return False
-        flags = self._flags.numpy()[: self._checks]
-        if np.any(flags == 0):  # excitation ceased at a step since the last frame
-            self.reference.stop_cause = ceased_cause(self.config.duration)
-            return True
-        self._flags.zero_()
-        self._checks = 0
-        return False
+    def advance(self, t: float, frame: bool) -> str | None:
+        """Why the attempt is lost at t (ms), else one device step to t + dt and None.
 
-    @property
-    def stop_cause(self) -> str:
-        """Why the last attempt stopped early ("" while it runs)."""
-        return self.reference.stop_cause
-
-    def ceased(self, t: float, voltage: NDArray[np.float64], frame: bool) -> bool:
-        """An S1 stimulus that did not capture, checked on the host at frames as on the NumPy
-        path; S1S2 with no pulse pending: checked on the host at frames, and between frames a
-        device flag is set, read by :meth:`ceased_since_check`."""
-        ref = self.reference
-        cause = capture_failure(self._protocol, ref.dp, t, voltage) if frame else None
-        if cause is not None:
-            ref.stop_cause = cause
-            return True
-        if not (self._s1s2 and not self._protocol.pending()):  # so no S2 site waits either
-            return False
+        An S1 stimulus that did not capture, checked on the host at frames as on the NumPy
+        path; S1S2 with no pulse pending: checked on the host at frames, between frames by a
+        device flag per step, read after the step before the next frame or the end. The
+        stimulus reads a downloaded voltage only while an S2 site watches it (else the last
+        one: no site reads it)."""
+        protocol = self._protocol
         if frame:
-            if voltage.max() < CEASED:
-                ref.stop_cause = ceased_cause(self.config.duration)
-                return True
-            return False
-        from mech2ep.sim._warp import warp
+            cause = capture_failure(protocol, self.dp, t, self.voltage())
+            if cause is not None:
+                return cause
+        if self._s1s2 and not protocol.pending():  # so no S2 site waits either
+            if frame and self.voltage().max() < CEASED:
+                return ceased_cause(self.config.duration)
+            if not frame:
+                self._flag_excited()
+        self._stimulate(t, self.voltage() if protocol.watching() else self._v)
+        self._step()
+        self._v_now = False
+        self._steps += 1
+        steps, schedule = self._steps, self._schedule
+        if schedule.frame_at(steps) is not None or steps == schedule.n_steps:
+            return self._ceased_on_device()
+        return None
 
+    def firing_times(self) -> dict[str, Any]:
+        """The stimuli of the current attempt."""
+        return self._protocol.firing_times()
+
+    def _download(self) -> NDArray[np.float64]:
+        """The normalised voltage of the device state (float64, 0 on scar)."""
+        u = np.array(self._u.numpy(), dtype=np.float64)  # a copy, also on CPU
+        v = self.setup.model.voltage(u[None, :])
+        v[~self.setup.excitable] = 0.0
+        self.downloads += 1
+        return np.asarray(v, dtype=np.float64)
+
+    def _flag_excited(self) -> None:
+        """Launch this step's device check: its flag is set if any particle is excited."""
         warp().launch(
             _kernels().flag_excited,
-            dim=self.n,
+            dim=self.setup.n,
             inputs=[self._u, self._u_rest, self._inv_range, CEASED, self._flags, self._checks],
             device=self.device,
         )
         self._checks += 1
         self.device_checks += 1
-        return False
 
-    def step(self, t: float, voltage: NDArray[np.float64]) -> None:
-        """Stimulus (uploaded when the stimulated set changes), then one device step.
+    def _ceased_on_device(self) -> str | None:
+        """Why the attempt is lost if one device check since the last frame found no
+        excitation (reads the flags), else None (and the flags start over)."""
+        if not self._checks:
+            return None
+        flags = self._flags.numpy()[: self._checks]
+        if np.any(flags == 0):  # excitation ceased at a step since the last frame
+            return ceased_cause(self.config.duration)
+        self._flags.zero_()
+        self._checks = 0
+        return None
 
-        ``voltage`` may be stale between frames; then no site reads it."""
+    def _stimulate(self, t: float, voltage: NDArray[np.float64]) -> None:
+        """The stimulus at t, uploaded when the set of stimulated particles changes."""
         active = self._protocol.active(t, voltage)
         if self._on is None or not np.array_equal(active, self._on):
             self._stim_host[:] = 0.0
-            self._stim_host[active] = self.reference.amplitude
+            self._stim_host[active] = self.setup.amplitude
             self._stim.assign(self._stim_host)
             self.uploads += 1
             self._on = active
-        self._step()
-
-    def firing_times(self) -> dict[str, Any]:
-        """The stimuli of the current attempt."""
-        return self._protocol.firing_times()
 
     def _step(self) -> None:
         """One step on the device: react ½dt, Heun diffusion over dt, react ½dt, scar reset."""
@@ -300,14 +276,12 @@ class WarpEPSimulation:
         once: the launches of ``IonicModel.react_warp`` (after its checks) and of
         ``WarpDiffusion.apply``, with the same kernels and arguments.
         """
-        from mech2ep.sim._warp import warp
-        from mech2ep.sim.ionic._base import warp_params
-        from mech2ep.sim.kernels.diffusion import diffuse
+        from mech2ep.sim.kernels.diffusion import diffuse  # initialises Warp
 
         wp = warp()
-        k, where, dt, n = _kernels(), self.device, self.dt, self.n
+        k, where, dt, n = _kernels(), self.device, self.dt, self.setup.n
         half = 0.5 * dt
-        model = self.model
+        model = self.setup.model
         model.check_step(self._state, half)
         react_kernel, struct = model.warp_kernel()
         params = warp_params(struct, model.params)
@@ -334,11 +308,6 @@ class WarpEPSimulation:
                 )
             )
         return launches
-
-
-def _reads_voltage(protocol: Protocol) -> bool:
-    """Whether ``protocol.active`` reads the voltage at this step (``Protocol.watching``)."""
-    return protocol.watching()
 
 
 def _kernels() -> Any:

@@ -25,6 +25,7 @@ from typing import Annotated, Any
 
 import numpy as np
 import scipy.sparse as sp
+import scipy.sparse.linalg as sla
 from numpy.typing import NDArray
 from pydantic import Field, field_validator
 
@@ -305,8 +306,6 @@ class SPHSolid(SolidStepping):
 
     def _highest_frequency(self) -> float:
         """ω_max of the undamped solid about the reference state, rad/ms (Lanczos, 0.1 %)."""
-        import scipy.sparse.linalg as sla
-
         scale = 1.0 / np.sqrt(self.mass)[:, None]
         eps = 1e-6
         tension = np.zeros(self.n)

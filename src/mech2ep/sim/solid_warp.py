@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from mech2ep.sim._warp import resolve_device, warp
 from mech2ep.sim.material import HolzapfelOgden, pk1_stress
 from mech2ep.sim.neighbours import sum_by_row
 from mech2ep.sim.solid import STRETCH_LIMIT, SolidConfig, SolidStepping, SPHSolid, check_state
@@ -49,8 +50,6 @@ class WarpSolid(SolidStepping):
         device: str | None = "cpu",
         by_pair: bool | None = None,
     ) -> None:
-        from mech2ep.sim._warp import resolve_device, warp
-
         self.device = resolve_device(device)
         self.by_pair = not self.device.startswith("cuda") if by_pair is None else by_pair
         host = SPHSolid(
@@ -122,8 +121,6 @@ class WarpSolid(SolidStepping):
     def _upload_force_pairs(self, upload: Any, pair: NDArray[np.float64]) -> None:
         """The force kernels' pair arrays from pair = (V_j ∇_i W_ij, 2 V_j |W′_ij|/r_ij):
         pairs i < j times V_i (by pair), or every pair with Σ_k V_j ∇_i W_ij (by particle)."""
-        from mech2ep.sim._warp import warp
-
         wp, nb, n = warp(), self.neighbours, self.n
         if self.by_pair:
             up = nb.index > nb.row
@@ -215,13 +212,9 @@ class WarpSolid(SolidStepping):
         self._reset_bounds()
 
     def _reset_bounds(self) -> None:
-        from mech2ep.sim._warp import warp
-
         warp().launch(_k().reset_bounds, dim=1, inputs=[self._bounds], device=self.device)
 
     def _record(self, dt: float) -> list[Any]:
-        from mech2ep.sim._warp import warp
-
         wp, k, n, where = warp(), _k(), self.n, self.device
 
         def record(kernel: Any, inputs: list[Any]) -> Any:

@@ -586,7 +586,7 @@ def heart_beat(
         displacements.append(frame.positions - solid.reference)
 
     result = run(_ActivationEveryStep(ep, activation), solid, [record])
-    activation(result.steps * result.dt, ep.observe_voltage(True))  # after the last step
+    activation(result.steps * result.dt, ep.voltage())  # after the last step
     substeps = result.mechanics["mechanics_substeps"] if result.mechanics else 0
     t = np.array(times)
     u = np.stack(displacements)
@@ -665,31 +665,24 @@ class _ActivationEveryStep:
         """The EP step, ms."""
         return self.ep.dt
 
+    @property
+    def dp(self) -> float:
+        """Particle spacing, mm."""
+        return self.ep.dp
+
     def start(self) -> None:
         """A fresh attempt (the activation times start over at its t = 0)."""
         self.ep.start()
 
-    def observe_voltage(self, needed: bool) -> NDArray[np.float64]:
+    def voltage(self) -> NDArray[np.float64]:
         """The voltage now."""
-        return self.ep.observe_voltage(needed)
+        return self.ep.voltage()
 
-    def ceased_since_check(self, check: bool) -> bool:
-        """As the EP solver says."""
-        return self.ep.ceased_since_check(check)
-
-    def ceased(self, t: float, voltage: NDArray[np.float64], frame: bool) -> bool:
-        """As the EP solver says."""
-        return self.ep.ceased(t, voltage, frame)
-
-    @property
-    def stop_cause(self) -> str:
-        """As the EP solver says."""
-        return self.ep.stop_cause
-
-    def step(self, t: float, voltage: NDArray[np.float64]) -> None:
-        """Show (t, voltage) to the activation times, then step from t to t + dt."""
-        self.activation(t, voltage)
-        self.ep.step(t, voltage)
+    def advance(self, t: float, frame: bool) -> str | None:
+        """Show (t, voltage) to the activation times, then step from t to t + dt unless the
+        attempt is lost (as the EP solver says)."""
+        self.activation(t, self.ep.voltage())
+        return self.ep.advance(t, frame)
 
     def firing_times(self) -> dict[str, Any]:
         """The stimuli of the current attempt."""

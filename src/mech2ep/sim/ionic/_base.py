@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mech2ep.errors import Mech2epError
+from mech2ep.sim._warp import warp
 
 FloatArray = NDArray[np.float64]
 
@@ -190,8 +191,6 @@ class IonicModel(ABC, Generic[P]):
         stimulus, gate_scale : ``wp.array`` of float32, shape (n,), on the state's device.
         device : Warp device; default (None) the state's device. Must match the arrays'.
         """
-        from mech2ep.sim._warp import warp
-
         wp = warp()
         self.check_step(state, dt)
         n = state.shape[1]
