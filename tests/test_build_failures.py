@@ -281,7 +281,7 @@ def test_failure_kinds(error, kind):
 
 
 def test_wall_limit_is_transient():
-    from mech2ep.sim.coupled import WallLimitReached
+    from mech2ep.errors import WallLimitReached
 
     assert failure_kind(WallLimitReached(10.0, 50.0, 100.0)) == TRANSIENT
 

@@ -15,7 +15,7 @@ from mech2ep.analysis import frames, render_frame, write_video
 from mech2ep.analysis.frames import Frame, arrow_subsample, caption, particle_spacing
 from mech2ep.data import open_store
 from mech2ep.errors import Mech2epError
-from stores import CONFIG, DP, FRAMES, lattice, write_store
+from stores import DP, FRAMES, lattice, write_store
 
 SIZE = (480, 360)
 
@@ -151,7 +151,9 @@ def test_caption_names_time_model_and_displacement() -> None:
         step=np.array([[0.0, 0.3, 0.4], [0.0, 0.0, 0.0]], np.float32),
         max_displacement=1.234,
     )
-    text = caption({"config": CONFIG}, shown, 4)
+    # the layout of the schema (v1: the SPH configuration's groups), read through read_attrs
+    v1 = {"config": {"electrophysiology": {"model": "AP", "protocol": "S1S2"}}}
+    text = caption(v1, shown, 4)
     assert text == (
         "t = 30 ms, frame 3 of 4, AP S1S2\n"
         "max displacement 1.23 mm, 0.50 mm since the previous frame"

@@ -11,6 +11,19 @@ class Mech2epError(Exception):
     """
 
 
+class WallLimitReached(Mech2epError):
+    """The run stopped at its wall-time limit (``max_wall``, s) at time ``t`` of ``duration``
+    (ms).
+
+    Simulator-neutral: any simulator raises it (``mech2ep.sim``'s loop, ``mech2ep.fem``), the
+    CLI and the dataset build recognise it (a build counts it as transient).
+    """
+
+    def __init__(self, limit: float, t: float, duration: float) -> None:
+        self.limit, self.t, self.duration = limit, t, duration
+        super().__init__(f"max_wall {limit:g} s reached at t = {t:.0f} of {duration:g} ms")
+
+
 #: Top-level modules that only an extra installs: module → (what to name, the extra).
 EXTRA_MODULES = {
     "torch": ("PyTorch", "nn"),

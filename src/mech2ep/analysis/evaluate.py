@@ -12,7 +12,12 @@ from __future__ import annotations
 
 import csv
 import json
+import multiprocessing
+import os
+import signal
 from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -20,7 +25,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from mech2ep.analysis.activation_render import render_activation_comparison
+from mech2ep.analysis.frames import store_spacing
+from mech2ep.analysis.heart_render import mesh_for_store, render_comparison, write_comparison_video
 from mech2ep.analysis.metrics import aggregate, score_simulation
+from mech2ep.analysis.report_figures import write_figures
+from mech2ep.analysis.report_html import write_index
+from mech2ep.analysis.viewer import viewer_data, write_viewer_data
+from mech2ep.data.schema import read_attrs
+from mech2ep.data.store import open_store
 from mech2ep.errors import Mech2epError
 
 #: Table 3 parameters copied into each row, by their :class:`~mech2ep.data.scenario.Scenario`
@@ -45,8 +58,6 @@ PARAMETERS = (
 def store_parameters(attrs: dict[str, Any], where: str = "store") -> dict[str, Any]:
     """The Table 3 parameters of a store and whether it has a scar (None where it does not
     say), from its attributes (:func:`mech2ep.data.schema.read_attrs`: any schema version)."""
-    from mech2ep.data.schema import read_attrs
-
     info = read_attrs(attrs, where)
     row: dict[str, Any] = {key: info.parameters.get(key) for key in PARAMETERS}
     row["scar"] = info.scar
@@ -130,8 +141,6 @@ class _Job:
 
 def _evaluate_store(model: Any, number: int, path: str, job: _Job) -> dict[str, Any]:
     """Predict, score and (for the first stores) draw the ``number``-th store (from 1)."""
-    from mech2ep.data.store import open_store
-
     store = open_store(path)
     truth = store.voltage().astype(np.float32)
     positions = store.positions()
@@ -145,7 +154,6 @@ def _evaluate_store(model: Any, number: int, path: str, job: _Job) -> dict[str, 
     figures = job.figure_folder is not None and number <= job.figure_count
     if not (viewer or figures):
         return row
-    from mech2ep.analysis.heart_render import mesh_for_store
 
     mesh = mesh_for_store(store)  # one mesh of the reference positions for all it draws
     if job.viewer_folder is not None and viewer:
@@ -178,8 +186,6 @@ def _start_worker(model_path: str | Path, threads: int, backend: str = "sparse")
 
     Ctrl-C is left to the parent, which ends the workers (no traceback from each).
     """
-    import signal
-
     import torch
 
     from mech2ep.nn.checkpoint import load
@@ -213,9 +219,6 @@ def _evaluate_in_workers(
     would (the stores before it were handed out earlier, so they are waited for); the stores
     not started are dropped and those running finish, so no file is left half written.
     """
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-
     pool = ProcessPoolExecutor(
         workers,
         mp_context=multiprocessing.get_context("spawn"),  # no fork of PyTorch's threads
@@ -244,8 +247,6 @@ def _evaluate_in_workers(
 def _raise_first_failure(futures: Sequence[Any], workers: int) -> None:
     """Raise the exception of the first future in order that failed (waiting for earlier
     ones); a dead worker becomes a one-line :class:`Mech2epError`."""
-    from concurrent.futures.process import BrokenProcessPool
-
     for future in futures:
         failure = future.exception()
         if failure is None:
@@ -268,8 +269,6 @@ def _terminate(pool: Any) -> None:
 
 def _cores() -> int:
     """CPU cores this process may run on."""
-    import os
-
     try:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # not on Linux
@@ -296,9 +295,6 @@ def _write_viewer(
     """The viewer's data of one evaluated store (its motion and voltages as already read),
     on ``mesh`` (the store's reference positions meshed, as for its pictures; None: meshed
     here from them)."""
-    from mech2ep.analysis.frames import store_spacing
-    from mech2ep.analysis.viewer import viewer_data, write_viewer_data
-
     label = f"{_kind(row)}: {row['store']}"
     data = viewer_data(
         positions,
@@ -338,13 +334,6 @@ def _write_pictures(
     ``folder``, from its motion and voltages as already read, on ``mesh`` (None: the
     store's, built here); their names by row key (``figure``, ``activation_figure``,
     ``video``)."""
-    from mech2ep.analysis.activation_render import render_activation_comparison
-    from mech2ep.analysis.heart_render import (
-        mesh_for_store,
-        render_comparison,
-        write_comparison_video,
-    )
-
     if mesh is None:
         mesh = mesh_for_store(store)  # one mesh for every picture of the store
     reference, time = store.reference("positions"), store.time
@@ -395,9 +384,6 @@ def write_report(
 ) -> Path:
     """``metrics.json`` (rows and aggregates), ``metrics.csv`` (one row per simulation), the
     figures and ``index.html``; ``context`` (e.g. model, data) heads the page."""
-    from mech2ep.analysis.report_figures import write_figures
-    from mech2ep.analysis.report_html import write_index
-
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)
     summary = {

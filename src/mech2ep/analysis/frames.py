@@ -34,6 +34,7 @@ from mech2ep.analysis.scene import (
     set_camera,
     write_atomically,
 )
+from mech2ep.data.schema import read_attrs
 from mech2ep.data.store import SimulationStore, open_store
 from mech2ep.errors import Mech2epError
 from mech2ep.progress import Progress
@@ -218,13 +219,12 @@ def write_video(
 
 
 def store_spacing(store: SimulationStore) -> float:
-    """A store's particle spacing, mm: its recorded ``dp_mm`` or its geometry's ``dp``, else
-    measured from the reference positions (:func:`particle_spacing`)."""
-    attrs = store.attrs
-    config = attrs.get("config")
-    geometry = config.get("geometry") if isinstance(config, dict) else None
-    for value in (attrs.get("dp_mm"), geometry.get("dp") if isinstance(geometry, dict) else None):
-        if isinstance(value, int | float) and value > 0:
+    """A store's particle spacing, mm: its recorded ``dp_mm`` or its scenario's ``dp``
+    (:func:`~mech2ep.data.schema.read_attrs`), else measured from the reference positions
+    (:func:`particle_spacing`)."""
+    info = read_attrs(store.attrs, store.where)
+    for value in (info.dp, info.parameters.get("dp")):
+        if isinstance(value, int | float) and not isinstance(value, bool) and value > 0:
             return float(value)
     return particle_spacing(store.reference("positions"))
 
@@ -293,19 +293,14 @@ def facing_half(
 def caption(attrs: dict[str, Any], shown: Frame, n_frames: int) -> str:
     """Two lines: time (ms), frame, ionic model and protocol if recorded; displacement (mm).
 
-    ``attrs["config"]`` may hold ``model`` and ``protocol`` itself or under
-    ``electrophysiology`` (the stores of ``mech2ep simulate``) or ``ep``.
+    The model and protocol are read through the store's schema
+    (:func:`~mech2ep.data.schema.read_attrs`: any schema version).
     """
     first = [f"t = {shown.time:g} ms", f"frame {shown.index} of {n_frames}"]
-    config = attrs.get("config")
-    if isinstance(config, dict):
-        ep: dict[str, Any] = config
-        for group in ("electrophysiology", "ep"):
-            if isinstance(config.get(group), dict):
-                ep = config[group]
-        named = [str(ep[key]) for key in ("model", "protocol") if ep.get(key) is not None]
-        if named:
-            first.append(" ".join(named))
+    info = read_attrs(attrs)
+    named = [str(value) for value in (info.model, info.protocol) if value is not None]
+    if named:
+        first.append(" ".join(named))
     second = (
         f"max displacement {shown.max_displacement:.2f} mm, "
         f"{shown.max_step:.2f} mm since the previous frame"

@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 
 from mech2ep.analysis.activation import activation_times
 from mech2ep.analysis.dynamics import excited_regions, neighbour_pairs, temporal_change
+from mech2ep.analysis.filaments import filaments
 from mech2ep.errors import Mech2epError
 
 #: A frame shows a wave when at least this fraction of the tissue is above 0.5.
@@ -297,8 +298,6 @@ def _filament_counts(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Filaments per frame of truth and prediction (consecutive predicted frames); empty
     arrays where they cannot be counted (points off a lattice, too few frames)."""
-    from mech2ep.analysis.filaments import filaments
-
     empty = np.zeros(0)
     if len(time) < 3:
         return empty, empty

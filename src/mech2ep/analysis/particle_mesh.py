@@ -25,6 +25,7 @@ from typing import Any, Final
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from mech2ep.analysis.frames import particle_spacing
 from mech2ep.errors import Mech2epError
 
 __all__ = [
@@ -216,8 +217,6 @@ def build_particle_mesh(
     if not np.isfinite(x).all():
         raise Mech2epError("positions hold NaN or infinite values")
     if dp is None:
-        from mech2ep.analysis.frames import particle_spacing
-
         dp = particle_spacing(x)
     if not (np.isfinite(dp) and dp > 0):
         raise Mech2epError(f"dp = {dp}: the particle spacing must be a positive number of mm")

@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mech2ep._atomic import atomic_path
+from mech2ep.analysis.heart_render import NAN_COLOUR, VOLTAGE_SCALE
 from mech2ep.analysis.particle_mesh import ParticleMesh, build_particle_mesh
 from mech2ep.errors import Mech2epError
 
@@ -147,8 +148,6 @@ def colour_table() -> list[list[int]]:
     from matplotlib import colormaps
     from matplotlib.colors import to_rgb
 
-    from mech2ep.analysis.heart_render import NAN_COLOUR, VOLTAGE_SCALE
-
     name, low, high = VOLTAGE_SCALE.cmap
     rgb = colormaps[name](np.linspace(low, high, _MISSING))[:, :3]
     table = np.vstack([rgb, to_rgb(NAN_COLOUR)])
@@ -161,7 +160,6 @@ def viewer_section(entries: list[tuple[str, str]]) -> str:
     colour bar; "" without entries."""
     if not entries:
         return ""
-    from mech2ep.analysis.heart_render import VOLTAGE_SCALE
 
     options = "".join(
         f"<option value='{html.escape(name)}'>{html.escape(label)}</option>"

@@ -133,7 +133,7 @@ def simulate(
 ) -> None:
     """Simulate a beating heart (electrophysiology + mechanics) and write frames to a store."""
     from mech2ep.cli.checks import check_output, refuse_empty_config
-    from mech2ep.errors import Mech2epError
+    from mech2ep.errors import Mech2epError, WallLimitReached
 
     given = {  # configuration key: (flag, value or None where not typed)
         "geometry.heart": ("--heart", heart),
@@ -173,7 +173,6 @@ def simulate(
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
     from mech2ep.data.simulation import build_heart, simulate_to_store
-    from mech2ep.sim.coupled import WallLimitReached
 
     the_heart = build_heart(settings, chosen)  # a heart VTK cannot read: one line (load_heart)
     run = chosen.describe(settings)

@@ -11,6 +11,7 @@ The torch-based sample classes (``SampleDataset``, ``collate``, ``split_by_simul
 ``Augmentation``) are imported on first use, so that reading a store does not import torch.
 """
 
+import importlib
 from typing import Any
 
 from mech2ep.data.export import export_vtu
@@ -30,7 +31,5 @@ __all__ = ["SimulationStore", "StoreWriter", "export_vtu", "open_store", *_LAZY]
 
 def __getattr__(name: str) -> Any:
     if name in _LAZY:
-        import importlib
-
         return getattr(importlib.import_module(_LAZY[name]), name)
     raise AttributeError(f"module 'mech2ep.data' has no attribute {name!r}")

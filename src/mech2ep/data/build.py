@@ -43,6 +43,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from mech2ep import __version__
+from mech2ep.data import simulation  # by module: its functions are replaceable in tests
 from mech2ep.data.integrity import damage
 from mech2ep.data.location import (
     RECORD,
@@ -55,7 +57,7 @@ from mech2ep.data.location import (
     store_name,
 )
 from mech2ep.data.lock import build_lock
-from mech2ep.data.remote import is_url
+from mech2ep.data.remote import is_url, open_url, scratch_directory, upload_store
 from mech2ep.data.schema import row_parameters, row_scenario
 from mech2ep.data.simulator import get_simulator
 from mech2ep.data.spec import (
@@ -67,7 +69,8 @@ from mech2ep.data.spec import (
     spec_hash,
     spec_to_yaml,
 )
-from mech2ep.errors import Mech2epError
+from mech2ep.data.store import open_store
+from mech2ep.errors import Mech2epError, WallLimitReached
 from mech2ep.registry import WINDOW
 
 #: ``progress(done, failed, total)``: called once before the first task and after each one.
@@ -133,7 +136,9 @@ def failure_kind(exc: BaseException) -> str:
     """:data:`DETERMINISTIC` or :data:`TRANSIENT`: whether a rerun would fail the same way."""
     if isinstance(exc, MemoryError | TimeoutError | ConnectionError):
         return TRANSIENT
-    if type(exc).__name__ in _TRANSIENT_NAMES | {"WallLimitReached"}:  # a simulator's limit
+    if isinstance(exc, WallLimitReached):  # a simulator's wall-time limit
+        return TRANSIENT
+    if type(exc).__name__ in _TRANSIENT_NAMES:
         return TRANSIENT
     if isinstance(exc, OSError) and exc.errno is not None and exc.errno not in _FILE_ERRNOS:
         return TRANSIENT
@@ -163,8 +168,6 @@ def _row(
 ) -> dict[str, Any]:
     """A manifest row: ``parameters`` are the configuration's dotted keys (and any Table 3
     parameter of ``scenario`` it does not name)."""
-    from mech2ep import __version__
-
     row: dict[str, Any] = {
         "index": index,
         "status": status,
@@ -183,8 +186,6 @@ def _row(
 
 
 def _is_complete(path: str | Path) -> bool:
-    from mech2ep.data.store import open_store
-
     try:
         open_store(path)
     except Mech2epError:
@@ -194,8 +195,6 @@ def _is_complete(path: str | Path) -> bool:
 
 def _row_from_store(index: int, path: str | Path) -> dict[str, Any] | None:
     """The manifest row of a complete store, or None if the store is not complete."""
-    from mech2ep.data.store import open_store
-
     try:
         store = open_store(path)
     except Mech2epError:
@@ -217,13 +216,10 @@ def _row_from_store(index: int, path: str | Path) -> dict[str, Any] | None:
 
 def _simulate_and_upload(heart: Any, settings: Any, url: str) -> None:
     """Simulate into a local scratch store, then upload it to ``url``, root zarr.json last."""
-    from mech2ep.data.remote import open_url, scratch_directory, upload_store
-    from mech2ep.data.simulation import simulate_to_store
-
     fs, root = open_url(url)
     with scratch_directory() as scratch:
         local = scratch / root.rstrip("/").rsplit("/", 1)[-1]
-        simulate_to_store(heart, settings, local)
+        simulation.simulate_to_store(heart, settings, local)
         if not _is_complete(url):  # else another build completed it meanwhile
             upload_store(local, fs, root.rstrip("/"))
 
@@ -239,8 +235,6 @@ def run_simulation(
     failed row (its one-line message in ``error``); a store that another build completed
     meanwhile is reported complete and left alone.
     """
-    from mech2ep.data.simulation import build_heart, simulate_to_store
-
     path: str | Path = store if is_url(store) else Path(store)
     started = time.perf_counter()
     done = _row_from_store(index, path)
@@ -251,9 +245,9 @@ def run_simulation(
         sim = get_simulator(simulator)
         settings = sim.load(config)
         scenario = sim.describe(settings).model_dump(mode="json")
-        heart = build_heart(settings)
+        heart = simulation.build_heart(settings)
         if isinstance(path, Path):
-            simulate_to_store(heart, settings, path, overwrite=path.exists())
+            simulation.simulate_to_store(heart, settings, path, overwrite=path.exists())
         else:
             _simulate_and_upload(heart, settings, path)
     except Exception as exc:
@@ -367,8 +361,6 @@ def _resolve(
     duration: float | None,
 ) -> tuple[DatasetSpec, int, int, Overrides]:
     """(spec, n, seed, overrides), checked against and written to the dataset's record."""
-    from mech2ep import __version__
-
     spec, n, seed, overrides, record = _resolved(out, spec, n, seed, dp, duration)
     if record is None or n > int(record.get("n", 0)):
         spec = spec.model_copy(update={"n": n})

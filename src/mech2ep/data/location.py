@@ -29,7 +29,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Protocol
 
 from mech2ep._atomic import atomic_path
+from mech2ep.config import parse_yaml
 from mech2ep.data.remote import ROOT, first_line, is_local_fs, is_url, open_url, put_whole
+from mech2ep.data.spec import parse_recorded_spec
 from mech2ep.errors import Mech2epError
 
 if TYPE_CHECKING:
@@ -146,9 +148,6 @@ class DatasetLocation(Protocol):
 
 def read_spec(location: DatasetLocation) -> DatasetSpec:
     """The dataset's ``spec.yaml``, with one-line errors naming it."""
-    from mech2ep.config import parse_yaml
-    from mech2ep.data.spec import parse_recorded_spec
-
     name = location.display(SPEC)
     try:
         text = location.read_text(SPEC)

@@ -24,6 +24,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from mech2ep import __version__
 from mech2ep.config import flatten, validate
 from mech2ep.data.scenario import DOTTED, Scenario
 from mech2ep.errors import Mech2epError
@@ -150,8 +151,6 @@ def simulation_attrs(
 ) -> dict[str, Any]:
     """The attributes a simulator's store starts with (``status`` and ``wall_s`` come when
     it is finished): the schema's, its configuration and the run's ``provenance``."""
-    from mech2ep import __version__
-
     return {
         "schema": SCHEMA_VERSION,
         "simulator": simulator,

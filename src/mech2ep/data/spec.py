@@ -22,10 +22,12 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import numpy as np
+import yaml
 from pydantic import Field, field_validator, model_validator
 
 from mech2ep.config import Strict, canonical_name, read_yaml, validate
 from mech2ep.data.scenario import DOTTED, Scenario
+from mech2ep.data.simulator import get_simulator, simulator_names
 from mech2ep.errors import Mech2epError
 from mech2ep.registry import (
     D_ISO_RANGE,
@@ -37,6 +39,7 @@ from mech2ep.registry import (
     PROTOCOLS,
     S2_RADIUS_MM,
     calibration_table,
+    choices,
 )
 from mech2ep.registry import MaterialName as Material
 from mech2ep.registry import ModelName as Model
@@ -238,9 +241,6 @@ class DatasetSpec(Strict):
     @field_validator("simulator")
     @classmethod
     def _known_simulator(cls, value: str) -> str:
-        from mech2ep.data.simulator import simulator_names
-        from mech2ep.registry import choices
-
         if value not in simulator_names():
             raise ValueError(f"{value!r}: choose {choices(simulator_names())}")
         return value
@@ -372,8 +372,6 @@ def draw(spec: DatasetSpec, dataset_seed: int, index: int) -> Scenario:
 def configure(spec: DatasetSpec, scenario: Scenario, *, device: str | None = None) -> Any:
     """The spec's simulator's configuration of a drawn scenario (``device``: None, the spec's
     fixed one or ``auto``); an error is one line naming the dotted key."""
-    from mech2ep.data.simulator import get_simulator
-
     try:
         return get_simulator(spec.simulator).configure(scenario, device=device)
     except Mech2epError as exc:
@@ -411,8 +409,6 @@ def spec_hash(spec: DatasetSpec) -> str:
 
 def spec_to_yaml(spec: DatasetSpec) -> str:
     """The spec as YAML (ranges as ``[low, high]`` lists), loadable by :func:`load_spec`."""
-    import yaml
-
     return yaml.safe_dump(spec.model_dump(mode="json"), sort_keys=False, default_flow_style=None)
 
 

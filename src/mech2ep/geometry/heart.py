@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from mech2ep import __version__
 from mech2ep.errors import Mech2epError
 from mech2ep.geometry import fibres as fib
 from mech2ep.geometry.cavities import label_endocardium, opening_axis
@@ -277,8 +278,6 @@ def _build(
     timings: dict[str, float],
 ) -> Heart:
     """Particles, flags, regions, φ and fibres for a labelled closed surface."""
-    from mech2ep import __version__
-
     with _timed(timings, "particles"):
         lattice, dropped = fill(surface, dp)
         flags = surface_flags(lattice, surface)

@@ -42,6 +42,7 @@ from mech2ep._atomic import atomic_path
 from mech2ep.config import validate
 from mech2ep.errors import Mech2epError
 from mech2ep.nn.model import Mech2epModel, ModelConfig
+from mech2ep.pretrained import resolve
 
 __all__ = ["FORMAT", "load", "read_checkpoint", "save_checkpoint", "saved_model_config"]
 
@@ -90,8 +91,6 @@ def save_checkpoint(path: str | Path, model: Mech2epModel, **state: Any) -> Path
 def read_checkpoint(path: str | Path) -> dict[str, Any]:
     """The checkpoint dictionary at ``path`` (or of a shipped model's name, e.g.
     ``"pretrained"``), checked to be a mech2ep checkpoint."""
-    from mech2ep.pretrained import resolve
-
     path = resolve(path)
     if not path.is_file():
         raise Mech2epError(f"{path}: no such checkpoint file")

@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mech2ep.data.observation import Observation
+from mech2ep.data.store import REFERENCE_ARRAYS, open_store
 from mech2ep.errors import Mech2epError
 from mech2ep.registry import WINDOW
 
@@ -112,8 +113,6 @@ def read_motion(path: str | Path, *, min_frames: int = WINDOW) -> Motion:
 
 
 def _read_store(where: str) -> Motion:
-    from mech2ep.data.store import REFERENCE_ARRAYS, open_store
-
     store = open_store(where)
     if not store.has_positions:
         raise Mech2epError(

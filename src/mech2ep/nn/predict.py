@@ -22,7 +22,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mech2ep import __version__
+from mech2ep.data.schema import DESCRIBING, SCHEMA_VERSION, read_attrs
+from mech2ep.data.store import StoreWriter
 from mech2ep.errors import Mech2epError
+from mech2ep.nn.inputs import check_frames, read_motion
 from mech2ep.progress import Progress
 
 if TYPE_CHECKING:
@@ -147,8 +150,6 @@ def predict(
         and out.resolve() == Path(input_path).resolve()
     ):
         raise Mech2epError(f"{out}: the output would replace the input; choose another --out")
-    from mech2ep.data.schema import DESCRIBING, SCHEMA_VERSION, read_attrs
-    from mech2ep.nn.inputs import check_frames, read_motion
 
     # The motion first: its checks need no torch, so a bad input is reported in a moment.
     motion = read_motion(input_path, min_frames=2)
@@ -214,8 +215,6 @@ def predict(
         attrs["input_attrs"] = {k: v for k, v in motion.attrs.items() if k not in DESCRIBING}
     if mae is not None:
         attrs["mae"] = mae
-
-    from mech2ep.data.store import StoreWriter
 
     reference = motion.reference if motion.reference is not None else _foreign_reference(motion)
     with StoreWriter(

@@ -36,6 +36,7 @@ from mech2ep.config import Strict, read_yaml, validate
 from mech2ep.data.augment import TRAINING_DEFAULT, Augmentation
 from mech2ep.data.collect import collect_stores
 from mech2ep.data.samples import Batch, SampleDataset, collate, split_by_simulation
+from mech2ep.data.schema import read_attrs
 from mech2ep.data.store import open_store
 from mech2ep.errors import Mech2epError
 from mech2ep.nn.checkpoint import read_checkpoint, save_checkpoint
@@ -133,7 +134,7 @@ class TrainConfig(Strict):
 
 
 def _dp_of(store: str) -> float:
-    dp = open_store(store).attrs.get("dp_mm")
+    dp = read_attrs(open_store(store).attrs, store).dp
     if dp is None:
         raise Mech2epError(f"{store}: the store does not record dp_mm; pass --voxel-size")
     return float(dp)

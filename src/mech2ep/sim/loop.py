@@ -29,7 +29,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from mech2ep.errors import Mech2epError
+from mech2ep.errors import Mech2epError, WallLimitReached
 from mech2ep.sim.ep_config import EPConfig
 from mech2ep.sim.protocols import QUIET, restart_advice
 from mech2ep.sim.schedule import FrameSchedule
@@ -40,15 +40,6 @@ __all__ = ["CEASED", "EPStepper", "Frame", "Recorder", "RunResult", "WallLimitRe
 #: Below this normalised voltage everywhere (and no pulse pending), excitation has ceased: the
 #: protocols' threshold of silent tissue.
 CEASED = QUIET
-
-
-class WallLimitReached(Mech2epError):
-    """The run stopped at its wall-time limit (``max_wall``, s) at time ``t`` of ``duration``
-    (ms)."""
-
-    def __init__(self, limit: float, t: float, duration: float) -> None:
-        self.limit, self.t, self.duration = limit, t, duration
-        super().__init__(f"max_wall {limit:g} s reached at t = {t:.0f} of {duration:g} ms")
 
 
 @dataclass(frozen=True)

@@ -33,6 +33,8 @@ from mech2ep.sim.conduction import (
     planar_wave_speed,
 )
 from mech2ep.sim.ep import EPSimulation
+from mech2ep.sim.heterogeneity import make_heterogeneity
+from mech2ep.sim.ionic import get_model
 from mech2ep.verify.results import (
     EPReport,
     EPTolerances,
@@ -93,8 +95,6 @@ def single_cell(model: str, duration: float = 1000.0) -> SingleCell:
     Returns the resting u, the peak of the normalised voltage, and APD90 (ms): the time the
     normalised voltage spends above 10 % of its peak.
     """
-    from mech2ep.sim.ionic import get_model
-
     m = get_model(model)
     state = m.initial_state(1)
     amplitude, pulse = m.stimulus
@@ -116,7 +116,6 @@ def tissue_statistics(seed: int = 0, xi_h: float = 0.3, p_scar: float = 0.1) -> 
     """Scar fraction and heterogeneity moments (mean, range, std of the particles' scales) on
     template 1 at dp = 3 mm vs their targets."""
     from mech2ep.geometry import make_heart
-    from mech2ep.sim.heterogeneity import make_heterogeneity
 
     heart = make_heart(1, seed=seed, dp=3.0)
     het = make_heterogeneity(heart.positions, xi_h, p_scar, seed, volume=heart.volume)

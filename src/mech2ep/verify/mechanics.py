@@ -37,6 +37,10 @@ from numpy.typing import NDArray
 from scipy.optimize import brentq, root
 
 from mech2ep.errors import Mech2epError
+from mech2ep.geometry.labels import Region, SurfaceFlag
+from mech2ep.sim.coupled import Frame, run
+from mech2ep.sim.electromechanics import heart_solid
+from mech2ep.sim.ep import ActivationTimes, EPConfig, EPSimulation
 from mech2ep.sim.material import MATERIALS, HolzapfelOgden
 from mech2ep.sim.neighbours import H_OVER_DP
 from mech2ep.sim.solid import SolidConfig, SPHSolid
@@ -553,10 +557,6 @@ def heart_beat(
       peak shortening is ≥ 2 % enter the median.
     """
     from mech2ep.geometry import make_heart
-    from mech2ep.geometry.labels import Region, SurfaceFlag
-    from mech2ep.sim.coupled import Frame, run
-    from mech2ep.sim.electromechanics import heart_solid
-    from mech2ep.sim.ep import ActivationTimes, EPConfig, EPSimulation
 
     started = time.perf_counter()
     heart = make_heart(1, seed, dp)

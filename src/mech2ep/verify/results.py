@@ -19,6 +19,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any, Protocol
 
+from mech2ep.sim.ionic.mitchell_schaeffer import MSParams
+
 #: A cell of a :class:`Table`: text, a number, a yes/no, or empty.
 Cell = str | float | int | bool | None
 
@@ -182,8 +184,6 @@ def _ms_apd_floor_ms() -> float:
     """MS's APD from rest without the slow passage, τ_close ln(τ_out/(4 τ_in)) (ms): the
     plateau (the upper root of h u(1 − u) = τ_in/τ_out) exists while the closing gate
     h = e^(−t/τ_close) stays above 4 τ_in/τ_out, so APD90 cannot be shorter (docs/models.md)."""
-    from mech2ep.sim.ionic.mitchell_schaeffer import MSParams
-
     p = MSParams()
     return p.tau_close * math.log(p.tau_out / (4.0 * p.tau_in))
 
