@@ -15,6 +15,7 @@ here. :meth:`EPSimulation.run` runs the loop without a solid and writes no files
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -24,7 +25,6 @@ from numpy.typing import NDArray
 from mech2ep.activation import ActivationTimes as ActivationTimes  # sim.conduction uses it
 from mech2ep.sim.ep_config import Diffusivity, EPConfig, EPParams, check_frames_fit
 from mech2ep.sim.ep_setup import EPSetup
-from mech2ep.sim.heterogeneity import Heterogeneity
 from mech2ep.sim.loop import CEASED, Frame, RunResult, run
 from mech2ep.sim.protocols import Protocol
 
@@ -33,6 +33,7 @@ __all__ = [
     "EPConfig",
     "EPParams",
     "EPSimulation",
+    "EPSolver",
     "Observer",
     "capture_failure",
     "ceased_cause",
@@ -44,7 +45,58 @@ __all__ = [
 Observer = Callable[[float, NDArray[np.float64]], None]
 
 
-class EPSimulation:
+class EPSolver(ABC):
+    """What both EP solvers (NumPy here, Warp in :mod:`mech2ep.sim.ep_warp`) read from their
+    :class:`~mech2ep.sim.ep_setup.EPSetup` (``self.setup``) and the current attempt's
+    protocol (``self._protocol``, set by ``start``), and their run without a solid."""
+
+    setup: EPSetup
+    _protocol: Protocol
+
+    @property
+    def config(self) -> EPConfig:
+        """The parameters."""
+        return self.setup.config
+
+    @property
+    def dt(self) -> float:
+        """Time step, ms (the set-up's: dividing ``dt_save``, within both stability bounds)."""
+        return self.setup.dt
+
+    @property
+    def dp(self) -> float:
+        """Particle spacing, mm."""
+        return self.setup.dp
+
+    @property
+    def protocol(self) -> Protocol:
+        """The stimulation protocol of the current attempt (after ``start``)."""
+        return self._protocol
+
+    @abstractmethod
+    def start(self) -> None:
+        """A fresh attempt: resting state and a protocol drawn from the rng."""
+
+    @abstractmethod
+    def voltage(self) -> NDArray[np.float64]:
+        """The normalised voltage now (float64, 0 on scar)."""
+
+    @abstractmethod
+    def advance(self, t: float, frame: bool) -> str | None:
+        """Why the attempt is lost at t (ms), else one step to t + dt and None."""
+
+    def firing_times(self) -> dict[str, Any]:
+        """The stimuli of the current attempt."""
+        return self._protocol.firing_times()
+
+    def run(self, observers: Sequence[Observer] = ()) -> RunResult:
+        """Integrate to ``duration`` through the coupled loop without a solid; each observer
+        is called with (t ms, float64 voltage) at every saved frame (t back at 0 after a
+        restart)."""
+        return run(self, None, [frame_observer(observe) for observe in observers])
+
+
+class EPSimulation(EPSolver):
     """Monodomain EP on the particles of a heart, NumPy reference path (float64).
 
     Parameters
@@ -78,42 +130,6 @@ class EPSimulation:
             positions, volume, fiber, dp, config, protocol, diffusivity=diffusivity
         )
 
-    @property
-    def config(self) -> EPConfig:
-        """The parameters."""
-        return self.setup.config
-
-    @property
-    def dt(self) -> float:
-        """Time step, ms."""
-        return self.setup.dt
-
-    @property
-    def dp(self) -> float:
-        """Particle spacing, mm."""
-        return self.setup.dp
-
-    @property
-    def protocol(self) -> Protocol:
-        """The stimulation protocol of the current attempt (after :meth:`start`)."""
-        return self._protocol
-
-    # kept for mech2ep.data.simulation until it reads CoupledSimulation's accessors
-    @property
-    def het(self) -> Heterogeneity:
-        """The heterogeneity fields and scar (``setup.het``)."""
-        return self.setup.het
-
-    @property
-    def diffusivity(self) -> Diffusivity:
-        """The diffusivity as simulated (``setup.diffusivity``)."""
-        return self.setup.diffusivity
-
-    def run(self, observers: Sequence[Observer] = ()) -> RunResult:
-        """Integrate to ``duration`` through the coupled loop without a solid; each observer
-        is called with (t ms, voltage) at every saved frame (t back at 0 after a restart)."""
-        return run(self, None, [frame_observer(observe) for observe in observers])
-
     # ---- the steps the coupled loop (mech2ep.sim.loop) takes --------------------------------
     def start(self) -> None:
         """A fresh attempt: resting state and a protocol drawn from the rng."""
@@ -142,10 +158,6 @@ class EPSimulation:
             return ceased_cause(self.config.duration)
         self._step(t, voltage)
         return None
-
-    def firing_times(self) -> dict[str, Any]:
-        """The stimuli of the current attempt."""
-        return self._protocol.firing_times()
 
     def _step(self, t: float, voltage: NDArray[np.float64]) -> None:
         """Stimulate, react ½dt, diffuse dt (Heun), react ½dt, scar back to rest."""

@@ -38,7 +38,6 @@ CUDA the launches are asynchronous; the downloads above are the only synchronisa
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -46,19 +45,18 @@ from numpy.typing import NDArray
 
 from mech2ep.sim._warp import resolve_device, warp
 from mech2ep.sim.diffusion import WarpDiffusion
-from mech2ep.sim.ep import Observer, capture_failure, ceased_cause, frame_observer
+from mech2ep.sim.ep import EPSolver, capture_failure, ceased_cause
 from mech2ep.sim.ep_config import Diffusivity, EPConfig
 from mech2ep.sim.ep_setup import EPSetup
-from mech2ep.sim.heterogeneity import Heterogeneity
 from mech2ep.sim.ionic._base import warp_params
-from mech2ep.sim.loop import CEASED, RunResult, run
+from mech2ep.sim.loop import CEASED
 from mech2ep.sim.protocols import Protocol
 from mech2ep.sim.schedule import FrameSchedule
 
 __all__ = ["WarpEPSimulation"]
 
 
-class WarpEPSimulation:
+class WarpEPSimulation(EPSolver):
     """Monodomain EP on the particles of a heart, on a Warp device (float32).
 
     Same constructor semantics and :meth:`run` as :class:`~mech2ep.sim.ep.EPSimulation`
@@ -128,43 +126,6 @@ class WarpEPSimulation:
         # downloads and device-side ceased checks (each followed by a few bytes at a frame).
         self.uploads = self.downloads = self.device_checks = 0
 
-    @property
-    def config(self) -> EPConfig:
-        """The parameters."""
-        return self.setup.config
-
-    @property
-    def dt(self) -> float:
-        """Time step, ms (the set-up's: dividing ``dt_save``, within both stability bounds)."""
-        return self.setup.dt
-
-    @property
-    def dp(self) -> float:
-        """Particle spacing, mm."""
-        return self.setup.dp
-
-    @property
-    def protocol(self) -> Protocol:
-        """The stimulation protocol of the current attempt (after :meth:`start`)."""
-        return self._protocol
-
-    # kept for mech2ep.data.simulation until it reads CoupledSimulation's accessors
-    @property
-    def het(self) -> Heterogeneity:
-        """The heterogeneity fields and scar (``setup.het``)."""
-        return self.setup.het
-
-    @property
-    def diffusivity(self) -> Diffusivity:
-        """The diffusivity as simulated (``setup.diffusivity``)."""
-        return self.setup.diffusivity
-
-    def run(self, observers: Sequence[Observer] = ()) -> RunResult:
-        """Integrate to ``duration`` through the coupled loop without a solid; each observer
-        is called with (t ms, float64 voltage) at every saved frame (t back at 0 after a
-        restart)."""
-        return run(self, None, [frame_observer(observe) for observe in observers])
-
     # ---- the steps the coupled loop (mech2ep.sim.loop) takes --------------------------------
     def start(self) -> None:
         """A fresh attempt: the set-up's resting state and protocol, on the device."""
@@ -213,10 +174,6 @@ class WarpEPSimulation:
         if schedule.frame_at(steps) is not None or steps == schedule.n_steps:
             return self._ceased_on_device()
         return None
-
-    def firing_times(self) -> dict[str, Any]:
-        """The stimuli of the current attempt."""
-        return self._protocol.firing_times()
 
     def _download(self) -> NDArray[np.float64]:
         """The normalised voltage of the device state (float64, 0 on scar)."""
