@@ -58,6 +58,10 @@ CASES = (
     Case("heart-not-vtk", (*SIM, "--heart", "{d}/garbage.vtu", "--out", "{d}/s.zarr"), ("garbage.vtu", "not a mech2ep heart"), "s.zarr"),
     Case("yaml-empty", (*SIM, "--config", "{d}/empty.yaml", "--out", "{d}/s.zarr"), ("empty.yaml", "is empty"), "s.zarr"),
     Case("yaml-only-comments", (*SIM, "--config", "{d}/comments.yaml", "--out", "{d}/s.zarr"), ("comments.yaml", "is empty"), "s.zarr"),
+    # the FEM simulator (more in tests/test_fem_simulate.py: meshes, surfaces, each flag)
+    Case("fem-site-unknown", ("fem", "simulate", "--site", "apex", "--out", "{d}/f.zarr"), ("--site", "LV, RV, septum"), "f.zarr"),
+    Case("fem-mesh-garbage", ("fem", "simulate", "--mesh", "{d}/garbage.vtu", "--out", "{d}/f.zarr"), ("garbage.vtu",), "f.zarr"),
+    Case("fem-config-unknown-key", ("fem", "simulate", "--config", "{d}/unknown.yaml", "--out", "{d}/f.zarr"), ("electrophysiology.speed",), "f.zarr"),
     # dataset specs and folders
     Case("spec-inverted-range", ("dataset", "build", "--spec", "{d}/inverted.yaml", "--out", "{d}/ds"), ("inverted.yaml", "d_iso.S1"), "ds"),
     Case("spec-unknown-key", ("dataset", "build", "--spec", "{d}/spec_unknown.yaml", "--out", "{d}/ds"), ("spec_unknown.yaml", "colour"), "ds"),
@@ -187,6 +191,7 @@ IN_A_SUBPROCESS = ("yaml-unknown-key", "npz-nan")
 NO_CASE = {
     "verify mechanics": "its only inputs are --quick and --json, whose place is checked only "
     "after the whole verification (src/mech2ep/cli/verify.py)",
+    "verify fem": "the same: --quick and --json (its places: tests/test_output_paths.py)",
 }
 
 

@@ -56,6 +56,7 @@ EVALUATE = ("evaluate", "--model", "{d}/tiny.pt", "--mean", "0.5", "--data", "{d
 TRAIN = ("train", "--data", "{d}/waves", "--epochs", "1")
 BUILD = ("dataset", "build", "--n", "2", "--dp", "6", "--duration", "40")
 VERIFY_EP = ("verify", "ep", "--quick", "--model", "AP")
+FEM = ("fem", "simulate", "--resolution", "very-low", "--duration", "40", "--no-mechanics")
 
 
 def _case(command: str, option: str, bad: str, args: tuple[str, ...], path: str) -> Case:
@@ -121,6 +122,12 @@ CASES = (
     _case("verify mechanics", "--json", UNDER_A_FILE, ("verify", "mechanics", "--quick"), "{d}/afile/v.json"),
     _case("verify mechanics", "--json", UNWRITABLE, ("verify", "mechanics", "--quick"), "{d}/ro/v.json"),
     _case("verify mechanics", "--json", EXISTS, ("verify", "mechanics", "--quick"), "{d}/adir.png"),
+    _case("fem simulate", "--out", UNDER_A_FILE, FEM, "{d}/afile/f.zarr"),
+    _case("fem simulate", "--out", UNWRITABLE, FEM, "{d}/ro/f.zarr"),
+    _case("fem simulate", "--out", EXISTS, FEM, "{d}/old.zarr"),
+    _case("verify fem", "--json", UNDER_A_FILE, ("verify", "fem", "--quick"), "{d}/afile/v.json"),
+    _case("verify fem", "--json", UNWRITABLE, ("verify", "fem", "--quick"), "{d}/ro/v.json"),
+    _case("verify fem", "--json", EXISTS, ("verify", "fem", "--quick"), "{d}/adir.png"),
 )  # fmt: skip
 
 #: Output options whose checks live in modules this table does not cover yet, and why.
@@ -129,7 +136,7 @@ ELSEWHERE: dict[tuple[str, str], str] = {}
 #: Parameters (by name) that name a place to write, and those that name a file to read: a
 #: new path parameter must be put in one of them (and, if an output, get its cases).
 OUTPUT_PARAMETERS = {"out", "png", "activation_png", "mp4", "vtu", "json_path"}
-INPUT_PATH_PARAMETERS = {"config", "heart", "surface", "spec", "checkpoint", "directory"}
+INPUT_PATH_PARAMETERS = {"config", "heart", "surface", "mesh", "spec", "checkpoint", "directory"}
 
 
 def _inputs(d: Path) -> None:

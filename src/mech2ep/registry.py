@@ -14,7 +14,7 @@ texts before any work.
 - :data:`MATERIALS`: the passive parameter sets of Table 2 (``sim/material.py``);
 - :data:`NETWORK_SIZES`: the named ResUNet sizes (``nn/network.py``);
 - :data:`SIMULATORS`: the forward models that write stores (``data/simulator.py``: ``sph`` in
-  ``sim/simulator.py``, ``fem`` next);
+  ``sim/simulator.py``, ``fem`` in ``fem/simulator.py``);
 - :data:`WINDOW`: frames per sample, and :data:`FEATURES` = 3 (WINDOW − 1) displacement values
   per point (the network's input channels).
 
@@ -70,7 +70,7 @@ ModelName = Literal["AP", "FK", "MS", "BOCF"]
 ProtocolName = Literal["S1", "S1S2"]
 MaterialName = Literal["holzapfel", "goktepe", "wang", "eriksson"]
 NetworkSize = Literal["tiny", "small", "paper"]
-SimulatorName = Literal["sph"]
+SimulatorName = Literal["sph", "fem"]
 
 #: Ionic models: Aliev–Panfilov, Fenton–Karma, Mitchell–Schaeffer, Bueno-Orovio–Cherry–Fenton.
 MODELS: tuple[ModelName, ...] = get_args(ModelName)
@@ -80,7 +80,8 @@ PROTOCOLS: tuple[ProtocolName, ...] = get_args(ProtocolName)
 MATERIALS: tuple[MaterialName, ...] = get_args(MaterialName)
 #: Named network sizes (``tiny`` for CPUs and tests, ``paper``: 27.2 million parameters).
 NETWORK_SIZES: tuple[NetworkSize, ...] = get_args(NetworkSize)
-#: Simulators: total-Lagrangian SPH electromechanics (``mech2ep.sim``); ``fem`` comes next.
+#: Simulators: total-Lagrangian SPH electromechanics (``mech2ep.sim``), finite-element
+#: electromechanics (``mech2ep.fem``, for out-of-distribution tests).
 SIMULATORS: tuple[SimulatorName, ...] = get_args(SimulatorName)
 
 #: Frames per sample window: 6 consecutive frames give 5 displacement fields (the paper's).

@@ -10,6 +10,7 @@ from mech2ep import __version__
 from mech2ep.cli.dataset import dataset_app
 from mech2ep.cli.evaluate import evaluate
 from mech2ep.cli.export import export
+from mech2ep.cli.fem import fem_app
 from mech2ep.cli.geometry import geometry
 from mech2ep.cli.model import model_app
 from mech2ep.cli.predict import predict
@@ -29,6 +30,7 @@ app = typer.Typer(
 app.command(no_args_is_help=False)(geometry)
 app.command(no_args_is_help=False)(simulate)
 app.add_typer(verify_app, name="verify")
+app.add_typer(fem_app, name="fem")
 app.command(no_args_is_help=True)(export)
 app.add_typer(dataset_app, name="dataset")
 app.add_typer(model_app, name="model")

@@ -102,3 +102,37 @@ class TrainingDisplay:
     def close(self) -> None:
         """Remove a bar left open (an interrupted epoch)."""
         self._close()
+
+
+class TimeBar:
+    """A transient bar of simulated time: a spinner while the run is set up (meshing), then
+    ``completed/total ms`` once :meth:`start` names the run."""
+
+    def __init__(self, bar: Any, task: Any) -> None:
+        self._bar, self._task = bar, task
+
+    def start(self, description: str, total: float) -> None:
+        """The run begins: ``total`` ms to simulate."""
+        self.update(0.0, total, description)
+
+    def update(self, t: float, total: float, description: str | None = None) -> None:
+        """:data:`mech2ep.data.simulation.Progress`: ``t`` of ``total`` ms simulated."""
+        more = {} if description is None else {"description": description}
+        self._bar.update(self._task, completed=t, total=total, ms=f"{t:.0f}/{total:.0f} ms", **more)
+
+
+@contextmanager
+def time_bar(description: str) -> Iterator[TimeBar]:
+    """A transient bar on stderr, first showing ``description`` (the set-up)."""
+    from rich.console import Console
+    from rich.progress import BarColumn, TextColumn, TimeRemainingColumn
+    from rich.progress import Progress as Bar
+
+    columns = (
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("{task.fields[ms]}"),
+        TimeRemainingColumn(),
+    )
+    with Bar(*columns, transient=True, console=Console(stderr=True)) as bar:
+        yield TimeBar(bar, bar.add_task(description, total=None, ms=""))

@@ -122,7 +122,8 @@ def simulate(
     simulator: str = typer.Option(
         DEFAULT_SIMULATOR,
         "--simulator",
-        help=f"The simulator: {choices(SIMULATORS)} (SPH electromechanics).",
+        help=f"The simulator: {choices(SIMULATORS)} (sph: these flags; fem: finite elements, "
+        "whose own flags `mech2ep fem simulate` takes).",
     ),
     out: Path = typer.Option(
         Path("sim.zarr"), "--out", "-o", help="Output simulation store (a .zarr directory)."

@@ -1,6 +1,6 @@
-"""``mech2ep verify ep`` and ``verify mechanics``: the checks that let a user trust the
-solvers, as tables and JSON. The reports come typed from :mod:`mech2ep.verify`; one printer
-shows any of them."""
+"""``mech2ep verify ep``, ``verify mechanics`` and ``verify fem``: the checks that let a user
+trust the solvers, as tables and JSON. The reports come typed from :mod:`mech2ep.verify`; one
+printer shows any of them."""
 
 from __future__ import annotations
 
@@ -74,6 +74,31 @@ def verify_mechanics_command(
         check_output(json_path, what="--json", overwrite=None)
     with Console(stderr=True).status("verifying") as status:
         report = verify_mechanics(quick=quick, progress=lambda msg: status.update(msg))
+    _finish(report, json_path)
+
+
+@verify_app.command("fem")
+def verify_fem_command(
+    json_path: Path | None = typer.Option(
+        None, "--json", help="Also write the results as JSON here."
+    ),
+    quick: bool = typer.Option(
+        False, "--quick", help="Three element sizes, the SPH/FEM slab at dp 1 mm (about a minute)."
+    ),
+) -> None:
+    """FEM conduction velocity vs its 1-D cable, Holzapfel-Ogden closed forms, SPH vs FEM.
+
+    Exit status 1 if a check fails (a speed not converged is reported, not failed).
+    """
+    from rich.console import Console
+
+    from mech2ep.cli.checks import check_output
+    from mech2ep.verify.fem import verify_fem
+
+    if json_path is not None:  # a bad place fails now, not after the verification
+        check_output(json_path, what="--json", overwrite=None)
+    with Console(stderr=True).status("verifying") as status:
+        report = verify_fem(quick=quick, progress=lambda msg: status.update(msg))
     _finish(report, json_path)
 
 

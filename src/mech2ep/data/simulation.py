@@ -1,6 +1,6 @@
 """Run one simulation of a heart and write its store (``mech2ep simulate``, a build's task).
 
-Any simulator (:mod:`mech2ep.data.simulator`: SPH now, FEM next) runs through the same
+Any simulator (:mod:`mech2ep.data.simulator`: SPH or FEM) runs through the same
 path: it prepares the run, the store is opened with the run's reference arrays and the
 schema's attributes (:mod:`mech2ep.data.schema`: its scenario, configuration and
 provenance), every saved frame is written as it comes, and the run's summary completes the

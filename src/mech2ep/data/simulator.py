@@ -10,7 +10,7 @@ writer). :func:`~mech2ep.data.simulation.simulate_to_store` and the dataset buil
 
 Simulators are found by name (:func:`get_simulator`; the names of
 :data:`mech2ep.registry.SIMULATORS`, :data:`~mech2ep.registry.DEFAULT_SIMULATOR` the default):
-``"sph"`` (:mod:`mech2ep.sim`) now, ``"fem"`` (:mod:`mech2ep.fem`) next; each is imported on
+``"sph"`` (:mod:`mech2ep.sim`) and ``"fem"`` (:mod:`mech2ep.fem`); each is imported on
 first use, so naming one does not import the others. :func:`register_simulator` adds one (a
 plug-in, a test's fake).
 """
@@ -80,7 +80,7 @@ class SimulationRun(Protocol):
 
 
 class Simulator(Protocol):
-    """A forward model that writes simulation stores (SPH now, FEM next).
+    """A forward model that writes simulation stores (SPH, FEM).
 
     ``Config`` is the simulator's own configuration: a typed, JSON-serialisable object
     (:meth:`dump` / :meth:`load` carry it to a worker and into the store).
@@ -143,6 +143,7 @@ class Simulator(Protocol):
 #: name → (the simulator's class, its configuration's class), as "module:Class" each.
 _IMPLEMENTATIONS: dict[str, tuple[str | Callable[[], Simulator], str]] = {
     "sph": ("mech2ep.sim.simulator:SPHSimulator", "mech2ep.sim.config:SimulationConfig"),
+    "fem": ("mech2ep.fem.simulator:FEMSimulator", "mech2ep.fem.config:FEMConfig"),
 }
 _LOADED: dict[str, Simulator] = {}
 

@@ -1,0 +1,826 @@
+"""Quasi-static nonlinear solid mechanics of the FEM model: Holzapfel–Ogden passive law plus
+Nash–Panfilov active stress on P1 tetrahedra, total Lagrangian, one quadrature point, without
+volumetric locking.
+
+Total potential energy (mm, kPa; kPa·mm³ = µJ)::
+
+    Π(x) = Σ_e V_e [W_dev(F_e) + T_e (I₄f,e − 1)/2] + Σ_a V_a U(J_a) + Σ_base k_b V_a |u_a|²/2
+
+* W_dev, U(J) = κ (ln J)²/2 and P_dev: :mod:`mech2ep.fem.material`; T_e the element mean of the
+  nodal tension (zero at scar nodes); the last term only with ``boundary="elastic"``.
+* Volumetric part: the average nodal pressure tetrahedron (Bonet & Burton 1998; Bonet, Marriott
+  & Hassan 2001): J_a = v_a / V_a with v_a = Σ_{e∋a} v_e / 4 the current and V_a the reference
+  nodal volume. Its gradient is Gᵀ U′(J_a) with the sparse G (N × 3N, row a = ∂v_a/∂x); the
+  exact Hessian is Gᵀ diag(U″(J_a)/V_a) G + Σ_e (Σ_{a∈e} U′(J_a)/4) ∂²v_e/∂x², with
+  ∂v_e/∂x_b = V_e cof(F_e) ∇N_b and ∂cof_ij/∂F_kl = ε_ikn ε_jlq F_nq. The linear system is
+  solved in the equivalent augmented form [[K, Gᵀ], [G, −diag(V_a/U″)]] (the pressure
+  increments as unknowns), which keeps the sparsity of K instead of GᵀDG's two-ring stencil.
+  ``volumetric="element"`` is the plain P1 penalty (U of the element's own J), which locks:
+  kept for the comparison in the tests.
+* Element tangents: the exact ∂P/∂F of :func:`mech2ep.fem.material.pk1_tangent` (complex step).
+* Newton–Raphson with a backtracking line search on the residual norm; converged when the
+  residual is ≤ tol times the internal-force magnitude (norm of the assembled absolute element
+  forces) and the last increment ≤ √tol · h. A step that fails (no convergence in
+  ``max_iterations``, an inverted element) is retried as two half steps of the tension (and
+  prescribed displacement) increment, down to 1/64; then a one-line Mech2epError.
+* Linear solver: the augmented system is ordered by a geometric nested dissection of the mesh
+  (recursive bisection with vertex separators; the unknowns of a node together) and factorised by
+  SuperLU without pivoting (the matrix is quasi-definite near equilibrium); the factorisation is
+  reused across Newton iterations and solves as the preconditioner of GMRES on the current
+  tangent (Jacobian reuse), and refreshed when GMRES needs more than 20 iterations.
+* Boundary conditions: ``"horizontal"`` (the paper's FEM): u_z = 0 on the base nodes, free in
+  the horizontal plane; the three rigid horizontal motions (x, y translation and rotation about
+  z) are removed exactly by the conditions Σ_base u_x = Σ_base u_y = 0 and
+  Σ_base ((X−c) × (x−c))·e_z = 0 (c the base's reference centroid), i.e. the least-squares
+  (Procrustes) rigid motion of the base's current positions onto the reference ones is the
+  identity. The energy is invariant under these motions and no external load has a horizontal
+  force or a moment about z, so their Lagrange multipliers vanish at equilibrium: the solver
+  instead holds three "pin" components (u_x, u_y of the base node nearest the centroid, one
+  component of the farthest base node) during Newton, which fixes the gauge without changing
+  the equilibrium, and then applies the exact finite rigid motion (rotation about z and
+  translation) that satisfies the three conditions. ``"elastic"`` (the SPH convention): a
+  spring −k_b V_a u_a on every base node, which holds all rigid modes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from numpy.typing import NDArray
+
+from mech2ep.errors import Mech2epError
+from mech2ep.fem import p1
+from mech2ep.fem.box import box_mesh
+from mech2ep.fem.material import (
+    bulk_modulus,
+    cofactor,
+    dcofactor,
+    get_material,
+    pk1,
+    pk1_tangent,
+    strain_energy,
+    volumetric,
+)
+
+__all__ = ["BOUNDARIES", "MechanicsOptions", "QuasiStaticSolid", "active_bar"]
+
+BOUNDARIES = ("horizontal", "elastic")
+VOLUMETRIC = ("nodal", "element")
+#: How many times a failing load step is halved before giving up (1/64 of the increment).
+_MAX_SPLITS = 6
+
+
+@dataclass(frozen=True)
+class MechanicsOptions:
+    """Options of :class:`QuasiStaticSolid` (kPa, kPa/mm).
+
+    ``volumetric``: ``"nodal"`` (average nodal pressure, locking-free; default) or
+    ``"element"`` (plain P1 penalty with each element's J: locks; for comparisons only).
+    """
+
+    material: str = "goktepe"
+    k_a: float = 1.0
+    young: float = 10.0
+    poisson: float = 0.4995
+    boundary: str = "horizontal"
+    base_stiffness: float = 50.0
+    tol: float = 1e-8
+    max_iterations: int = 25
+    volumetric: str = "nodal"
+
+    def __post_init__(self) -> None:
+        get_material(self.material).scaled(self.k_a)
+        bulk_modulus(self.young, self.poisson)
+        if self.boundary not in BOUNDARIES:
+            raise Mech2epError(
+                f"boundary {self.boundary!r}: unknown; choose one of {', '.join(BOUNDARIES)}"
+            )
+        if not (math.isfinite(self.base_stiffness) and self.base_stiffness >= 0):
+            raise Mech2epError(f"base_stiffness = {self.base_stiffness} kPa/mm must be ≥ 0")
+        if not (math.isfinite(self.tol) and 0 < self.tol < 1):
+            raise Mech2epError(f"tol = {self.tol} must be in (0, 1)")
+        if not (isinstance(self.max_iterations, int) and self.max_iterations >= 1):
+            raise Mech2epError(f"max_iterations = {self.max_iterations} must be an integer ≥ 1")
+        if self.volumetric not in VOLUMETRIC:
+            raise Mech2epError(
+                f"volumetric {self.volumetric!r}: unknown; choose one of {', '.join(VOLUMETRIC)}"
+            )
+
+
+@dataclass
+class _Pattern:
+    """A fixed CSR sparsity pattern and where every element entry lands in it."""
+
+    shape: tuple[int, int]
+    indptr: NDArray[np.int64]
+    indices: NDArray[np.int64]
+    where: NDArray[np.int64]
+    rows: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, np.int64))
+
+    @classmethod
+    def build(
+        cls, rows: NDArray[np.int64], cols: NDArray[np.int64], shape: tuple[int, int]
+    ) -> _Pattern:
+        key = rows.astype(np.int64) * shape[1] + cols
+        unique, where = np.unique(key, return_inverse=True)
+        r, c = np.divmod(unique, shape[1])
+        indptr = np.searchsorted(r, np.arange(shape[0] + 1)).astype(np.int64)
+        return cls(shape, indptr, c.astype(np.int64), where.astype(np.int64), r.astype(np.int64))
+
+    def matrix(self, values: NDArray[np.float64]) -> sp.csr_matrix:
+        data = np.bincount(self.where, weights=values.ravel(), minlength=len(self.indices))
+        return sp.csr_matrix((data, self.indices, self.indptr), shape=self.shape)
+
+
+def _unit(v: NDArray[np.float64], what: str) -> NDArray[np.float64]:
+    norm = np.linalg.norm(v, axis=1)
+    if np.any(~np.isfinite(norm)) or np.any(norm < 1e-8):
+        raise Mech2epError(f"{what}: {int((~(norm >= 1e-8)).sum())} elements with no direction")
+    return np.asarray(v / norm[:, None])
+
+
+def _element_directions(
+    values: NDArray[np.float64], tets: NDArray[np.int64]
+) -> NDArray[np.float64]:
+    """Mean of the four nodal vectors, each sign-aligned with the first (a fibre and its
+    negative are one fibre), not normalised."""
+    v = values[tets]  # (M, 4, 3)
+    sign = np.where(np.einsum("mak,mk->ma", v, v[:, 0]) < 0, -1.0, 1.0)
+    return np.asarray((v * sign[:, :, None]).sum(axis=1))
+
+
+class QuasiStaticSolid:
+    """Quasi-static equilibrium of a P1 tetrahedral body under active fibre tension.
+
+    nodes (N, 3) mm, tets (M, 4), fiber and sheet (N, 3) nodal directions, base (N,) bool,
+    scar: (N,) bool nodes (tension zero there before the element average) or (M,) bool
+    elements (tension zero on them), or None.
+
+    Element fibres: the mean of the four nodal fibres (signs aligned to the first node's),
+    normalised; element sheets the same, then made orthogonal to the fibre (Gram–Schmidt) and
+    normalised.
+    """
+
+    def __init__(
+        self,
+        nodes: NDArray[np.float64],
+        tets: NDArray[np.int64],
+        fiber: NDArray[np.float64],
+        sheet: NDArray[np.float64],
+        base: NDArray[np.bool_],
+        options: MechanicsOptions,
+        scar: NDArray[np.bool_] | None = None,
+    ) -> None:
+        nodes = np.asarray(nodes, dtype=np.float64)
+        tets = np.asarray(tets, dtype=np.int64)
+        n = len(nodes)
+        if nodes.ndim != 2 or nodes.shape[1] != 3 or not np.all(np.isfinite(nodes)):
+            raise Mech2epError(f"nodes: shape {nodes.shape} must be (N, 3) and finite")
+        if tets.ndim != 2 or tets.shape[1] != 4 or len(tets) == 0:
+            raise Mech2epError(f"tets: shape {tets.shape} must be (M, 4), M > 0")
+        if tets.min() < 0 or tets.max() >= n:
+            raise Mech2epError(f"tets: node indices must be in [0, {n})")
+        for name, arr in (("fiber", fiber), ("sheet", sheet)):
+            if np.shape(arr) != (n, 3):
+                raise Mech2epError(f"{name}: shape {np.shape(arr)} must be ({n}, 3)")
+        base = np.asarray(base, dtype=bool)
+        if base.shape != (n,):
+            raise Mech2epError(f"base: shape {base.shape} must be ({n},)")
+        self.options = options
+        self.nodes = nodes
+        self.tets = p1.oriented(nodes, tets)
+        self.grad, self.volume = p1.gradients(nodes, self.tets)
+        m = len(self.tets)
+        self.material = get_material(options.material).scaled(options.k_a)
+        self.kappa = bulk_modulus(options.young, options.poisson)
+        self.nodal_volume = p1.nodal_volumes(n, self.tets, self.volume)
+        self.base = base
+        # element directions
+        f0 = _unit(_element_directions(np.asarray(fiber, np.float64), self.tets), "fiber")
+        s0 = _element_directions(np.asarray(sheet, np.float64), self.tets)
+        s0 = _unit(s0 - np.einsum("mk,mk->m", s0, f0)[:, None] * f0, "sheet")
+        self.f0, self.s0 = f0, s0
+        # active tension weights: (M, 4) so that T_e = weights · T_nodes
+        weight = np.full((m, 4), 0.25)
+        if scar is not None:
+            scar = np.asarray(scar, dtype=bool)
+            if scar.shape == (n,):
+                weight *= ~scar[self.tets]
+            elif scar.shape == (m,):
+                weight[scar] = 0.0
+            else:
+                raise Mech2epError(
+                    f"scar: shape {scar.shape} must be ({n},) nodes or ({m},) elements"
+                )
+        self._weight = weight
+        # degrees of freedom: 3a + i
+        ndof = 3 * n
+        self.fixed = np.zeros(ndof, bool)  # prescribed (target values)
+        self.target = np.zeros(ndof)
+        self.spring = np.zeros(ndof)
+        self._pins = np.zeros(0, np.int64)
+        if options.boundary == "horizontal":
+            if not base.any():
+                raise Mech2epError("base: no nodes marked; boundary 'horizontal' needs the base")
+            self.fixed[3 * np.flatnonzero(base) + 2] = True
+            idx = np.flatnonzero(base)
+            xy = nodes[idx, :2]
+            if len(idx) < 2 or np.ptp(xy, axis=0).max() <= 1e-9 * _extent(nodes):
+                raise Mech2epError("base: boundary 'horizontal' needs two or more base nodes apart")
+            pin = idx[np.argmin(np.linalg.norm(xy - xy.mean(axis=0), axis=1))]
+            far = idx[np.argmax(np.linalg.norm(xy - nodes[pin, :2], axis=1))]
+            d = nodes[far, :2] - nodes[pin, :2]
+            self._pins = np.array(
+                [3 * pin, 3 * pin + 1, 3 * far + (0 if abs(d[1]) >= abs(d[0]) else 1)]
+            )
+        else:
+            self.spring = np.repeat(
+                np.where(base, options.base_stiffness * self.nodal_volume, 0.0), 3
+            )
+        self.u = np.zeros((n, 3))
+        self.tension = np.zeros(m)
+        self.h = float((6.0 * np.mean(self.volume)) ** (1.0 / 3.0))
+        a_i = (3 * self.tets[:, :, None] + np.arange(3)).reshape(m, 12)
+        self._dof_of = a_i
+        self._build_system()
+        self._lu: Any = None
+        self._mask: NDArray[np.float64] | None = None
+        self._solves = 0
+        self.stats: dict[str, Any] = {
+            "newton_iterations": 0,
+            "total_newton_iterations": 0,
+            "linear_solves": 0,
+            "factorizations": 0,
+            "gmres_iterations": 0,
+            "substeps": 0,
+            "assembly_s": 0.0,
+            "solve_s": 0.0,
+            "volume_change": 0.0,
+        }
+
+    # ---------------------------------------------------------------- linear system layout
+    def _build_system(self) -> None:
+        """Nested-dissection order of the nodes and the sparsity pattern of the (augmented)
+        tangent in that order: per node its 3 displacements (and its pressure increment)."""
+        n = len(self.nodes)
+        order = _nested_dissection(self.nodes, self.tets)
+        rank = np.empty(n, np.int64)
+        rank[order] = np.arange(n)
+        nodal = self.options.volumetric == "nodal"
+        bs = 4 if nodal else 3
+        self._new_dof = (bs * rank[:, None] + np.arange(3)).reshape(-1)
+        self._new_p = bs * rank + 3 if nodal else np.zeros(0, np.int64)
+        size = bs * n
+        dof = self._new_dof[self._dof_of]  # (M, 12)
+        rows = [np.repeat(dof, 12, axis=1).ravel()]
+        cols = [np.tile(dof, (1, 12)).ravel()]
+        if nodal:
+            p_of = np.repeat(self._new_p[self.tets], 12, axis=1).ravel()  # (M·48) a-major
+            d_of = np.tile(dof, (1, 4)).ravel()
+            rows += [p_of, d_of]
+            cols += [d_of, p_of]
+        diag = np.arange(size)
+        rows.append(diag)
+        cols.append(diag)
+        self._system = _Pattern.build(np.concatenate(rows), np.concatenate(cols), (size, size))
+        self._size = size
+
+    def _entry_mask(self) -> NDArray[np.float64]:
+        """1 for the system entries kept, 0 for those in a held row or column."""
+        if self._mask is None:
+            held = self.fixed.copy()
+            held[self._pins] = True
+            free = ~held
+            dof_free = free[self._dof_of]  # (M, 12)
+            parts = [(dof_free[:, :, None] & dof_free[:, None, :]).ravel()]
+            if self.options.volumetric == "nodal":
+                g = np.broadcast_to(dof_free[:, None, :], (len(self.tets), 4, 12)).ravel()
+                parts += [g, g]
+            self._mask = np.concatenate(parts).astype(np.float64)
+            self._held = held
+        return self._mask
+
+    # ---------------------------------------------------------------- boundary data
+    def prescribe(self, mask: NDArray[np.bool_], values: NDArray[np.float64] | None = None) -> None:
+        """Hold the displacement components ``mask`` (N, 3) at ``values`` (N, 3) mm (default 0)
+        from the next :meth:`solve` on (tests, bars; only with ``boundary="elastic"``, whose
+        springs may be zero)."""
+        if self.options.boundary != "elastic":
+            raise Mech2epError(
+                "prescribe: only with boundary 'elastic' (horizontal fixes its own gauge)"
+            )
+        mask = np.asarray(mask, dtype=bool).reshape(-1)
+        if mask.shape != self.fixed.shape:
+            raise Mech2epError(f"prescribe: mask must be ({len(self.nodes)}, 3)")
+        self.fixed |= mask
+        if values is not None:
+            self.target[mask] = np.asarray(values, dtype=np.float64).reshape(-1)[mask]
+        self._mask = None
+        self._lu = None
+
+    # ---------------------------------------------------------------- kinematics
+    def _deformation(self, u: NDArray[np.float64]) -> NDArray[np.float64]:
+        f = np.einsum("mai,maj->mij", u[self.tets], self.grad)
+        f += np.eye(3)
+        return np.asarray(f)
+
+    def volume_change(self) -> float:
+        """(v − V)/V of the whole body at the current displacement."""
+        j = np.linalg.det(self._deformation(self.u))
+        return float(np.dot(j - 1.0, self.volume) / self.volume.sum())
+
+    def _nodal_j(self, j_e: NDArray[np.float64]) -> NDArray[np.float64]:
+        v = np.bincount(
+            self.tets.ravel(),
+            weights=np.repeat(self.volume * j_e / 4.0, 4),
+            minlength=len(self.nodes),
+        )
+        return np.asarray(v / self.nodal_volume)
+
+    # ---------------------------------------------------------------- energy, forces
+    def energy(
+        self, u: NDArray[np.float64] | None = None, tension: NDArray[np.float64] | None = None
+    ) -> float:
+        """Π(u) in kPa·mm³ at the displacement ``u`` (default: current) and element tension."""
+        u = self.u if u is None else np.asarray(u).reshape(-1, 3)
+        t = self.tension if tension is None else tension
+        f = self._deformation(u)
+        j_e = np.linalg.det(f)
+        if self.options.volumetric == "element":
+            w = strain_energy(f, self.f0, self.s0, self.material, t, self.kappa)
+            vol = 0.0
+        else:
+            w = strain_energy(f, self.f0, self.s0, self.material, t)
+            vol = float(np.dot(self.nodal_volume, volumetric(self._nodal_j(j_e), self.kappa)[0]))
+        spring = 0.5 * float(np.dot(self.spring, u.reshape(-1) ** 2))
+        return float(np.dot(self.volume, w)) + vol + spring
+
+    def residual(
+        self, u: NDArray[np.float64] | None = None, tension: NDArray[np.float64] | None = None
+    ) -> NDArray[np.float64]:
+        """∂Π/∂u (3N,) kPa·mm² (internal plus spring forces) at ``u`` and element tension."""
+        u = self.u if u is None else np.asarray(u).reshape(-1, 3)
+        got = self._assemble(u, self.tension if tension is None else tension, tangent=False)
+        if got is None:
+            raise Mech2epError("mechanics: an element is inverted")
+        return got[0]
+
+    def tangent_product(
+        self,
+        v: NDArray[np.float64],
+        u: NDArray[np.float64] | None = None,
+        tension: NDArray[np.float64] | None = None,
+    ) -> NDArray[np.float64]:
+        """The exact tangent ∂²Π/∂u² (no boundary rows removed) times v (3N,)."""
+        u = self.u if u is None else np.asarray(u).reshape(-1, 3)
+        got = self._assemble(u, self.tension if tension is None else tension, tangent=True)
+        if got is None:
+            raise Mech2epError("mechanics: an element is inverted")
+        return self._matvec(got[2], v)
+
+    def _assemble(
+        self, u: NDArray[np.float64], tension: NDArray[np.float64], tangent: bool
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], dict[str, Any]] | None:
+        """A trial state of a line search may overflow the exponentials: that is an
+        inadmissible state (None), not a warning."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            return self._assemble_unguarded(u, tension, tangent)
+
+    def _assemble_unguarded(
+        self, u: NDArray[np.float64], tension: NDArray[np.float64], tangent: bool
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], dict[str, Any]] | None:
+        """``(residual (3N,), |forces| (3N,), element tangent parts)`` at ``u``, or None where
+        an element or a nodal volume is inverted."""
+        start = time.perf_counter()
+        n, m = len(self.nodes), len(self.tets)
+        f = self._deformation(u)
+        j_e = np.linalg.det(f)
+        if not np.all(j_e > 0):
+            return None
+        element = self.options.volumetric == "element"
+        kappa = self.kappa if element else None
+        if tangent:
+            p, a = pk1_tangent(f, self.f0, self.s0, self.material, tension, kappa)
+        else:
+            p, a = pk1(f, self.f0, self.s0, self.material, tension, kappa), None
+        parts: dict[str, Any] = {}
+        if not element:
+            j_a = self._nodal_j(j_e)
+            if not np.all(j_a > 0):
+                return None
+            cof = cofactor(f)
+            _, du, ddu = volumetric(j_a, self.kappa)
+            s_e = du[self.tets].mean(axis=1)
+            p = p + s_e[:, None, None] * cof
+        fe = np.einsum("m,mij,maj->mai", self.volume, p, self.grad).reshape(m, 12)
+        residual: NDArray[np.float64] = np.bincount(  # type: ignore[assignment]
+            self._dof_of.ravel(), weights=fe.ravel(), minlength=3 * n
+        )
+        # force magnitude for the convergence test: passive and active parts apart (they
+        # cancel where the body contracts freely)
+        gf = np.einsum("maj,mj->ma", self.grad, self.f0) * (self.volume * tension)[:, None]
+        fa = (gf[:, :, None] * np.einsum("mij,mj->mi", f, self.f0)[:, None, :]).reshape(m, 12)
+        magnitude = np.bincount(
+            self._dof_of.ravel(), weights=(np.abs(fe - fa) + np.abs(fa)).ravel(), minlength=3 * n
+        )
+        residual = residual + self.spring * u.reshape(-1)
+        if not np.all(np.isfinite(residual)):
+            return None
+        if tangent:
+            assert a is not None
+            if not element:
+                a = a + s_e[:, None, None, None, None] * dcofactor(f)
+                dv = np.einsum("m,mij,mbj->mbi", self.volume / 4.0, cof, self.grad).reshape(m, 12)
+                parts["dv"] = dv
+                parts["d"] = ddu / self.nodal_volume
+            # K_e = V Bᵀ A B with B (9 × 12): B[kl, (b,k')] = δ_kk' ∂N_b/∂X_l
+            b = np.zeros((m, 9, 12))
+            for k in range(3):
+                b[:, 3 * k : 3 * k + 3, k::3] = self.grad.transpose(0, 2, 1)
+            ke = np.matmul(np.matmul(b.transpose(0, 2, 1), a.reshape(m, 9, 9)), b)
+            ke *= self.volume[:, None, None]
+            parts["ke"] = ke
+        self.stats["assembly_s"] += time.perf_counter() - start
+        return np.asarray(residual, np.float64), np.asarray(magnitude, np.float64), parts
+
+    def _matvec(self, parts: dict[str, Any], v: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The full tangent (no rows removed) times v (3N,)."""
+        n = len(self.nodes)
+        ve = v[self._dof_of]  # (M, 12)
+        out: NDArray[np.float64] = np.bincount(  # type: ignore[assignment]
+            self._dof_of.ravel(),
+            weights=np.einsum("mab,mb->ma", parts["ke"], ve).ravel(),
+            minlength=3 * n,
+        )
+        out = out + self.spring * v
+        if "dv" in parts:
+            gv = np.bincount(
+                self.tets.ravel(), weights=np.repeat((parts["dv"] * ve).sum(axis=1), 4), minlength=n
+            )
+            w = (parts["d"] * gv)[self.tets].sum(axis=1)  # Σ_{a∈e} (D G v)_a
+            out += np.bincount(
+                self._dof_of.ravel(), weights=(parts["dv"] * w[:, None]).ravel(), minlength=3 * n
+            )
+        return np.asarray(out)
+
+    def forces(self) -> dict[str, NDArray[np.float64]]:
+        """At the current state: ``internal`` (N, 3) the nodal forces the body exerts on its
+        supports, i.e. the reactions with reversed sign (kPa·mm² = mN; zero at free nodes at
+        equilibrium), ``spring`` (N, 3) the base springs' forces on the body (−k_b V_a u_a)."""
+        got = self._assemble(self.u, self.tension, tangent=False)
+        if got is None:
+            raise Mech2epError("mechanics: the current state has an inverted element")
+        spring = -(self.spring * self.u.reshape(-1)).reshape(-1, 3)
+        return {"internal": got[0].reshape(-1, 3) + spring, "spring": spring}
+
+    # ---------------------------------------------------------------- Newton
+    def _system_matrix(self, parts: dict[str, Any]) -> sp.csc_matrix:
+        mask = self._entry_mask()
+        free = ~self._held
+        values = [parts["ke"].ravel()]
+        if "dv" in parts:
+            g = np.broadcast_to(parts["dv"][:, None, :], (len(self.tets), 4, 12)).ravel()
+            values += [g, g]
+        diag = np.zeros(self._size)
+        diag[self._new_dof] = self.spring * free + self._held
+        if "d" in parts:
+            diag[self._new_p] = -1.0 / parts["d"]
+        data = np.concatenate(values) * mask
+        full = np.concatenate([data, diag])
+        # symmetric: the CSR arrays are the CSC arrays of the same matrix
+        s = self._system
+        out = np.bincount(s.where, weights=full, minlength=len(s.indices))
+        return sp.csc_matrix((out, s.indices, s.indptr), shape=s.shape)
+
+    def _factorize(self, system: sp.csc_matrix) -> Any:
+        self.stats["factorizations"] += 1
+        try:
+            return spla.splu(
+                system, permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True}
+            )
+        except RuntimeError:
+            return spla.splu(system)
+
+    def _linear_solve(self, parts: dict[str, Any], rhs: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Solve the tangent system for the increment (3N,), held components zero."""
+        start = time.perf_counter()
+        system = self._system_matrix(parts)
+        b = np.zeros(self._size)
+        b[self._new_dof] = np.where(self._held, 0.0, rhs)
+        norm_b = float(np.linalg.norm(b))
+        x = np.zeros(self._size)
+        if norm_b > 0:
+            for attempt in range(2):
+                if self._lu is None:
+                    self._lu = self._factorize(system)
+                count = [0]
+
+                def tick(_: Any, count: list[int] = count) -> None:
+                    count[0] += 1
+
+                prec = spla.LinearOperator(system.shape, matvec=self._lu.solve)
+                x, info = spla.gmres(
+                    system,
+                    b,
+                    M=prec,
+                    rtol=1e-10,
+                    atol=0.0,
+                    restart=20,
+                    maxiter=1,
+                    callback=tick,
+                    callback_type="pr_norm",
+                )
+                self.stats["gmres_iterations"] += count[0]
+                if info == 0 and np.all(np.isfinite(x)):
+                    break
+                self._lu = None  # stale: refactorise
+                if attempt == 1:
+                    x = self._lu_direct(system, b)
+        self.stats["linear_solves"] += 1
+        self.stats["solve_s"] += time.perf_counter() - start
+        return np.asarray(x[self._new_dof])
+
+    def _lu_direct(self, system: sp.csc_matrix, b: NDArray[np.float64]) -> NDArray[np.float64]:
+        self.stats["factorizations"] += 1
+        self._lu = spla.splu(system)
+        return np.asarray(self._lu.solve(b))
+
+    def _newton(
+        self, u0: NDArray[np.float64], tension: NDArray[np.float64], target: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], int] | None:
+        """Equilibrium at ``tension`` with the prescribed DOFs at ``target``, from ``u0``; None
+        on failure."""
+        opts = self.options
+        self._entry_mask()
+        free = ~self._held
+        x = u0.reshape(-1).copy()
+        floor = 1e-3 * self.material.a * self.h**2 * math.sqrt(len(self.nodes))
+        out = self._assemble(x.reshape(-1, 3), tension, tangent=True)
+        if out is None:
+            return None
+        step_p = np.where(self.fixed, target - x, 0.0)
+        for it in range(1, opts.max_iterations + 1):
+            residual, _, parts = out
+            predictor = bool(np.any(step_p))
+            rhs = -residual
+            if predictor:  # the prescribed increment enters through the tangent
+                rhs = rhs - self._matvec(parts, step_p)
+            du = self._linear_solve(parts, rhs) + step_p
+            alpha, got = self._line_search(x, du, residual, tension, free, predictor)
+            best = None if got is None else (float(np.linalg.norm(got[0][free])), alpha, got)
+            if best is None:
+                return None
+            norm, alpha, got = best
+            x = x + alpha * du
+            step_p = np.zeros_like(step_p)
+            if "ke" not in got[2]:
+                got = self._assemble(x.reshape(-1, 3), tension, tangent=True)
+                if got is None:
+                    return None
+            out = got
+            scale = max(float(np.linalg.norm(got[1][free])), floor)
+            increment = float(np.max(np.abs(alpha * du)))
+            if norm <= opts.tol * scale and increment <= math.sqrt(opts.tol) * self.h:
+                return x.reshape(-1, 3), it
+        return None
+
+    def _line_search(
+        self,
+        x: NDArray[np.float64],
+        du: NDArray[np.float64],
+        residual: NDArray[np.float64],
+        tension: NDArray[np.float64],
+        free: NDArray[np.bool_],
+        predictor: bool,
+    ) -> tuple[float, Any]:
+        """Step length along du: the full step where it is admissible and the directional
+        derivative of the energy, g(α) = du·R(x + α du), has dropped to ≤ ½ |g(0)|; otherwise
+        the root of g in (0, 1] by safeguarded secant (Illinois) steps, i.e. the energy minimum
+        along du (an inverted trial counts as overshooting). A predictor step (prescribed
+        increments) is taken whole or fails."""
+        g0 = float(np.dot(du[free], residual[free]))
+        full = self._assemble((x + du).reshape(-1, 3), tension, tangent=True)
+        if predictor or g0 >= 0:  # prescribed increments, or not a descent direction
+            return 1.0, full
+        lo, g_lo, hi, g_hi = 0.0, g0, 1.0, math.inf
+        if full is not None:
+            g_hi = float(np.dot(du[free], full[0][free]))
+            if g_hi <= 0.5 * abs(g0):
+                return 1.0, full
+        best: tuple[float, Any] = (0.0, None)
+        side = 0
+        for _ in range(10):
+            if math.isfinite(g_hi):  # Illinois: secant with the stale end halved
+                alpha = hi - g_hi * (hi - lo) / (g_hi - g_lo)
+                alpha = min(max(alpha, lo + 0.05 * (hi - lo)), hi - 0.05 * (hi - lo))
+            else:
+                alpha = 0.5 * (lo + hi)
+            trial = self._assemble((x + alpha * du).reshape(-1, 3), tension, tangent=False)
+            if trial is None:
+                hi, g_hi, side = alpha, math.inf, 0
+                continue
+            g = float(np.dot(du[free], trial[0][free]))
+            best = (alpha, trial)
+            if abs(g) <= 0.5 * abs(g0):
+                break
+            if g < 0:
+                lo, g_lo = alpha, g
+                if side == -1 and math.isfinite(g_hi):
+                    g_hi *= 0.5
+                side = -1
+            else:
+                hi, g_hi = alpha, g
+                if side == 1:
+                    g_lo *= 0.5
+                side = 1
+        return best
+
+    def _regauge(self) -> None:
+        """Apply the rigid horizontal motion that makes the base's mean displacement and mean
+        rotation about z zero (boundary 'horizontal'; exact, see the module docstring)."""
+        idx = np.flatnonzero(self.base)
+        ref = self.nodes[idx, :2]
+        centre = ref.mean(axis=0)
+        x = self.nodes[:, :2] + self.u[:, :2]
+        mean = x[idx].mean(axis=0)
+        r0, r1 = ref - centre, x[idx] - mean
+        theta = math.atan2(
+            float(np.sum(r0[:, 0] * r1[:, 1] - r0[:, 1] * r1[:, 0])), float(np.sum(r0 * r1))
+        )
+        c, s = math.cos(theta), math.sin(theta)
+        rot = np.array([[c, s], [-s, c]])  # rotation by −θ
+        self.u[:, :2] = (x - mean) @ rot.T + centre - self.nodes[:, :2]
+
+    def solve(
+        self, tension_nodes: NDArray[np.float64], label: str | None = None
+    ) -> NDArray[np.float64]:
+        """Equilibrium under the nodal active tension (N,) kPa, from the last solution;
+        returns the current node positions (N, 3) mm. ``label`` names the time or frame in
+        the error of a Newton failure."""
+        self._solves += 1
+        t_nodes = np.asarray(tension_nodes, dtype=np.float64)
+        if t_nodes.shape != (len(self.nodes),) or not np.all(np.isfinite(t_nodes)):
+            raise Mech2epError(
+                f"tension: shape {t_nodes.shape} must be ({len(self.nodes)},) and finite"
+            )
+        if not self.fixed.any() and not self.spring.any():
+            raise Mech2epError(
+                "base: no base nodes held and nothing prescribed: rigid motions are free"
+            )
+        t1 = np.einsum("ma,ma->m", self._weight, t_nodes[self.tets])
+        t0 = self.tension.copy()
+        target0 = np.where(self.fixed, self.u.reshape(-1), 0.0)
+        target1 = np.where(self.fixed, self.target, 0.0)
+        iterations = 0
+        s, ds, splits = 0.0, 1.0, 0
+        while s < 1.0 - 1e-12:
+            ds = min(ds, 1.0 - s)
+            s1 = s + ds
+            got = self._newton(self.u, t0 + s1 * (t1 - t0), target0 + s1 * (target1 - target0))
+            if got is None:
+                splits += 1
+                self.stats["substeps"] += 1
+                if splits > _MAX_SPLITS:
+                    where = label if label is not None else f"solve {self._solves}"
+                    raise Mech2epError(
+                        f"mechanics: Newton did not converge at {where} (tension up to "
+                        f"{t_nodes.max():.3g} kPa) after {_MAX_SPLITS} halvings of the step"
+                    )
+                ds *= 0.5
+                continue
+            self.u, it = got
+            iterations += it
+            s = s1
+            self.tension = t0 + s * (t1 - t0)
+        self.tension = t1
+        if len(self._pins):
+            self._regauge()
+        self.stats["newton_iterations"] = iterations
+        self.stats["total_newton_iterations"] += iterations
+        self.stats["volume_change"] = self.volume_change()
+        return np.asarray(self.nodes + self.u)
+
+
+def _extent(nodes: NDArray[np.float64]) -> float:
+    """The bounding-box diagonal of the nodes, mm."""
+    return float(np.linalg.norm(np.ptp(nodes, axis=0)))
+
+
+def _nested_dissection(
+    nodes: NDArray[np.float64], tets: NDArray[np.int64], leaf: int = 64
+) -> NDArray[np.int64]:
+    """A fill-reducing node order: recursive coordinate bisection at the median of the longest
+    extent; the nodes of one half that touch the other half form the separator, ordered after
+    both halves (George 1973's nested dissection, geometric variant)."""
+    n = len(nodes)
+    rows = np.repeat(tets, 4, axis=1).ravel()
+    cols = np.tile(tets, (1, 4)).ravel()
+    graph = sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n))
+    out: list[NDArray[np.int64]] = []
+    other = np.zeros(n)
+
+    def split(ids: NDArray[np.int64]) -> None:
+        if len(ids) <= leaf:
+            out.append(ids)
+            return
+        c = nodes[ids]
+        axis = int(np.argmax(np.ptp(c, axis=0)))
+        left = c[:, axis] <= np.median(c[:, axis])
+        if left.all() or not left.any():
+            out.append(ids)
+            return
+        other[ids[~left]] = 1.0
+        touch = (graph[ids[left]] @ other) > 0
+        other[ids[~left]] = 0.0
+        separator = ids[left][touch]
+        split(ids[left][~touch])
+        split(ids[~left])
+        out.append(separator)
+
+    split(np.arange(n))
+    return np.concatenate(out)
+
+
+# -------------------------------------------------------------------- meshes and bars
+def active_bar(
+    element_size: float,
+    tension: float,
+    boundary: str = "minimal",
+    *,
+    length: float = 40.0,
+    width: float = 8.0,
+    options: MechanicsOptions | None = None,
+    steps: int | None = None,
+) -> dict[str, Any]:
+    """A fibre-aligned bar, ``length`` × ``width`` × ``width`` mm (x ∈ [0, L], y, z centred
+    on 0), fibres along x, sheets along y, under a uniform active tension (kPa), applied in
+    ``steps`` equal increments (default one per 10 kPa).
+
+    ``boundary`` holds the end x = 0: ``"minimal"``: u_x = 0 on that face, u_y = u_z = 0 at
+    the node nearest its centre and u_z = 0 at the face node nearest (0, W/2, 0) (the minimal
+    constraints against rigid motion: the bar contracts freely and homogeneously);
+    ``"clamped"``: u = 0 on the face; ``"elastic"``: the SPH convention, the face nodes are the
+    base of ``options.boundary = "elastic"`` (springs k_b V_a). Returns the free end's mean
+    u_x (``end_ux``, mm), ``stretch`` = 1 + end_ux / L, ``volume_change``, the mesh size and
+    Newton statistics.
+    """
+    if not (math.isfinite(element_size) and 0 < element_size <= width):
+        raise Mech2epError(f"element_size = {element_size} mm must be in (0, {width}]")
+    if boundary not in ("minimal", "clamped", "elastic"):
+        raise Mech2epError(
+            f"boundary {boundary!r}: unknown; choose one of minimal, clamped, elastic"
+        )
+    counts = (
+        max(1, round(length / element_size)),
+        max(1, round(width / element_size)),
+        max(1, round(width / element_size)),
+    )
+    nodes, tets = box_mesh((length, width, width), counts, (0.0, -width / 2, -width / 2))
+    n = len(nodes)
+    end0 = np.isclose(nodes[:, 0], 0.0)
+    end1 = np.isclose(nodes[:, 0], length)
+    base_opts = options or MechanicsOptions()
+    if boundary == "elastic":
+        opts = dataclasses.replace(base_opts, boundary="elastic")
+        base = end0
+    else:
+        opts = dataclasses.replace(base_opts, boundary="elastic")
+        base = np.zeros(n, bool)
+    fiber = np.tile([1.0, 0.0, 0.0], (n, 1))
+    sheet = np.tile([0.0, 1.0, 0.0], (n, 1))
+    solid = QuasiStaticSolid(nodes, tets, fiber, sheet, base, opts)
+    mask = np.zeros((n, 3), bool)
+    if boundary == "clamped":
+        mask[end0] = True
+    elif boundary == "minimal":
+        mask[end0, 0] = True
+        face = np.flatnonzero(end0)
+        centre = face[np.argmin(np.linalg.norm(nodes[face, 1:], axis=1))]
+        side = face[np.argmin(np.linalg.norm(nodes[face, 1:] - [width / 2, 0.0], axis=1))]
+        mask[centre, 1:] = True
+        mask[side, 2] = True
+    solid.prescribe(mask)
+    steps = steps or max(1, math.ceil(abs(tension) / 10.0))
+    start = time.perf_counter()
+    iterations = []
+    for s in range(1, steps + 1):
+        solid.solve(np.full(n, tension * s / steps), label=f"bar step {s}/{steps}")
+        iterations.append(solid.stats["newton_iterations"])
+    end_ux = float(solid.u[end1, 0].mean())
+    return {
+        "end_ux": end_ux,
+        "stretch": 1.0 + end_ux / length,
+        "volume_change": solid.volume_change(),
+        "nodes": n,
+        "elements": len(solid.tets),
+        "newton_iterations": iterations,
+        "seconds": time.perf_counter() - start,
+        "solid": solid,
+    }
