@@ -5,8 +5,12 @@ from __future__ import annotations
 import sys
 from contextlib import ExitStack
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import typer
+
+if TYPE_CHECKING:
+    from mech2ep.data.pose import Pose
 
 
 def predict(
@@ -29,6 +33,13 @@ def predict(
         "--backend",
         help="sparse (ocnn) | dense (conv3d grids: the same prediction, faster for the tiny "
         "network on the CPU) [sparse].",
+    ),
+    align: str = typer.Option(
+        "auto",
+        "--align",
+        help="auto (estimate the heart's pose and predict in the training frame: long axis z, "
+        "RV toward +x; docs/predict.md, Pose) | none (predict from the motion as given) "
+        "[auto].",
     ),
     overwrite: bool = typer.Option(
         False, "--overwrite", help="Replace an existing --out once the new store is complete."
@@ -58,8 +69,10 @@ def predict(
 ) -> None:
     """Predict the voltage of every frame from the heart's motion; write a store (PRED.zarr)."""
     from mech2ep.cli.progress import count_bar
+    from mech2ep.data.pose import check_align
     from mech2ep.nn.predict import predict as run_prediction
 
+    check_align(align, "--align")
     _check_outputs(out, overwrite, png=png, activation_png=activation_png, mp4=mp4)
     if style not in ("surface", "particles"):
         from mech2ep.errors import Mech2epError
@@ -82,6 +95,7 @@ def predict(
             overwrite=overwrite,
             progress=report,
             backend=backend,
+            align=align,
         )
     summary = (
         f"wrote {result.path}: {result.n_frames} frames × {result.n_points} points, "
@@ -90,6 +104,8 @@ def predict(
     if result.mae is not None:
         summary += f", MAE {result.mae:.4f} against the input's voltage"
     typer.echo(summary)
+    if result.alignment is not None:
+        typer.echo(_alignment_line(result.alignment))
     if png is not None:
         from mech2ep.analysis.prediction import render_prediction
 
@@ -100,6 +116,15 @@ def predict(
         typer.echo(f"wrote {render_activation_maps(result.path, activation_png)}")
     if mp4 is not None:
         typer.echo(f"wrote {_video(result.path, mp4, style)}")
+
+
+def _alignment_line(pose: Pose) -> str:
+    """One line on the pose the motion was predicted in (``--align auto``)."""
+    if pose.ambiguous:
+        return "alignment: kept the input's orientation; " + "; ".join(pose.warnings[:-1])
+    if pose.is_identity:
+        return f"alignment: already in the training frame (estimate {pose.angle_deg:.1f}° from it)"
+    return f"alignment: turned {pose.angle_deg:.1f}° into the training frame"
 
 
 def _check_outputs(

@@ -91,6 +91,7 @@ ATTRIBUTES: tuple[Attribute, ...] = (
     Attribute("input_attrs", "object", "", _NONE, "the input store's other attributes"),
     Attribute("mae", "number", "", _NONE, "mean |voltage_pred − voltage| over predicted frames"),
     Attribute("predict_wall_s", "number", "s", _NONE, "wall time of the prediction"),
+    Attribute("alignment", "object", "", _NONE, "the pose the motion was predicted in (data.pose)"),
 )
 #: What a prediction store copies from its input store: what the input simulated.
 DESCRIBING = ("simulator", "scenario", "config", "seed")

@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mech2ep import __version__
+from mech2ep.data.pose import Pose, align_points, check_align
 from mech2ep.data.schema import DESCRIBING, SCHEMA_VERSION, read_attrs
 from mech2ep.data.store import StoreWriter
 from mech2ep.errors import Mech2epError
@@ -45,6 +46,7 @@ class PredictionResult:
         wall_s: float,
         mae: float | None,
         predicted: int,
+        alignment: Pose | None = None,
     ) -> None:
         self.path = path
         self.n_frames = n_frames
@@ -52,6 +54,7 @@ class PredictionResult:
         self.n_points = n_points
         self.wall_s = wall_s
         self.mae = mae
+        self.alignment = alignment  # the pose predicted in (data.pose); None: --align none
 
 
 def predict_to_store(
@@ -63,6 +66,7 @@ def predict_to_store(
     batch_size: int = 4,
     overwrite: bool = False,
     progress: Progress | None = None,
+    align: str = "auto",
 ) -> Path:
     """Predict the voltage of a motion with a checkpoint and write it as ``out_path`` (a store).
 
@@ -78,6 +82,10 @@ def predict_to_store(
     overwrite : replace an existing ``out_path`` once the new store is complete
     progress : ``progress(done, total)`` as frames are predicted (see
         :meth:`~mech2ep.nn.model.Mech2epModel.predict`); None: quiet
+    align : ``"auto"``: estimate the heart's pose from frame 0 and predict from the motion
+        turned into the training frame (:func:`mech2ep.data.pose.align_points`; the voltage
+        belongs to the same points, so nothing is mapped back but the points' identity);
+        ``"none"``: predict from the motion as given
 
     Returns
     -------
@@ -100,6 +108,8 @@ def predict_to_store(
       :mod:`mech2ep.data.schema`): ``schema``, ``kind`` = ``"prediction"``, ``model``
       (checkpoint path), ``model_config``, ``model_epoch``, ``input`` (what was read),
       ``version``, ``predict_wall_s`` (load, read, predict and write), ``wall_s`` (writing),
+      ``alignment`` (:meth:`~mech2ep.data.pose.Pose.as_attrs`: mode, rotation, translation
+      mm, evidence, warnings; the stored positions stay the input's),
       ``ground_truth``, and with ground truth ``mae``: the mean absolute error of
       ``voltage_pred`` against ``voltage`` over the predicted frames. What an input store
       simulated (:data:`~mech2ep.data.schema.DESCRIBING`: ``simulator``, ``scenario``,
@@ -122,6 +132,7 @@ def predict_to_store(
         batch_size=batch_size,
         overwrite=overwrite,
         progress=progress,
+        align=align,
     ).path
 
 
@@ -135,11 +146,13 @@ def predict(
     overwrite: bool = False,
     progress: Progress | None = None,
     backend: str = "sparse",
+    align: str = "auto",
 ) -> PredictionResult:
     """``predict_to_store`` returning the summary numbers as well (for the CLI); ``backend``
     ``"sparse"`` or ``"dense"`` (:attr:`~mech2ep.nn.model.Mech2epModel.backend`)."""
     started = time.perf_counter()
     out = Path(out_path)
+    mode = check_align(align, "align")
     if isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1:
         raise Mech2epError(f"batch size {batch_size!r}: must be a whole number ≥ 1")
     if out.exists() and not overwrite:
@@ -177,8 +190,10 @@ def predict(
             f"{input_path}: no frame times, and {model_path} takes displacement rates; give "
             "motion with times (a store, an .npz with time (T,) ms, or a .pvd)"
         )
+    observation = motion.observation()
+    pose = align_points(observation.points[0], mode)
     voltage_pred = model.predict_observation(
-        motion.observation(), batch_size=batch_size, progress=progress
+        pose.apply_observation(observation), batch_size=batch_size, progress=progress
     )
 
     n_frames, n = motion.n_frames, motion.n_points
@@ -207,6 +222,7 @@ def predict(
         "time_is_frame_index": motion.time is None
         or bool((motion.attrs or {}).get("time_is_frame_index", False)),
         "particles": n,
+        "alignment": pose.as_attrs(mode),
     }
     if motion.attrs is not None:  # what the input simulated, for the readers of this store
         for key in DESCRIBING:
@@ -225,7 +241,8 @@ def predict(
         writer.extra_frames("voltage_pred", voltage_pred.astype(np.float32))
         wall = time.perf_counter() - started
         writer.finish(predict_wall_s=round(wall, 3))
-    return PredictionResult(out, n_frames, n, wall, mae, n_frames - window + 1)
+    aligned = None if mode == "none" else pose
+    return PredictionResult(out, n_frames, n, wall, mae, n_frames - window + 1, aligned)
 
 
 def _foreign_reference(motion: Motion) -> dict[str, NDArray[Any]]:
