@@ -4,7 +4,9 @@ The target: the "low" resolution (3 mm elements) for 1,300 ms with frames every 
 10 minutes on one core. Each part is timed separately: meshing (gmsh), fibres (three Laplace
 solves), the EP set-up (assembly and factorisation), the EP steps (reaction, diffusion solves),
 the active tension, the quasi-static Newton solves (assembly, linear solves) and recording.
-Threads are pinned to one (OMP/OpenBLAS/MKL) unless ``--threads`` says otherwise.
+Threads are pinned to one (OMP/OpenBLAS/MKL) unless ``--threads`` says otherwise; the process's
+CPU time is reported beside the wall time, so a run on a loaded machine still measures the cost
+on one core.
 
     python benchmarks/fem_heart.py [--resolution low] [--duration 1300] [--dt-save 20] \
         [--site LV] [--boundary horizontal] [--threads 1] [--json docs/results/fem_heart.json]
@@ -54,7 +56,7 @@ def main() -> None:
             "mechanics.boundary": args.boundary,
         },
     )
-    started = time.perf_counter()
+    started, cpu_started = time.perf_counter(), time.process_time()
     from mech2ep.fem.fibres import ldrb_fibres
     from mech2ep.fem.mesh import biventricular_mesh, regions
     from mech2ep.fem.simulator import FEMBody
@@ -70,8 +72,11 @@ def main() -> None:
     run = fem.prepare(body, config)
     t_setup = time.perf_counter() - clock
     frames: list[float] = []
+    cpu_run = time.process_time()
     summary = run.run(lambda i, t, v, x: frames.append(t))
+    cpu_run = time.process_time() - cpu_run
     total = time.perf_counter() - started
+    cpu_total = time.process_time() - cpu_started
     timings = summary["fem_timings"]
     rows: list[tuple[str, float]] = [
         ("mesh (gmsh)", t_mesh),
@@ -91,6 +96,9 @@ def main() -> None:
     for name, seconds in rows:
         print(f"{name:36s} {seconds:8.1f} {seconds / total:7.1%}")
     print(f"{'total':36s} {total:8.1f}")
+    print(
+        f"CPU time (one thread, robust to other load): run {cpu_run:.1f} s, all {cpu_total:.1f} s"
+    )
     result: dict[str, Any] = {
         "resolution": args.resolution,
         "element_size_mm": config.geometry.element_size,
@@ -103,6 +111,8 @@ def main() -> None:
         "boundary": args.boundary,
         "parts_s": {name: round(seconds, 2) for name, seconds in rows},
         "total_s": round(total, 2),
+        "cpu_run_s": round(cpu_run, 2),
+        "cpu_total_s": round(cpu_total, 2),
         "ep": run.ep.stats,
         "mechanics": summary.get("fem_mechanics"),
         "machine": {"python": sys.version.split()[0], "cpu": platform.processor() or "?"},

@@ -188,3 +188,40 @@ def test_bad_geometry_files_are_one_line_and_write_nothing(case: str, tmp_path: 
     assert len(lines) == 1 and lines[0].startswith("error: "), lines
     assert expected in lines[0], lines
     assert not out.exists()
+
+
+def test_a_killed_fem_run_leaves_nothing_under_its_name(tmp_path: Path) -> None:
+    """SIGKILL once the run writes (its temporary store exists): no store under --out."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "killed.zarr"
+    args = ["fem", "simulate", "--resolution", "very-low", "--duration", "2000"]
+    process = subprocess.Popen(
+        [sys.executable, "-m", "mech2ep", *args, "--out", str(out)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        deadline = time.time() + 120
+        while not list(tmp_path.glob(".killed.zarr.*")) and time.time() < deadline:
+            time.sleep(0.1)  # until the temporary store exists: frames are being written
+        assert list(tmp_path.glob(".killed.zarr.*")), "the run never started writing"
+    finally:
+        process.send_signal(signal.SIGKILL)
+        process.wait()
+    assert not out.exists()
+
+
+def test_max_wall_stops_the_fem_run_cleanly(tmp_path: Path) -> None:
+    out = tmp_path / "slow.zarr"
+    done = mech2ep(
+        "fem", "simulate", "--resolution", "very-low", "--duration", "5000", "--max-wall", "3",
+        "--out", str(out),
+    )  # fmt: skip
+    assert done.returncode == 1
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and "--max-wall 3 s reached" in lines[0], lines
+    assert not out.exists() and not list(tmp_path.glob(".slow.zarr.*"))

@@ -1,6 +1,7 @@
 """Laplace–Dirichlet rule-based fibres (Bayer et al. 2012) on a labelled tetrahedral mesh.
 
-Four P1 Laplace problems (scikit-fem), each with zero flux on the other boundaries:
+Three P1 Laplace solves (scikit-fem), each with zero flux on the other boundaries, give four
+potentials:
 
 - φ_epi = 1 on EPI, 0 on the endocardia; φ_rv = 1 on RV_ENDO, 0 on EPI and LV_ENDO;
   φ_lv = 1 − φ_epi − φ_rv (the three share one operator and sum to one);

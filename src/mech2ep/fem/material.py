@@ -1,5 +1,6 @@
 """Holzapfel–Ogden (2009) passive myocardium for the FEM solid (paper Table 2), with its
-first Piola–Kirchhoff stress and an exact (complex-step) material tangent.
+first Piola–Kirchhoff stress and its exact material tangent (closed form; a complex-step
+derivative of the stress checks it).
 
 Strain energy per reference volume, kPa::
 

@@ -17,8 +17,11 @@ Total potential energy (mm, kPa; kPa·mm³ = µJ)::
   increments as unknowns), which keeps the sparsity of K instead of GᵀDG's two-ring stencil.
   ``volumetric="element"`` is the plain P1 penalty (U of the element's own J), which locks:
   kept for the comparison in the tests.
-* Element tangents: the exact ∂P/∂F of :func:`mech2ep.fem.material.pk1_tangent` (complex step).
-* Newton–Raphson with a backtracking line search on the residual norm; converged when the
+* Element tangents: the exact ∂P/∂F of :func:`mech2ep.fem.material.pk1_tangent` (closed form;
+  the complex-step derivative of :func:`~mech2ep.fem.material.pk1_tangent_complex` checks it).
+* Newton–Raphson with a line search on the energy along the step (the full step where the
+  directional derivative has dropped to half, else its root by Illinois secant steps); converged
+  when the
   residual is ≤ tol times the internal-force magnitude (norm of the assembled absolute element
   forces) and the last increment ≤ √tol · h. A step that fails (no convergence in
   ``max_iterations``, an inverted element) is retried as two half steps of the tension (and
