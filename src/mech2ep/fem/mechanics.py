@@ -30,7 +30,8 @@ Total potential energy (mm, kPa; kPa·mm³ = µJ)::
   (recursive bisection with vertex separators; the unknowns of a node together) and factorised by
   SuperLU without pivoting (the matrix is quasi-definite near equilibrium); the factorisation is
   reused across Newton iterations and solves as the preconditioner of GMRES on the current
-  tangent (Jacobian reuse), and refreshed when GMRES needs more than 20 iterations.
+  tangent (Jacobian reuse) to a relative residual of ``krylov_rtol`` (inexact Newton), and
+  refreshed when GMRES needs more than ``krylov_iterations``.
 * Boundary conditions: ``"horizontal"`` (the paper's FEM): u_z = 0 on the base nodes, free in
   the horizontal plane; the three rigid horizontal motions (x, y translation and rotation about
   z) are removed exactly by the conditions Σ_base u_x = Σ_base u_y = 0 and
@@ -96,6 +97,12 @@ class MechanicsOptions:
     base_stiffness: float = 50.0
     tol: float = 1e-8
     max_iterations: int = 25
+    #: GMRES, preconditioned by the last factorisation, stops at this relative residual
+    #: (inexact Newton: the step needs only to be accurate enough for Newton's convergence,
+    #: which is judged on the true residual) ...
+    krylov_rtol: float = 1e-6
+    #: ... or after this many iterations, when the tangent is refactorised
+    krylov_iterations: int = 40
     volumetric: str = "nodal"
 
     def __post_init__(self) -> None:
@@ -533,9 +540,9 @@ class QuasiStaticSolid:
                     system,
                     b,
                     M=prec,
-                    rtol=1e-10,
+                    rtol=self.options.krylov_rtol,
                     atol=0.0,
-                    restart=20,
+                    restart=self.options.krylov_iterations,
                     maxiter=1,
                     callback=tick,
                     callback_type="pr_norm",
