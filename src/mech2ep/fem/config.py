@@ -16,6 +16,7 @@ from typing import Annotated, Any, Literal
 from pydantic import Field, field_validator, model_validator
 
 from mech2ep.config import Strict, canonical_name
+from mech2ep.fem.mesh import RESOLUTIONS
 from mech2ep.registry import DEFAULT_MATERIAL, MaterialName, default_d_iso, default_duration
 
 __all__ = [
@@ -29,8 +30,6 @@ __all__ = [
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 
-#: Named element sizes, mm: the paper's FEM ran at a "low" and a "very low" resolution.
-RESOLUTIONS: dict[str, float] = {"low": 3.0, "very-low": 6.0}
 #: Named stimulus sites (the paper's FEM cases: focal waves from the LV, the RV, the septum).
 SITES = ("LV", "RV", "septum")
 

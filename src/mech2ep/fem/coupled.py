@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -34,7 +34,6 @@ class LoopTimings:
     mechanics: float = 0.0
     recording: float = 0.0
     frames: int = 0
-    extra: dict[str, Any] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready, rounded to ms."""
@@ -44,7 +43,7 @@ class LoopTimings:
             "mechanics_s": self.mechanics,
             "recording_s": self.recording,
         }
-        return {**{k: round(v, 3) for k, v in parts.items()}, "frames": self.frames, **self.extra}
+        return {**{k: round(v, 3) for k, v in parts.items()}, "frames": self.frames}
 
 
 def run_loop(
@@ -56,15 +55,14 @@ def run_loop(
     dt: float,
     dt_save: float,
     k_t: float,
-    contracting: NDArray[np.bool_] | None,
     record: FrameSink,
     max_wall: float | None = None,
 ) -> LoopTimings:
     """Run ``ep`` (a :class:`~mech2ep.fem.ep.Monodomain`) for ``n_frames`` frames and, with
     ``solid`` (a :class:`~mech2ep.fem.mechanics.QuasiStaticSolid`), solve the mechanics at each.
 
-    The active tension T_a (kPa, per node) follows the voltage at every EP step (k_T ``k_t``);
-    ``contracting`` masks the nodes that contract (scar does not). Raises
+    The active tension T_a (kPa, per node) follows the voltage at every EP step (k_T ``k_t``;
+    the solid zeroes it in its own scar). Raises
     :class:`~mech2ep.errors.WallLimitReached` past ``max_wall`` s, and the EP's capture error
     when the stimulus does not take.
     """
@@ -87,8 +85,7 @@ def run_loop(
         positions = None
         if solid is not None:
             clock = time.perf_counter()
-            load = tension if contracting is None else np.where(contracting, tension, 0.0)
-            positions = solid.solve(load)
+            positions = solid.solve(tension)
             timings.mechanics += time.perf_counter() - clock
         clock = time.perf_counter()
         record(index, index * dt_save, ep.voltage(), positions)

@@ -239,17 +239,14 @@ def pk1_tangent_complex(
     return np.ascontiguousarray(np.real(p[0])), a
 
 
+#: The permutations of (0, 1, 2) with their signs: the non-zero entries of ε.
+_LEVI_CIVITA = (
+    (0, 1, 2, 1), (1, 2, 0, 1), (2, 0, 1, 1), (0, 2, 1, -1), (2, 1, 0, -1), (1, 0, 2, -1),
+)  # fmt: skip
 #: ε_ikn ε_jlq as a (81, 9) map from F_nq to ∂cof_ij/∂F_kl (index ij·9 + kl).
 _DCOF = np.zeros((3, 3, 3, 3, 3, 3))
-for _p in ((0, 1, 2, 1), (1, 2, 0, 1), (2, 0, 1, 1), (0, 2, 1, -1), (2, 1, 0, -1), (1, 0, 2, -1)):
-    for _q in (
-        (0, 1, 2, 1),
-        (1, 2, 0, 1),
-        (2, 0, 1, 1),
-        (0, 2, 1, -1),
-        (2, 1, 0, -1),
-        (1, 0, 2, -1),
-    ):
+for _p in _LEVI_CIVITA:
+    for _q in _LEVI_CIVITA:
         # i k n from _p, j l q from _q
         _DCOF[_p[0], _q[0], _p[1], _q[1], _p[2], _q[2]] = _p[3] * _q[3]
 DCOF = _DCOF.reshape(81, 9)

@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mech2ep.config import read_yaml, validate, with_overrides
-from mech2ep.data.scenario import Scenario
+from mech2ep.data.scenario import DOTTED, Scenario
 from mech2ep.errors import Mech2epError
 from mech2ep.fem.config import FEMConfig
 
@@ -282,7 +282,6 @@ class FEMRun:
             dt=config.electrophysiology.dt,
             dt_save=config.dt_save,
             k_t=config.mechanics.k_t * config.mechanics.tension_scale,
-            contracting=None,
             record=record,
             max_wall=config.max_wall,
         )
@@ -294,8 +293,6 @@ class FEMRun:
 
 
 def _dotted(name: str) -> str:
-    from mech2ep.data.scenario import DOTTED
-
     return DOTTED.get(name, name)
 
 

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from mech2ep.verify.crosscheck import BarComparison, SlabComparison, compare_bar, compare_slab
-from mech2ep.verify.results import Check, Record, Section, Table, _to_json
+from mech2ep.verify.results import Check, Record, Section, Table, _to_json, check_results
 
 __all__ = [
     "FEMReport",
@@ -301,24 +301,7 @@ class FEMReport:
 
     def check_results(self) -> list[dict[str, Any]]:
         """Every check as the table shows it (the keys of ``verify ep --json``)."""
-        out = []
-        for section in self.sections():
-            for c in section.checks:
-                tolerance = list(c.tolerance) if isinstance(c.tolerance, tuple) else c.tolerance
-                out.append(
-                    {
-                        "case": section.name,
-                        "quantity": c.name,
-                        "value": c.value,
-                        "reference": c.reference,
-                        "error": c.error,
-                        "tolerance": tolerance,
-                        "unit": c.unit,
-                        "requirement": c.requirement,
-                        "passed": c.passed,
-                    }
-                )
-        return out
+        return check_results(self.sections())
 
     @property
     def checks(self) -> dict[str, bool | None]:

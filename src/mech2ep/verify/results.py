@@ -148,6 +148,30 @@ class Section:
         return all(verdicts) if verdicts else None
 
 
+def check_results(sections: Sequence[Section]) -> list[dict[str, Any]]:
+    """Every check of ``sections`` as the table shows it, the ``check_results`` of a report's
+    JSON: case, quantity, value, reference, error, tolerance, unit, requirement, passed (None:
+    reported without a verdict)."""
+    out = []
+    for section in sections:
+        for c in section.checks:
+            tolerance = list(c.tolerance) if isinstance(c.tolerance, tuple) else c.tolerance
+            out.append(
+                {
+                    "case": section.name,
+                    "quantity": c.name,
+                    "value": c.value,
+                    "reference": c.reference,
+                    "error": c.error,
+                    "tolerance": tolerance,
+                    "unit": c.unit,
+                    "requirement": c.requirement,
+                    "passed": c.passed,
+                }
+            )
+    return out
+
+
 class Report(Protocol):
     """What a printer and a JSON writer need of a verification report."""
 
@@ -656,26 +680,8 @@ class EPReport:
         return tuple(out)
 
     def check_results(self) -> list[dict[str, Any]]:
-        """Every check as the table shows it: case, quantity, value, reference, error,
-        tolerance, unit, requirement, passed (None: reported without a verdict)."""
-        out = []
-        for section in self.sections():
-            for c in section.checks:
-                tolerance = list(c.tolerance) if isinstance(c.tolerance, tuple) else c.tolerance
-                out.append(
-                    {
-                        "case": section.name,
-                        "quantity": c.name,
-                        "value": c.value,
-                        "reference": c.reference,
-                        "error": c.error,
-                        "tolerance": tolerance,
-                        "unit": c.unit,
-                        "requirement": c.requirement,
-                        "passed": c.passed,
-                    }
-                )
-        return out
+        """Every check as the table shows it (:func:`check_results`)."""
+        return check_results(self.sections())
 
     def as_dict(self) -> dict[str, Any]:
         """The JSON document of ``verify ep``: the measurements, then the tolerances and the
