@@ -24,23 +24,29 @@ from pathlib import Path
 from typing import Any
 
 
-def _pin_threads(threads: int) -> None:
-    for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ[name] = str(threads)
-
-
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def case_arguments(parser: argparse.ArgumentParser, duration: float) -> None:
+    """The FEM case's flags (also benchmarks/fem_mechanics_replay.py's)."""
     parser.add_argument("--resolution", default="low")
-    parser.add_argument("--duration", type=float, default=1300.0)
+    parser.add_argument("--duration", type=float, default=duration)
     parser.add_argument("--dt-save", type=float, default=20.0)
     parser.add_argument("--site", default="LV")
     parser.add_argument("--boundary", default="horizontal")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--json", type=Path, default=None)
+
+
+def pin_threads(threads: int) -> None:
+    """Thread counts of OpenMP, OpenBLAS and MKL, before NumPy loads."""
+    for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ[name] = str(threads)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    case_arguments(parser, duration=1300.0)
     args = parser.parse_args()
-    _pin_threads(args.threads)
+    pin_threads(args.threads)
 
     from mech2ep.data.simulator import get_simulator
 

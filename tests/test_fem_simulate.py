@@ -59,6 +59,7 @@ def test_the_fem_store_is_a_simulation_store(fem_store: Path) -> None:
     region = np.asarray(store.reference("region"))
     assert set(np.unique(region)) <= {0, 1, 2, 3} and (region == 2).any()
     assert store.attrs["fem"]["mechanics"].startswith("quasi-static Holzapfel-Ogden")
+    assert store.attrs["fem"]["linear_solver"] in ("superlu", "pardiso")  # "auto" resolved
 
 
 def test_the_horizontal_base_stays_in_its_plane(fem_store: Path) -> None:
@@ -153,6 +154,7 @@ def _triangles_only_vtu(path: Path) -> Path:
         (["--dt-save", "0.15"], "whole number of time steps"),
         (["--material", "rubber"], "--material"),
         (["--boundary", "glued"], "--boundary"),
+        (["--linear-solver", "umfpack"], "--linear-solver"),
         (["--mesh", "missing.vtu"], "--mesh missing.vtu: no such file"),
         (["--surface", "missing.stl"], "--surface missing.stl: no such file"),
     ],

@@ -59,6 +59,11 @@ def fem_simulate(
         "elastic (held by an elastic medium, as the SPH model) [horizontal].",
         "--boundary",
     ),
+    linear_solver: str | None = _opt(
+        "Factorisation of the mechanics' tangent: auto (PARDISO where Intel MKL is "
+        "installed, else SuperLU), superlu or pardiso [auto].",
+        "--linear-solver",
+    ),
     no_mechanics: bool = typer.Option(
         False, "--no-mechanics", help="Electrophysiology only (voltage frames, no motion)."
     ),
@@ -92,6 +97,7 @@ def fem_simulate(
         "mechanics.k_t": ("--k-t", k_t),
         "mechanics.young": ("--young", young),
         "mechanics.boundary": ("--boundary", boundary),
+        "mechanics.linear_solver": ("--linear-solver", linear_solver),
         "max_wall": ("--max-wall", max_wall),
     }
     if no_mechanics:

@@ -16,6 +16,7 @@ from typing import Annotated, Any, Literal
 from pydantic import Field, field_validator, model_validator
 
 from mech2ep.config import Strict, canonical_name
+from mech2ep.fem.direct import resolve_solver
 from mech2ep.fem.mesh import RESOLUTIONS
 from mech2ep.registry import DEFAULT_MATERIAL, MaterialName, default_d_iso, default_duration
 
@@ -133,11 +134,22 @@ class FEMMechanics(Strict):
     base_stiffness: Finite = Field(
         default=50.0, gt=0, description="elastic base medium k_b, kPa/mm"
     )
+    linear_solver: Literal["auto", "superlu", "pardiso"] = Field(
+        default="auto",
+        description="factorisation of the tangent: PARDISO where Intel MKL is installed "
+        "(the 'pardiso' extra), else SuperLU; the same equilibria to the Newton tolerance",
+    )
 
-    @field_validator("material", "boundary", mode="before")
+    @field_validator("material", "boundary", "linear_solver", mode="before")
     @classmethod
     def _lower(cls, value: Any) -> Any:
         return value.lower() if isinstance(value, str) else value
+
+    @field_validator("linear_solver")
+    @classmethod
+    def _installed(cls, value: str) -> str:
+        resolve_solver(value)  # 'pardiso' without MKL: a one-line error before any work
+        return value
 
 
 class FEMConfig(Strict):

@@ -309,15 +309,20 @@ def pk1_tangent(
     b_jl += alpha[:, None, None] * np.eye(3)
     d_alpha = alpha[:, None, None] * (2.0 * m_.b * j23[:, None, None] * big_n - (2.0 / 3.0) * fit)
 
-    def outer(x: NDArray[np.float64], y: NDArray[np.float64]) -> NDArray[np.float64]:
-        return np.asarray(x.reshape(m, 9, 1) * y.reshape(m, 1, 9))
-
-    a = outer(big_n, d_alpha)
-    a -= outer((2.0 / 3.0) * alpha[:, None, None] * fit, f)
-    a += outer((4.0 * dpsi_f)[:, None, None] * q_f, q_f)
-    a += outer((4.0 * dpsi_s)[:, None, None] * q_s, q_s)
-    a += outer(dpsi_fs[:, None, None] * sym, sym)
-    a = a.reshape(m, 3, 3, 3, 3)
+    # the five dyads N⊗∂α − ⅔α F^{-T}⊗F + 4ψ′₄f Q_f⊗Q_f + 4ψ′₄s Q_s⊗Q_s + ψ′₈ S⊗S as one
+    # batched (9 × 5)(5 × 9) product
+    left = np.stack(
+        [
+            big_n,
+            -(2.0 / 3.0) * alpha[:, None, None] * fit,
+            (4.0 * dpsi_f)[:, None, None] * q_f,
+            (4.0 * dpsi_s)[:, None, None] * q_s,
+            dpsi_fs[:, None, None] * sym,
+        ],
+        axis=-1,
+    ).reshape(m, 9, 5)
+    right = np.stack([d_alpha, f, q_f, q_s, sym], axis=1).reshape(m, 5, 9)
+    a = np.matmul(left, right).reshape(m, 3, 3, 3, 3)
     # (I₁/3) α F^{-T}_il F^{-T}_kj
     a += ((alpha * i1 / 3.0)[:, None, None, None, None] * fit[:, :, None, None, :]) * fit.transpose(
         0, 2, 1

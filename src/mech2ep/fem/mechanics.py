@@ -26,9 +26,10 @@ Total potential energy (mm, kPa; kPa·mm³ = µJ)::
   forces) and the last increment ≤ √tol · h. A step that fails (no convergence in
   ``max_iterations``, an inverted element) is retried as two half steps of the tension (and
   prescribed displacement) increment, down to 1/64; then a one-line Mech2epError.
-* Linear solver: the augmented system is ordered by a geometric nested dissection of the mesh
-  (recursive bisection with vertex separators; the unknowns of a node together) and factorised by
-  SuperLU without pivoting (the matrix is quasi-definite near equilibrium); the factorisation is
+* Linear solver: the augmented system is ordered by METIS's nested dissection of the mesh's
+  node graph (the unknowns of a node together) and factorised by
+  SuperLU without pivoting (the matrix is quasi-definite near equilibrium), or by PARDISO where
+  MKL is installed (:mod:`mech2ep.fem.direct`); the factorisation is
   reused across Newton iterations and solves as the preconditioner of GMRES on the current
   tangent (Jacobian reuse) to a relative residual of ``krylov_rtol`` (inexact Newton), and
   refreshed when GMRES needs more than ``krylov_iterations``.
@@ -62,6 +63,7 @@ from numpy.typing import NDArray
 from mech2ep.errors import Mech2epError
 from mech2ep.fem import p1
 from mech2ep.fem.box import box_mesh
+from mech2ep.fem.direct import DirectSolver, resolve_solver
 from mech2ep.fem.material import (
     bulk_modulus,
     cofactor,
@@ -77,6 +79,8 @@ __all__ = ["BOUNDARIES", "MechanicsOptions", "QuasiStaticSolid", "active_bar"]
 
 BOUNDARIES = ("horizontal", "elastic")
 VOLUMETRIC = ("nodal", "element")
+#: GMRES iterations on a stale factorisation before refactorising, by solver (measured).
+_KRYLOV_ITERATIONS = {"superlu": 10, "pardiso": 1}
 #: How many times a failing load step is halved before giving up (1/64 of the increment).
 _MAX_SPLITS = 6
 
@@ -101,9 +105,14 @@ class MechanicsOptions:
     #: (inexact Newton: the step needs only to be accurate enough for Newton's convergence,
     #: which is judged on the true residual) ...
     krylov_rtol: float = 1e-6
-    #: ... or after this many iterations, when the tangent is refactorised
-    krylov_iterations: int = 40
+    #: ... or after this many iterations, when the tangent is refactorised (None: by the
+    #: solver's cost of a factorisation against a solve: 10 for SuperLU, 1 for PARDISO;
+    #: docs/benchmarks.md "FEM mechanics replayed")
+    krylov_iterations: int | None = None
     volumetric: str = "nodal"
+    #: sparse direct factorisation of the tangent (:mod:`mech2ep.fem.direct`): ``"auto"``
+    #: (PARDISO where MKL is installed, else SuperLU), ``"superlu"`` or ``"pardiso"``
+    linear_solver: str = "auto"
 
     def __post_init__(self) -> None:
         get_material(self.material).scaled(self.k_a)
@@ -118,6 +127,7 @@ class MechanicsOptions:
             raise Mech2epError(f"tol = {self.tol} must be in (0, 1)")
         if not (isinstance(self.max_iterations, int) and self.max_iterations >= 1):
             raise Mech2epError(f"max_iterations = {self.max_iterations} must be an integer ≥ 1")
+        resolve_solver(self.linear_solver)
         if self.volumetric not in VOLUMETRIC:
             raise Mech2epError(
                 f"volumetric {self.volumetric!r}: unknown; choose one of {', '.join(VOLUMETRIC)}"
@@ -143,6 +153,12 @@ class _Pattern:
         r, c = np.divmod(unique, shape[1])
         indptr = np.searchsorted(r, np.arange(shape[0] + 1)).astype(np.int64)
         return cls(shape, indptr, c.astype(np.int64), where.astype(np.int64), r.astype(np.int64))
+
+    def matrix_pattern(self) -> sp.csc_matrix:
+        """The pattern as a CSC matrix of ones (the CSR arrays of a symmetric pattern)."""
+        return sp.csc_matrix(
+            (np.ones(len(self.indices)), self.indices, self.indptr), shape=self.shape
+        )
 
     def matrix(self, values: NDArray[np.float64]) -> sp.csr_matrix:
         data = np.bincount(self.where, weights=values.ravel(), minlength=len(self.indices))
@@ -259,8 +275,16 @@ class QuasiStaticSolid:
         self.h = float((6.0 * np.mean(self.volume)) ** (1.0 / 3.0))
         a_i = (3 * self.tets[:, :, None] + np.arange(3)).reshape(m, 12)
         self._dof_of = a_i
+        self._strain_map = np.zeros((m, 9, 12))  # B of K_e = V Bᵀ A B (constant)
+        for k in range(3):
+            self._strain_map[:, 3 * k : 3 * k + 3, k::3] = self.grad.transpose(0, 2, 1)
         self._build_system()
-        self._lu: Any = None
+        self._direct = DirectSolver(options.linear_solver, self._system.matrix_pattern())
+        #: the factorisation in use, ``"auto"`` resolved (the store's provenance says it)
+        self.linear_solver = self._direct.name
+        self._krylov_iterations = (
+            options.krylov_iterations or _KRYLOV_ITERATIONS[self.linear_solver]
+        )
         self._mask: NDArray[np.float64] | None = None
         self._solves = 0
         self.stats: dict[str, Any] = {
@@ -270,6 +294,7 @@ class QuasiStaticSolid:
             "factorizations": 0,
             "gmres_iterations": 0,
             "substeps": 0,
+            "mixed_fallbacks": 0,
             "assembly_s": 0.0,
             "solve_s": 0.0,
             "volume_change": 0.0,
@@ -280,7 +305,7 @@ class QuasiStaticSolid:
         """Nested-dissection order of the nodes and the sparsity pattern of the (augmented)
         tangent in that order: per node its 3 displacements (and its pressure increment)."""
         n = len(self.nodes)
-        order = _nested_dissection(self.nodes, self.tets)
+        order = _nested_dissection(n, self.tets)
         rank = np.empty(n, np.int64)
         rank[order] = np.arange(n)
         nodal = self.options.volumetric == "nodal"
@@ -315,7 +340,36 @@ class QuasiStaticSolid:
                 parts += [g, g]
             self._mask = np.concatenate(parts).astype(np.float64)
             self._held = held
+            self._scatter = self._scatter_matrices(self._mask)
         return self._mask
+
+    def _scatter_matrices(
+        self, mask: NDArray[np.float64]
+    ) -> tuple[sp.csr_matrix, sp.csr_matrix, NDArray[np.int64]]:
+        """Sparse maps from the element arrays to the system's stored entries, held rows and
+        columns left out: ``ke`` (M·144) and ``dv`` (M·12, each value in its pressure row and
+        column of the element's four nodes), and the positions of the diagonal."""
+        s = self._system
+        m, n_entries = len(self.tets), len(s.indices)
+        n_ke = m * 144
+        where = s.where
+        scatter_ke = sp.csr_matrix(
+            (mask[:n_ke], (where[:n_ke], np.arange(n_ke))), shape=(n_entries, n_ke)
+        )
+        scatter_dv = sp.csr_matrix((n_entries, m * 12))
+        if self.options.volumetric == "nodal":
+            n_g = m * 48
+            # entry (e, a, j) of each of the two pressure blocks holds dv[e, j]
+            source = np.broadcast_to(
+                np.arange(m)[:, None, None] * 12 + np.arange(12)[None, None, :], (m, 4, 12)
+            ).ravel()
+            rows = np.concatenate([where[n_ke : n_ke + n_g], where[n_ke + n_g : n_ke + 2 * n_g]])
+            values = np.concatenate([mask[n_ke : n_ke + n_g], mask[n_ke + n_g : n_ke + 2 * n_g]])
+            scatter_dv = sp.csr_matrix(
+                (values, (rows, np.concatenate([source, source]))), shape=(n_entries, m * 12)
+            )
+        diagonal = where[len(mask) :]
+        return scatter_ke, scatter_dv, np.asarray(diagonal, np.int64)
 
     # ---------------------------------------------------------------- boundary data
     def prescribe(self, mask: NDArray[np.bool_], values: NDArray[np.float64] | None = None) -> None:
@@ -333,7 +387,7 @@ class QuasiStaticSolid:
         if values is not None:
             self.target[mask] = np.asarray(values, dtype=np.float64).reshape(-1)[mask]
         self._mask = None
-        self._lu = None
+        self._direct.discard()
 
     # ---------------------------------------------------------------- kinematics
     def _deformation(self, u: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -396,18 +450,31 @@ class QuasiStaticSolid:
         return self._matvec(got[2], v)
 
     def _assemble(
-        self, u: NDArray[np.float64], tension: NDArray[np.float64], tangent: bool
+        self,
+        u: NDArray[np.float64],
+        tension: NDArray[np.float64],
+        tangent: bool,
+        pressure: NDArray[np.float64] | None = None,
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], dict[str, Any]] | None:
         """A trial state of a line search may overflow the exponentials: that is an
         inadmissible state (None), not a warning."""
         with np.errstate(over="ignore", invalid="ignore"):
-            return self._assemble_unguarded(u, tension, tangent)
+            return self._assemble_unguarded(u, tension, tangent, pressure)
 
     def _assemble_unguarded(
-        self, u: NDArray[np.float64], tension: NDArray[np.float64], tangent: bool
+        self,
+        u: NDArray[np.float64],
+        tension: NDArray[np.float64],
+        tangent: bool,
+        pressure: NDArray[np.float64] | None = None,
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], dict[str, Any]] | None:
         """``(residual (3N,), |forces| (3N,), element tangent parts)`` at ``u``, or None where
-        an element or a nodal volume is inverted."""
+        an element or a nodal volume is inverted.
+
+        With ``pressure`` (N,) kPa, the mixed form's: the volumetric stress of node a is
+        p_a/J_a instead of U′(J_a), the tangent's pressure weight (κ − p_a)/J_a² instead of
+        U″(J_a), and the parts carry ``primal`` (the residual of Π itself, p_a = κ ln J_a),
+        ``constraint`` (ln J_a − p_a/κ) and ``j`` (J_a)."""
         start = time.perf_counter()
         n, m = len(self.nodes), len(self.tets)
         f = self._deformation(u)
@@ -427,12 +494,26 @@ class QuasiStaticSolid:
                 return None
             cof = cofactor(f)
             _, du, ddu = volumetric(j_a, self.kappa)
+            if pressure is not None:
+                stress = pressure / j_a
+                ddu = (self.kappa - pressure) / j_a**2
+                parts["constraint"] = np.log(j_a) - pressure / self.kappa
+                parts["j"] = j_a
+                extra = (du - stress)[self.tets].mean(axis=1)  # primal minus mixed
+                fx = np.einsum("m,mij,maj->mai", self.volume * extra, cof, self.grad).reshape(m, 12)
+                du = stress
             s_e = du[self.tets].mean(axis=1)
             p = p + s_e[:, None, None] * cof
         fe = np.einsum("m,mij,maj->mai", self.volume, p, self.grad).reshape(m, 12)
         residual: NDArray[np.float64] = np.bincount(  # type: ignore[assignment]
             self._dof_of.ravel(), weights=fe.ravel(), minlength=3 * n
         )
+        if pressure is not None:
+            parts["primal"] = (
+                residual
+                + np.bincount(self._dof_of.ravel(), weights=fx.ravel(), minlength=3 * n)
+                + self.spring * u.reshape(-1)
+            )
         # force magnitude for the convergence test: passive and active parts apart (they
         # cancel where the body contracts freely)
         gf = np.einsum("maj,mj->ma", self.grad, self.f0) * (self.volume * tension)[:, None]
@@ -451,9 +532,7 @@ class QuasiStaticSolid:
                 parts["dv"] = dv
                 parts["d"] = ddu / self.nodal_volume
             # K_e = V Bᵀ A B with B (9 × 12): B[kl, (b,k')] = δ_kk' ∂N_b/∂X_l
-            b = np.zeros((m, 9, 12))
-            for k in range(3):
-                b[:, 3 * k : 3 * k + 3, k::3] = self.grad.transpose(0, 2, 1)
+            b = self._strain_map
             ke = np.matmul(np.matmul(b.transpose(0, 2, 1), a.reshape(m, 9, 9)), b)
             ke *= self.volume[:, None, None]
             parts["ke"] = ke
@@ -492,31 +571,24 @@ class QuasiStaticSolid:
 
     # ---------------------------------------------------------------- Newton
     def _system_matrix(self, parts: dict[str, Any]) -> sp.csc_matrix:
-        mask = self._entry_mask()
+        self._entry_mask()
         free = ~self._held
-        values = [parts["ke"].ravel()]
+        scatter_ke, scatter_dv, diagonal = self._scatter
+        out = scatter_ke @ parts["ke"].ravel()
         if "dv" in parts:
-            g = np.broadcast_to(parts["dv"][:, None, :], (len(self.tets), 4, 12)).ravel()
-            values += [g, g]
+            out += scatter_dv @ parts["dv"].ravel()
         diag = np.zeros(self._size)
         diag[self._new_dof] = self.spring * free + self._held
         if "d" in parts:
             diag[self._new_p] = -1.0 / parts["d"]
-        data = np.concatenate(values) * mask
-        full = np.concatenate([data, diag])
+        out[diagonal] += diag
         # symmetric: the CSR arrays are the CSC arrays of the same matrix
         s = self._system
-        out = np.bincount(s.where, weights=full, minlength=len(s.indices))
         return sp.csc_matrix((out, s.indices, s.indptr), shape=s.shape)
 
-    def _factorize(self, system: sp.csc_matrix) -> Any:
+    def _factorize(self, system: sp.csc_matrix) -> None:
         self.stats["factorizations"] += 1
-        try:
-            return spla.splu(
-                system, permc_spec="NATURAL", diag_pivot_thresh=0.0, options={"SymmetricMode": True}
-            )
-        except RuntimeError:
-            return spla.splu(system)
+        self._direct.factorize(system)
 
     def _linear_solve(self, parts: dict[str, Any], rhs: NDArray[np.float64]) -> NDArray[np.float64]:
         """Solve the tangent system for the increment (3N,), held components zero."""
@@ -528,21 +600,21 @@ class QuasiStaticSolid:
         x = np.zeros(self._size)
         if norm_b > 0:
             for attempt in range(2):
-                if self._lu is None:
-                    self._lu = self._factorize(system)
+                if not self._direct.ready:
+                    self._factorize(system)
                 count = [0]
 
                 def tick(_: Any, count: list[int] = count) -> None:
                     count[0] += 1
 
-                prec = spla.LinearOperator(system.shape, matvec=self._lu.solve)
+                prec = spla.LinearOperator(system.shape, matvec=self._direct.solve)
                 x, info = spla.gmres(
                     system,
                     b,
                     M=prec,
                     rtol=self.options.krylov_rtol,
                     atol=0.0,
-                    restart=self.options.krylov_iterations,
+                    restart=self._krylov_iterations,
                     maxiter=1,
                     callback=tick,
                     callback_type="pr_norm",
@@ -550,7 +622,7 @@ class QuasiStaticSolid:
                 self.stats["gmres_iterations"] += count[0]
                 if info == 0 and np.all(np.isfinite(x)):
                     break
-                self._lu = None  # stale: refactorise
+                self._direct.discard()  # stale: refactorise
                 if attempt == 1:
                     x = self._lu_direct(system, b)
         self.stats["linear_solves"] += 1
@@ -558,15 +630,115 @@ class QuasiStaticSolid:
         return np.asarray(x[self._new_dof])
 
     def _lu_direct(self, system: sp.csc_matrix, b: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The last resort where GMRES fails on a fresh factorisation: SuperLU with partial
+        pivoting, used once."""
         self.stats["factorizations"] += 1
-        self._lu = spla.splu(system)
-        return np.asarray(self._lu.solve(b))
+        return np.asarray(spla.splu(system).solve(b))
 
     def _newton(
         self, u0: NDArray[np.float64], tension: NDArray[np.float64], target: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], int] | None:
         """Equilibrium at ``tension`` with the prescribed DOFs at ``target``, from ``u0``; None
-        on failure."""
+        on failure. The nodal (locking-free) volumetric form iterates on displacements and
+        nodal pressures together (:meth:`_newton_mixed`), and where that diverges, as the
+        element penalty always does, on displacements with an energy line search
+        (:meth:`_newton_energy`)."""
+        if self.options.volumetric == "nodal":
+            got = self._newton_mixed(u0, tension, target)
+            if got is not None:
+                return got
+            self.stats["mixed_fallbacks"] += 1  # diverged: the energy-descent path instead
+        return self._newton_energy(u0, tension, target)
+
+    def _apply_g(self, parts: dict[str, Any], v: NDArray[np.float64]) -> NDArray[np.float64]:
+        """G v (N,): the nodal volume change ∂v_a/∂x · v, mm³."""
+        ve = v[self._dof_of]
+        return np.asarray(
+            np.bincount(
+                self.tets.ravel(),
+                weights=np.repeat((parts["dv"] * ve).sum(axis=1), 4),
+                minlength=len(self.nodes),
+            ),
+            np.float64,
+        )
+
+    def _apply_gt(self, parts: dict[str, Any], y: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Gᵀ y (3N,): the nodal forces of the nodal pressures y (N,)."""
+        return np.asarray(
+            np.bincount(
+                self._dof_of.ravel(),
+                weights=(parts["dv"] * y[self.tets].sum(axis=1)[:, None]).ravel(),
+                minlength=3 * len(self.nodes),
+            ),
+            np.float64,
+        )
+
+    def _newton_mixed(
+        self, u0: NDArray[np.float64], tension: NDArray[np.float64], target: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], int] | None:
+        """Newton on the perturbed Lagrangian L(u, p) = Π_dev(u) + Σ_a V_a (p_a ln J_a −
+        p_a²/2κ), whose stationary points are Π's (p_a = κ ln J_a eliminates p and gives
+        U(J_a)): the pressures are unknowns beside the displacements, so a step's second-order
+        volume error (a rotation of the wall) is not charged at once at κ, as the penalty
+        form's p = κ ln J(u) charges it (which had its line search cut 5 of ~10 steps a frame).
+        Eliminating the pressure increments, S du = −R_u − Gᵀ(κ c/J) with
+        S = K + Gᵀ diag((κ − p)/(V J²)) G and c = ln J − p/κ, then dp = κ (G du/(V J) + c).
+        Full steps, halved only where the trial state is inadmissible; converged on the
+        residual of Π itself (p = κ ln J), so that the equilibrium is the penalty form's;
+        None (diverged) where that residual grows past 10⁶ times its first value."""
+        opts = self.options
+        self._entry_mask()
+        free = ~self._held
+        x = u0.reshape(-1).copy()
+        floor = 1e-3 * self.material.a * self.h**2 * math.sqrt(len(self.nodes))
+        j0 = self._nodal_j(np.linalg.det(self._deformation(u0.reshape(-1, 3))))
+        pressure = self.kappa * np.log(j0)
+        out = self._assemble(x.reshape(-1, 3), tension, True, pressure)
+        if out is None:
+            return None
+        first = max(float(np.linalg.norm(out[2]["primal"][free])), floor)
+        step_p = np.where(self.fixed, target - x, 0.0)
+        for it in range(1, opts.max_iterations + 1):
+            residual, _, parts = out
+            rhs = -residual - self._apply_gt(parts, self.kappa * parts["constraint"] / parts["j"])
+            if np.any(step_p):  # the prescribed increment enters through the tangent
+                rhs = rhs - self._matvec(parts, step_p)
+            du = self._linear_solve(parts, rhs) + step_p
+            dp = self.kappa * (
+                self._apply_g(parts, du) / (self.nodal_volume * parts["j"]) + parts["constraint"]
+            )
+            alpha, got = 1.0, None
+            for _ in range(_MAX_SPLITS + 1):
+                got = self._assemble(
+                    (x + alpha * du).reshape(-1, 3), tension, True, pressure + alpha * dp
+                )
+                if got is not None:
+                    break
+                alpha *= 0.5
+            if got is None:
+                return None
+            x = x + alpha * du
+            pressure = pressure + alpha * dp
+            step_p = (1.0 - alpha) * step_p
+            out = got
+            with np.errstate(over="ignore"):
+                norm = float(np.linalg.norm(got[2]["primal"][free]))
+                scale = max(float(np.linalg.norm(got[1][free])), floor)
+            if not (math.isfinite(norm) and math.isfinite(scale)) or norm > 1e6 * first:
+                return None
+            increment = float(np.max(np.abs(alpha * du)))
+            if (
+                norm <= opts.tol * scale
+                and increment <= math.sqrt(opts.tol) * self.h
+                and not np.any(step_p)
+            ):
+                return x.reshape(-1, 3), it
+        return None
+
+    def _newton_energy(
+        self, u0: NDArray[np.float64], tension: NDArray[np.float64], target: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], int] | None:
+        """Newton on Π(u) with the energy line search (the element penalty form)."""
         opts = self.options
         self._entry_mask()
         free = ~self._held
@@ -723,39 +895,20 @@ def _extent(nodes: NDArray[np.float64]) -> float:
     return float(np.linalg.norm(np.ptp(nodes, axis=0)))
 
 
-def _nested_dissection(
-    nodes: NDArray[np.float64], tets: NDArray[np.int64], leaf: int = 64
-) -> NDArray[np.int64]:
-    """A fill-reducing node order: recursive coordinate bisection at the median of the longest
-    extent; the nodes of one half that touch the other half form the separator, ordered after
-    both halves (George 1973's nested dissection, geometric variant)."""
-    n = len(nodes)
+def _nested_dissection(n: int, tets: NDArray[np.int64]) -> NDArray[np.int64]:
+    """A fill-reducing node order (position → node): METIS's multilevel nested dissection
+    (METIS_NodeND through pymetis) of the mesh's node graph, seeded so that it repeats."""
+    import pymetis
+
     rows = np.repeat(tets, 4, axis=1).ravel()
     cols = np.tile(tets, (1, 4)).ravel()
     graph = sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n))
-    out: list[NDArray[np.int64]] = []
-    other = np.zeros(n)
-
-    def split(ids: NDArray[np.int64]) -> None:
-        if len(ids) <= leaf:
-            out.append(ids)
-            return
-        c = nodes[ids]
-        axis = int(np.argmax(np.ptp(c, axis=0)))
-        left = c[:, axis] <= np.median(c[:, axis])
-        if left.all() or not left.any():
-            out.append(ids)
-            return
-        other[ids[~left]] = 1.0
-        touch = (graph[ids[left]] @ other) > 0
-        other[ids[~left]] = 0.0
-        separator = ids[left][touch]
-        split(ids[left][~touch])
-        split(ids[~left])
-        out.append(separator)
-
-    split(np.arange(n))
-    return np.concatenate(out)
+    graph.setdiag(0)
+    graph.eliminate_zeros()
+    graph.sort_indices()
+    adjacency = pymetis.CSRAdjacency(graph.indptr.astype(np.int32), graph.indices.astype(np.int32))
+    order, _ = pymetis.nested_dissection(adjacency, options=pymetis.Options(seed=0))
+    return np.asarray(order, dtype=np.int64)
 
 
 # -------------------------------------------------------------------- meshes and bars

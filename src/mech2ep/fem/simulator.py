@@ -219,6 +219,7 @@ class FEMRun:
                 poisson=m.poisson,
                 boundary=m.boundary,
                 base_stiffness=m.base_stiffness,
+                linear_solver=m.linear_solver,
             )
             self.solid = QuasiStaticSolid(
                 mesh.nodes,
@@ -265,6 +266,7 @@ class FEMRun:
                     if self.with_positions
                     else None
                 ),
+                "linear_solver": (self.solid.linear_solver if self.solid is not None else None),
             },
         }
 
