@@ -86,7 +86,7 @@ def main() -> None:
         def __init__(self) -> None:
             self.stats: dict[str, Any] = {}
 
-        def solve(self, tension: Any) -> Any:
+        def solve(self, tension: Any, interval: float | None = None) -> Any:
             tensions.append(np.array(tension, copy=True))
             return mesh.nodes
 
@@ -113,7 +113,7 @@ def main() -> None:
         positions = []
         clock = time.process_time()
         for i, tension in enumerate(tensions):
-            positions.append(solid.solve(tension, label=f"frame {i}"))
+            positions.append(solid.solve(tension, label=f"frame {i}", interval=args.dt_save))
         cpu = time.process_time() - clock
         if reference is None:
             reference = positions

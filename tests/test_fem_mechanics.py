@@ -71,9 +71,13 @@ def test_tangent_matches_complex_step_and_differences() -> None:
                 assert np.abs(dw / (2 * h) - p[:, k, q]).max() <= 1e-6 * np.abs(p).max()
 
 
-@pytest.mark.parametrize("volumetric", ["nodal", "element"])
-def test_global_residual_and_tangent_against_differences(volumetric: str) -> None:
-    """(2) assembled residual = ∂Π/∂u and tangent = ∂R/∂u by central differences (1e-6)."""
+@pytest.mark.parametrize(
+    ("volumetric", "damping"),
+    [("nodal", {}), ("element", {}), ("nodal", {"drag": 0.3, "viscosity": 10.0})],
+)
+def test_global_residual_and_tangent_against_differences(volumetric: str, damping: dict) -> None:
+    """(2) assembled residual = ∂Π/∂u and tangent = ∂R/∂u by central differences (1e-6);
+    with damping, Π includes the backward-Euler drag and viscosity terms of one 20 ms step."""
     nodes, tets = box_mesh((3.0, 2.0, 2.0), (3, 2, 2))
     n = len(nodes)
     solid = _solid(
@@ -84,7 +88,14 @@ def test_global_residual_and_tangent_against_differences(volumetric: str) -> Non
         boundary="elastic",
         base=nodes[:, 2] == 0,
         volumetric=volumetric,
+        **damping,
     )
+    if damping:
+        solid.solve(np.zeros(n), interval=20.0)  # sets the step: from u = 0 over 20 ms
+        solid.u = 0.05 * RNG.standard_normal((n, 3))  # the damping's reference displacement
+        solid.solve(np.zeros(n), interval=20.0)
+        assert np.abs(solid.residual()).max() < 1e-6  # an equilibrium of the damped step
+        solid._u_last = 0.05 * RNG.standard_normal(3 * n)
     u = 0.08 * RNG.standard_normal(3 * n)
     t = RNG.uniform(0, 40, len(solid.tets))
     r = solid.residual(u, t)
@@ -243,3 +254,31 @@ def test_bad_options(kwargs: dict, word: str) -> None:
     with pytest.raises(Mech2epError) as err:
         MechanicsOptions(**kwargs)
     assert word in str(err.value) and "\n" not in str(err.value)
+
+
+def test_damped_motion_is_backward_euler_of_the_relaxation() -> None:
+    """(7) drag and viscosity: a block whose fibres contract under a tension switched on at t = 0
+    relaxes towards the quasi-static equilibrium (for a 12 mm block within ~2 ms; a heart's
+    relaxation time is longer by its size squared). Backward Euler is first order: the
+    positions at 2 ms from 8, 16 and 32 steps differ by a ratio of 2 (1.7-2.3); the motion lags
+    the quasi-static one there and has reached it (1e-3 of its size) after 200 ms."""
+    nodes, tets = box_mesh((12.0, 6.0, 6.0), (6, 3, 3))
+    n = len(nodes)
+    c = math.sqrt(0.5)
+    base = np.isclose(nodes[:, 2], 0.0)
+
+    def run(steps: int, until: float, **damping: float) -> np.ndarray:
+        solid = _solid(nodes, tets, [c, c, 0.0], [-c, c, 0.0], base=base, **damping)
+        for _ in range(steps):
+            x = solid.solve(np.full(n, 6.0), interval=until / steps)
+        return x - nodes
+
+    static = run(1, 1.0)
+    damped = {k: run(k, 2.0, drag=0.3, viscosity=10.0) for k in (8, 16, 32)}
+    d1 = np.abs(damped[8] - damped[16]).max()
+    d2 = np.abs(damped[16] - damped[32]).max()
+    assert 1.7 < d1 / d2 < 2.3, (d1, d2)
+    size = np.abs(static).max()
+    assert np.abs(damped[32]).max() < 0.95 * size  # it lags
+    late = run(20, 200.0, drag=0.3, viscosity=10.0)
+    assert np.abs(late - static).max() < 1e-3 * size

@@ -155,6 +155,7 @@ def _triangles_only_vtu(path: Path) -> Path:
         (["--material", "rubber"], "--material"),
         (["--boundary", "glued"], "--boundary"),
         (["--linear-solver", "umfpack"], "--linear-solver"),
+        (["--drag", "-0.3"], "--drag"),
         (["--mesh", "missing.vtu"], "--mesh missing.vtu: no such file"),
         (["--surface", "missing.stl"], "--surface missing.stl: no such file"),
     ],

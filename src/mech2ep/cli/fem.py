@@ -59,6 +59,15 @@ def fem_simulate(
         "elastic (held by an elastic medium, as the SPH model) [horizontal].",
         "--boundary",
     ),
+    drag: float | None = _opt(
+        "Drag of the surroundings on the moving heart, kPa.ms/mm^2 (the SPH solid's: 0.3) "
+        "[0: quasi-static].",
+        "--drag",
+    ),
+    viscosity: float | None = _opt(
+        "Viscous damping eta of eta*laplace(v), kPa.ms (the SPH solid's: 10) [0].",
+        "--viscosity",
+    ),
     linear_solver: str | None = _opt(
         "Factorisation of the mechanics' tangent: auto (PARDISO where Intel MKL is "
         "installed, else SuperLU), superlu or pardiso [auto].",
@@ -98,6 +107,8 @@ def fem_simulate(
         "mechanics.young": ("--young", young),
         "mechanics.boundary": ("--boundary", boundary),
         "mechanics.linear_solver": ("--linear-solver", linear_solver),
+        "mechanics.drag": ("--drag", drag),
+        "mechanics.viscosity": ("--viscosity", viscosity),
         "max_wall": ("--max-wall", max_wall),
     }
     if no_mechanics:

@@ -134,6 +134,17 @@ class FEMMechanics(Strict):
     base_stiffness: Finite = Field(
         default=50.0, gt=0, description="elastic base medium k_b, kPa/mm"
     )
+    drag: Finite = Field(
+        default=0.0,
+        ge=0,
+        description="drag of the surroundings c_d, kPa·ms/mm² (0: quasi-static, the paper's "
+        "FEM; 0.3: the SPH solid's), backward Euler over each frame",
+    )
+    viscosity: Finite = Field(
+        default=0.0,
+        ge=0,
+        description="viscosity η of the damping η∇²v, kPa·ms (0: quasi-static; 10: the SPH's)",
+    )
     linear_solver: Literal["auto", "superlu", "pardiso"] = Field(
         default="auto",
         description="factorisation of the tangent: PARDISO where Intel MKL is installed "

@@ -85,7 +85,7 @@ def run_loop(
         positions = None
         if solid is not None:
             clock = time.perf_counter()
-            positions = solid.solve(tension)
+            positions = solid.solve(tension, interval=dt_save)
             timings.mechanics += time.perf_counter() - clock
         clock = time.perf_counter()
         record(index, index * dt_save, ep.voltage(), positions)

@@ -113,6 +113,11 @@ class MechanicsOptions:
     #: sparse direct factorisation of the tangent (:mod:`mech2ep.fem.direct`): ``"auto"``
     #: (PARDISO where MKL is installed, else SuperLU), ``"superlu"`` or ``"pardiso"``
     linear_solver: str = "auto"
+    #: damping of the motion between solves (0: the paper's quasi-static FEM), as the SPH
+    #: solid's: drag of the surroundings c_d (kPa·ms/mm², force −c_d v per volume) and the
+    #: viscosity η of η∇²v (kPa·ms), by backward Euler over each solve's ``interval``
+    drag: float = 0.0
+    viscosity: float = 0.0
 
     def __post_init__(self) -> None:
         get_material(self.material).scaled(self.k_a)
@@ -128,6 +133,10 @@ class MechanicsOptions:
         if not (isinstance(self.max_iterations, int) and self.max_iterations >= 1):
             raise Mech2epError(f"max_iterations = {self.max_iterations} must be an integer ≥ 1")
         resolve_solver(self.linear_solver)
+        for name in ("drag", "viscosity"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise Mech2epError(f"{name} = {value} must be ≥ 0")
         if self.volumetric not in VOLUMETRIC:
             raise Mech2epError(
                 f"volumetric {self.volumetric!r}: unknown; choose one of {', '.join(VOLUMETRIC)}"
@@ -252,7 +261,12 @@ class QuasiStaticSolid:
         self.target = np.zeros(ndof)
         self.spring = np.zeros(ndof)
         self._pins = np.zeros(0, np.int64)
-        if options.boundary == "horizontal":
+        if options.boundary == "horizontal" and options.drag > 0:
+            # the drag of the surroundings holds the horizontal rigid motions itself
+            if not base.any():
+                raise Mech2epError("base: no nodes marked; boundary 'horizontal' needs the base")
+            self.fixed[3 * np.flatnonzero(base) + 2] = True
+        elif options.boundary == "horizontal":
             if not base.any():
                 raise Mech2epError("base: no nodes marked; boundary 'horizontal' needs the base")
             self.fixed[3 * np.flatnonzero(base) + 2] = True
@@ -272,6 +286,14 @@ class QuasiStaticSolid:
             )
         self.u = np.zeros((n, 3))
         self.tension = np.zeros(m)
+        # damping: per-DOF drag c_d V_a/Δt, viscosity η/Δt, relative to the last solve's u
+        self._u_last = np.zeros(3 * n)
+        self._drag_dof = np.zeros(3 * n)
+        self._viscous = 0.0
+        self._viscous_block: NDArray[np.float64] | None = None
+        if options.viscosity > 0:  # V_e ∇N_a·∇N_b δ_ik, (M, 12, 12)
+            lap = np.einsum("m,maj,mbj->mab", self.volume, self.grad, self.grad)
+            self._viscous_block = np.einsum("mab,ik->maibk", lap, np.eye(3)).reshape(m, 12, 12)
         self.h = float((6.0 * np.mean(self.volume)) ** (1.0 / 3.0))
         a_i = (3 * self.tets[:, :, None] + np.arange(3)).reshape(m, 12)
         self._dof_of = a_i
@@ -424,7 +446,8 @@ class QuasiStaticSolid:
             w = strain_energy(f, self.f0, self.s0, self.material, t)
             vol = float(np.dot(self.nodal_volume, volumetric(self._nodal_j(j_e), self.kappa)[0]))
         spring = 0.5 * float(np.dot(self.spring, u.reshape(-1) ** 2))
-        return float(np.dot(self.volume, w)) + vol + spring
+        damping = 0.5 * float(np.dot(u.reshape(-1) - self._u_last, self._damping_force(u)))
+        return float(np.dot(self.volume, w)) + vol + spring + damping
 
     def residual(
         self, u: NDArray[np.float64] | None = None, tension: NDArray[np.float64] | None = None
@@ -508,11 +531,12 @@ class QuasiStaticSolid:
         residual: NDArray[np.float64] = np.bincount(  # type: ignore[assignment]
             self._dof_of.ravel(), weights=fe.ravel(), minlength=3 * n
         )
+        external = self.spring * u.reshape(-1) + self._damping_force(u)
         if pressure is not None:
             parts["primal"] = (
                 residual
                 + np.bincount(self._dof_of.ravel(), weights=fx.ravel(), minlength=3 * n)
-                + self.spring * u.reshape(-1)
+                + external
             )
         # force magnitude for the convergence test: passive and active parts apart (they
         # cancel where the body contracts freely)
@@ -521,7 +545,8 @@ class QuasiStaticSolid:
         magnitude = np.bincount(
             self._dof_of.ravel(), weights=(np.abs(fe - fa) + np.abs(fa)).ravel(), minlength=3 * n
         )
-        residual = residual + self.spring * u.reshape(-1)
+        magnitude = magnitude + np.abs(external)
+        residual = residual + external
         if not np.all(np.isfinite(residual)):
             return None
         if tangent:
@@ -535,9 +560,25 @@ class QuasiStaticSolid:
             b = self._strain_map
             ke = np.matmul(np.matmul(b.transpose(0, 2, 1), a.reshape(m, 9, 9)), b)
             ke *= self.volume[:, None, None]
+            if self._viscous > 0:
+                assert self._viscous_block is not None
+                ke = ke + self._viscous * self._viscous_block
             parts["ke"] = ke
         self.stats["assembly_s"] += time.perf_counter() - start
         return np.asarray(residual, np.float64), np.asarray(magnitude, np.float64), parts
+
+    def _damping_force(self, u: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The damping's nodal forces at ``u`` (3N,): drag and viscosity on the displacement
+        since the last solve over its interval (zero without damping)."""
+        w = u.reshape(-1) - self._u_last
+        out = self._drag_dof * w
+        if self._viscous > 0:
+            assert self._viscous_block is not None
+            fv = np.einsum("mab,mb->ma", self._viscous_block, w[self._dof_of])
+            out = out + self._viscous * np.bincount(
+                self._dof_of.ravel(), weights=fv.ravel(), minlength=len(w)
+            )
+        return np.asarray(out)
 
     def _matvec(self, parts: dict[str, Any], v: NDArray[np.float64]) -> NDArray[np.float64]:
         """The full tangent (no rows removed) times v (3N,)."""
@@ -548,7 +589,7 @@ class QuasiStaticSolid:
             weights=np.einsum("mab,mb->ma", parts["ke"], ve).ravel(),
             minlength=3 * n,
         )
-        out = out + self.spring * v
+        out = out + (self.spring + self._drag_dof) * v
         if "dv" in parts:
             gv = np.bincount(
                 self.tets.ravel(), weights=np.repeat((parts["dv"] * ve).sum(axis=1), 4), minlength=n
@@ -578,7 +619,7 @@ class QuasiStaticSolid:
         if "dv" in parts:
             out += scatter_dv @ parts["dv"].ravel()
         diag = np.zeros(self._size)
-        diag[self._new_dof] = self.spring * free + self._held
+        diag[self._new_dof] = (self.spring + self._drag_dof) * free + self._held
         if "d" in parts:
             diag[self._new_p] = -1.0 / parts["d"]
         out[diagonal] += diag
@@ -841,18 +882,31 @@ class QuasiStaticSolid:
         self.u[:, :2] = (x - mean) @ rot.T + centre - self.nodes[:, :2]
 
     def solve(
-        self, tension_nodes: NDArray[np.float64], label: str | None = None
+        self,
+        tension_nodes: NDArray[np.float64],
+        label: str | None = None,
+        interval: float | None = None,
     ) -> NDArray[np.float64]:
         """Equilibrium under the nodal active tension (N,) kPa, from the last solution;
         returns the current node positions (N, 3) mm. ``label`` names the time or frame in
-        the error of a Newton failure."""
+        the error of a Newton failure; ``interval`` (ms) is the time since the last solve,
+        needed with damping (one backward-Euler step of it)."""
         self._solves += 1
+        damped = self.options.drag > 0 or self.options.viscosity > 0
+        if damped:
+            if interval is None or not (math.isfinite(interval) and interval > 0):
+                raise Mech2epError(
+                    f"interval = {interval} ms: damping needs the time since the last solve > 0"
+                )
+            self._u_last = self.u.reshape(-1).copy()
+            self._drag_dof = np.repeat(self.options.drag * self.nodal_volume / interval, 3)
+            self._viscous = self.options.viscosity / interval
         t_nodes = np.asarray(tension_nodes, dtype=np.float64)
         if t_nodes.shape != (len(self.nodes),) or not np.all(np.isfinite(t_nodes)):
             raise Mech2epError(
                 f"tension: shape {t_nodes.shape} must be ({len(self.nodes)},) and finite"
             )
-        if not self.fixed.any() and not self.spring.any():
+        if not self.fixed.any() and not self.spring.any() and not self._drag_dof.any():
             raise Mech2epError(
                 "base: no base nodes held and nothing prescribed: rigid motions are free"
             )
@@ -882,7 +936,7 @@ class QuasiStaticSolid:
             s = s1
             self.tension = t0 + s * (t1 - t0)
         self.tension = t1
-        if len(self._pins):
+        if self.options.boundary == "horizontal":
             self._regauge()
         self.stats["newton_iterations"] = iterations
         self.stats["total_newton_iterations"] += iterations

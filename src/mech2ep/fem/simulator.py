@@ -220,6 +220,8 @@ class FEMRun:
                 boundary=m.boundary,
                 base_stiffness=m.base_stiffness,
                 linear_solver=m.linear_solver,
+                drag=m.drag,
+                viscosity=m.viscosity,
             )
             self.solid = QuasiStaticSolid(
                 mesh.nodes,
@@ -263,6 +265,12 @@ class FEMRun:
                 "electrophysiology": "Aliev-Panfilov monodomain (docs/fem.md)",
                 "mechanics": (
                     f"quasi-static Holzapfel-Ogden, {config.mechanics.boundary} base"
+                    + (
+                        f", damped (drag {config.mechanics.drag:g} kPa·ms/mm², viscosity "
+                        f"{config.mechanics.viscosity:g} kPa·ms, backward Euler per frame)"
+                        if config.mechanics.drag > 0 or config.mechanics.viscosity > 0
+                        else ""
+                    )
                     if self.with_positions
                     else None
                 ),
