@@ -1,4 +1,6 @@
-"""Issue 33, generalisation experiments. ``--experiment fem``: SPH → FEM (part 1, measurement).
+"""Issue 33, generalisation experiments. ``--experiment fem``: SPH → FEM (part 1, measurement);
+``--experiment fem-factors``: one factor at a time towards the SPH model (``FACTORS`` below) on
+the nine very-low FEM cases, scored over frames ≤ ``--common-ms``.
 
 The shipped model (``pretrained``, trained only on SPH simulations) predicts the voltage of
 finite-element (FEM) focal AP beats from their motion, and of SPH focal AP beats of held-out
@@ -26,6 +28,7 @@ stores as a cross-check; its MAE is the ``MAE, align none`` column.
 FEM data is never used for training or model choice; nothing is tuned. Resumable: existing
 simulation, prediction and report files are kept.
 
+    python benchmarks/generalisation.py --experiment fem-factors [--variants paper,damped]
     python benchmarks/generalisation.py --experiment fem [--root runs/generalisation]
         [--low-duration 800] [--no-simulate] [--json docs/results/generalisation_fem.json]
         [--figure docs/figures/generalisation_fem.png]
@@ -95,6 +98,53 @@ def fem_cases(root: Path, low_duration: float, more_duration: float) -> list[Cas
     return cases
 
 
+#: The factor study (issue 33.1, second half): each variant changes one thing of the FEM's
+#: very-low cases (3 hearts × 3 sites) towards the SPH simulator, nothing else. "damped": the
+#: SPH solid's drag of the surroundings (0.3 kPa·ms/mm²) and viscosity (10 kPa·ms) as
+#: backward-Euler damping of the FEM's quasi-static solves (the SPH solid is overdamped,
+#: ζ ≈ 50, so its inertia is left out); "bulk833": the SPH's bulk modulus cap (ν 0.498 gives
+#: κ = 833 kPa instead of 3,333); "elastic": the SPH's base held by an elastic medium.
+FACTORS: dict[str, dict[str, Any]] = {
+    "paper": {},
+    "damped": {"flags": ("--drag", "0.3", "--viscosity", "10")},
+    "bulk833": {"config": {"mechanics": {"poisson": 0.498}}},
+    "damped+bulk833": {
+        "flags": ("--drag", "0.3", "--viscosity", "10"),
+        "config": {"mechanics": {"poisson": 0.498}},
+    },
+    "elastic": {"flags": ("--boundary", "elastic")},
+}
+
+
+def factor_cases(root: Path, variants: list[str], duration: float) -> list[Case]:
+    """The very-low FEM cases under each variant; "paper" reuses experiment fem's stores."""
+    cases = []
+    for variant in variants:
+        spec = FACTORS[variant]
+        extra: tuple[str, ...] = tuple(spec.get("flags", ()))
+        if "config" in spec:
+            path = root / "fem-factors" / f"{variant}.yaml"
+            path.parent.mkdir(parents=True, exist_ok=True)
+            import yaml
+
+            path.write_text(yaml.safe_dump(spec["config"]))
+            extra += ("--config", str(path))
+        folder = root / "fem" if variant == "paper" else root / "fem-factors" / variant
+        for seed in (0, 1, 2):
+            for site in SITES:
+                name = f"{site}-very-low-s{seed}"
+                out = folder / f"{name}.zarr"
+                command = (
+                    mech2ep(), "fem", "simulate", "--site", site, "--resolution", "very-low",
+                    "--seed", str(seed), "--duration", f"{duration:g}",
+                    "--dt-save", f"{DT_SAVE_MS:g}", *extra, "--out", str(out),
+                )  # fmt: skip
+                label = f"{variant}: FEM {site}, very-low, heart {seed}"
+                key = name if variant == "paper" else f"{variant}/{name}"
+                cases.append(Case(key, "fem", variant, command, label))
+    return cases
+
+
 def sph_cases(root: Path) -> list[Case]:
     cases = []
     for template, seed in SPH_CASES:
@@ -121,7 +171,7 @@ def simulate(case: Case, log_dir: Path) -> float | None:
     if out.exists():
         return None
     out.parent.mkdir(parents=True, exist_ok=True)
-    log_dir.mkdir(parents=True, exist_ok=True)
+    (log_dir / case.name).parent.mkdir(parents=True, exist_ok=True)
     print(f"simulating {case.name}: {' '.join(case.command[1:])}", flush=True)
     started = time.perf_counter()
     with open(log_dir / f"{case.name}.log", "w") as log:
@@ -133,7 +183,7 @@ def predict(case: Case, pred_dir: Path) -> Path:
     """``mech2ep predict`` (default alignment) of the case's store, unless done."""
     out = pred_dir / f"{case.name}.zarr"
     if not out.exists():
-        pred_dir.mkdir(parents=True, exist_ok=True)
+        out.parent.mkdir(parents=True, exist_ok=True)
         command = [
             mech2ep(),
             "predict",
@@ -467,6 +517,105 @@ def experiment_fem(args: argparse.Namespace) -> None:
         print(f"wrote {args.json}")
 
 
+#: Scored over the common window (frames ≤ --common-ms), since the paper variant's heart-1 and
+#: heart-2 stores are 500 ms long; the motion figures are over each whole run.
+WINDOW_KEYS = ("mae", "mae_mean", "ratio", "mae_wave", "activation_r_beat", "origin_mm")
+MOTION_KEYS = (
+    "peak_displacement_mm", "mean_displacement_max_mm", "frame_step_max_mm",
+    "centroid_drift_max_mm",
+)  # fmt: skip
+
+
+def factor_summary(rows: list[dict[str, Any]], variants: list[str]) -> dict[str, Any]:
+    """Per variant (and the SPH reference): the case means over the common window, the motion,
+    and the goals met there (ratio ≤ 0.5, activation r ≥ 0.8)."""
+    out: dict[str, Any] = {}
+    for group in [*variants, "sph"]:
+        chosen = [r for r in rows if r["group"] == group]
+        if not chosen:
+            continue
+        windows = [r["common_window"] for r in chosen]
+
+        def mean(values: list[Any]) -> float:
+            return float(np.nanmean([np.nan if v is None else v for v in values]))
+
+        out[group] = {
+            "n": len(chosen),
+            **{k: mean([w[k] for w in windows]) for k in WINDOW_KEYS},
+            **{k: mean([r[k] for r in chosen]) for k in MOTION_KEYS},
+            "goal_ratio_met": sum(w["ratio"] is not None and w["ratio"] <= 0.5 for w in windows),
+            "goal_r_met": sum(
+                w["activation_r_beat"] is not None and w["activation_r_beat"] >= 0.8
+                for w in windows
+            ),
+        }
+    return out
+
+
+def factor_table(summary: dict[str, Any]) -> str:
+    lines = [
+        "| variant (frames ≤ 500 ms) | cases | MAE | mean predictor | ratio | MAE, wave frames "
+        "| activation r (beat) | origin mm | peak displacement mm | largest frame step mm "
+        "| drift mm | ratio ≤ 0.5 | r ≥ 0.8 |",
+        "|" + "---|" * 13,
+    ]
+    for name, v in summary.items():
+        lines.append(
+            f"| {name} | {v['n']} | {_f(v['mae'])} | {_f(v['mae_mean'])} | {_f(v['ratio'], 2)} "
+            f"| {_f(v['mae_wave'])} | {_f(v['activation_r_beat'], 2)} | {_f(v['origin_mm'], 1)} "
+            f"| {v['peak_displacement_mm']:.1f} | {v['frame_step_max_mm']:.2f} "
+            f"| {v['centroid_drift_max_mm']:.1f} | {v['goal_ratio_met']}/{v['n']} "
+            f"| {v['goal_r_met']}/{v['n']} |"
+        )
+    return "\n".join(lines)
+
+
+def experiment_fem_factors(args: argparse.Namespace) -> None:
+    """One factor at a time towards the SPH model, on the nine very-low FEM cases."""
+    from mech2ep.nn.checkpoint import read_checkpoint
+
+    root = Path(args.root)
+    variants = [v for v in args.variants.split(",") if v]
+    unknown = [v for v in variants if v not in FACTORS]
+    if unknown:
+        sys.exit(f"--variants: unknown {', '.join(unknown)}; choose from {', '.join(FACTORS)}")
+    cases = factor_cases(root, variants, args.more_duration) + sph_cases(root)
+    walls: dict[str, float] = {}
+    if args.simulate:
+        for case in cases:
+            wall = simulate(case, root / "logs")
+            if wall is not None:
+                walls[case.name] = wall
+    ready = [c for c in cases if store_path(c).exists()]
+    missing = [c.name for c in cases if c not in ready]
+    mean_value = float(read_checkpoint(MODEL)["data"]["target_mean"])
+    rows = [score(c, predict(c, root / "pred"), mean_value, args.common_ms) for c in ready]
+    for r in rows:
+        if r["case"] in walls:
+            r["simulate_wall_s"] = walls[r["case"]]
+    summary_ = factor_summary(rows, variants)
+    print(factor_table(summary_))
+    result = {
+        "experiment": "fem-factors",
+        "issue": 33,
+        "model": MODEL,
+        "mean_predictor": mean_value,
+        "variants": {v: FACTORS[v] for v in variants},
+        "rules": "FEM data never used for training or model choice; nothing tuned; each variant "
+        "changes one thing of the paper variant (or two, named); prediction with `mech2ep "
+        "predict` defaults (align auto)",
+        "missing": missing,
+        "summary": summary_,
+        "cases": rows,
+        "machine": {"python": platform.python_version(), "cpus": os.cpu_count()},
+        "date": time.strftime("%Y-%m-%d"),
+    }
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(result, indent=1, default=_nan_none) + "\n")
+        print(f"wrote {args.json}")
+
+
 def _nan_none(v: Any) -> Any:
     if isinstance(v, np.generic):
         return v.item()
@@ -477,9 +626,15 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
         "--experiment",
-        choices=["fem"],
+        choices=["fem", "fem-factors"],
         required=True,
-        help="fem: SPH → FEM (issue 33 part 1); lomo and shapes: not yet",
+        help="fem: SPH → FEM (issue 33 part 1); fem-factors: one factor at a time towards "
+        "the SPH model on the very-low FEM cases; lomo and shapes: not yet",
+    )
+    parser.add_argument(
+        "--variants",
+        default=",".join(FACTORS),
+        help=f"fem-factors: which ({', '.join(FACTORS)})",
     )
     parser.add_argument(
         "--root",
@@ -517,13 +672,19 @@ def main(argv: list[str] | None = None) -> None:
         help="skip the `mech2ep evaluate` cross-check (no alignment)",
     )
     parser.add_argument(
-        "--json", default=str(REPO / "docs" / "results" / "generalisation_fem.json")
+        "--json", default=None, help="default: docs/results/generalisation_<experiment>.json"
     )
     parser.add_argument(
         "--figure", default=str(REPO / "docs" / "figures" / "generalisation_fem.png")
     )
     args = parser.parse_args(argv)
-    experiment_fem(args)
+    if args.json is None:
+        name = args.experiment.replace("-", "_")
+        args.json = str(REPO / "docs" / "results" / f"generalisation_{name}.json")
+    if args.experiment == "fem-factors":
+        experiment_fem_factors(args)
+    else:
+        experiment_fem(args)
 
 
 if __name__ == "__main__":
