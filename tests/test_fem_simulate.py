@@ -90,9 +90,10 @@ def test_predict_and_evaluate_read_the_fem_store(fem_store: Path, tmp_path: Path
     )  # fmt: skip
     assert done.returncode == 0, done.stderr
     metrics = json.loads((report / "metrics.json").read_text())
-    assert "fem" in json.dumps(metrics) or metrics  # the store was scored
-    text = (report / "metrics.json").read_text()
-    assert "mae" in text.lower()
+    rows = [r for r in metrics["simulations"] if Path(r["store"]).resolve() == fem_store.resolve()]
+    assert len(rows) == 1  # the FEM store was scored, once
+    assert 0.0 <= rows[0]["mae"] <= 1.0 and 0.0 < rows[0]["mae_mean"] <= 1.0  # voltages in [0, 1]
+    assert rows[0]["frames"] > 0
 
 
 def test_a_scenario_maps_to_the_fem_and_back() -> None:
