@@ -36,18 +36,8 @@ def case_arguments(parser: argparse.ArgumentParser, duration: float) -> None:
     parser.add_argument("--json", type=Path, default=None)
 
 
-def pin_threads(threads: int) -> None:
-    """Thread counts of OpenMP, OpenBLAS and MKL, before NumPy loads."""
-    for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ[name] = str(threads)
-
-
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    case_arguments(parser, duration=1300.0)
-    args = parser.parse_args()
-    pin_threads(args.threads)
-
+def case_config(args: argparse.Namespace) -> tuple[Any, Any]:
+    """The FEM simulator and the configuration of the case the flags name."""
     from mech2ep.data.simulator import get_simulator
 
     fem = get_simulator("fem")
@@ -62,6 +52,22 @@ def main() -> None:
             "mechanics.boundary": args.boundary,
         },
     )
+    return fem, config
+
+
+def pin_threads(threads: int) -> None:
+    """Thread counts of OpenMP, OpenBLAS and MKL, before NumPy loads."""
+    for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ[name] = str(threads)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    case_arguments(parser, duration=1300.0)
+    args = parser.parse_args()
+    pin_threads(args.threads)
+
+    fem, config = case_config(args)
     started, cpu_started = time.perf_counter(), time.process_time()
     from mech2ep.fem.fibres import ldrb_fibres
     from mech2ep.fem.mesh import biventricular_mesh, regions

@@ -36,7 +36,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
 
 def main() -> None:
     sys.path.insert(0, str(Path(__file__).resolve().parent))
-    from fem_heart import case_arguments, pin_threads
+    from fem_heart import case_arguments, case_config, pin_threads
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     case_arguments(parser, duration=300.0)
@@ -52,24 +52,12 @@ def main() -> None:
 
     import numpy as np
 
-    from mech2ep.data.simulator import get_simulator
     from mech2ep.fem.fibres import ldrb_fibres
     from mech2ep.fem.mechanics import QuasiStaticSolid
     from mech2ep.fem.mesh import biventricular_mesh, regions
     from mech2ep.fem.simulator import FEMBody
 
-    fem = get_simulator("fem")
-    config = fem.from_sources(
-        None,
-        {
-            "geometry.resolution": args.resolution,
-            "duration": args.duration,
-            "dt_save": args.dt_save,
-            "seed": args.seed,
-            "electrophysiology.site": args.site,
-            "mechanics.boundary": args.boundary,
-        },
-    )
+    fem, config = case_config(args)
     mesh = biventricular_mesh(config.geometry.element_size, config.seed)
     fibres = ldrb_fibres(mesh, config.geometry.alpha_endo, config.geometry.alpha_epi)
     body = FEMBody(mesh, fibres, regions(mesh))

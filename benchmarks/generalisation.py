@@ -464,11 +464,15 @@ def figures(rows: list[dict[str, Any]], figure: Path) -> list[str]:
     return written
 
 
-def experiment_fem(args: argparse.Namespace) -> None:
+def simulate_and_score(
+    cases: list[Case], args: argparse.Namespace
+) -> tuple[list[dict[str, Any]], list[Case], list[str], float]:
+    """Simulate the missing stores (unless ``--no-simulate``), predict and score those that
+    exist: (rows with their simulation wall time where simulated now, the cases scored, the
+    names not simulated, the model's training mean)."""
     from mech2ep.nn.checkpoint import read_checkpoint
 
     root = Path(args.root)
-    cases = fem_cases(root, args.low_duration, args.more_duration) + sph_cases(root)
     walls: dict[str, float] = {}
     if args.simulate:
         for case in cases:
@@ -481,15 +485,22 @@ def experiment_fem(args: argparse.Namespace) -> None:
         print(f"not simulated (skipped): {', '.join(missing)}", flush=True)
     mean_value = float(read_checkpoint(MODEL)["data"]["target_mean"])
     rows = [score(c, predict(c, root / "pred"), mean_value, args.common_ms) for c in ready]
+    for r in rows:
+        if r["case"] in walls:
+            r["simulate_wall_s"] = walls[r["case"]]
+    return rows, ready, missing, mean_value
+
+
+def experiment_fem(args: argparse.Namespace) -> None:
+    root = Path(args.root)
+    cases = fem_cases(root, args.low_duration, args.more_duration) + sph_cases(root)
+    rows, ready, missing, mean_value = simulate_and_score(cases, args)
     if args.evaluate:
         report = evaluate(ready, root / "eval")
         for r in rows:
             e = report.get(str(Path(r["store"]).resolve()))
             r["mae_align_none"] = None if e is None else e.get("mae")
             r["activation_r_align_none"] = None if e is None else e.get("activation_correlation")
-    for r in rows:
-        if r["case"] in walls:
-            r["simulate_wall_s"] = walls[r["case"]]
     print(table(rows))
     print()
     print(common_table(rows))
@@ -572,27 +583,13 @@ def factor_table(summary: dict[str, Any]) -> str:
 
 def experiment_fem_factors(args: argparse.Namespace) -> None:
     """One factor at a time towards the SPH model, on the nine very-low FEM cases."""
-    from mech2ep.nn.checkpoint import read_checkpoint
-
     root = Path(args.root)
     variants = [v for v in args.variants.split(",") if v]
     unknown = [v for v in variants if v not in FACTORS]
     if unknown:
         sys.exit(f"--variants: unknown {', '.join(unknown)}; choose from {', '.join(FACTORS)}")
     cases = factor_cases(root, variants, args.more_duration) + sph_cases(root)
-    walls: dict[str, float] = {}
-    if args.simulate:
-        for case in cases:
-            wall = simulate(case, root / "logs")
-            if wall is not None:
-                walls[case.name] = wall
-    ready = [c for c in cases if store_path(c).exists()]
-    missing = [c.name for c in cases if c not in ready]
-    mean_value = float(read_checkpoint(MODEL)["data"]["target_mean"])
-    rows = [score(c, predict(c, root / "pred"), mean_value, args.common_ms) for c in ready]
-    for r in rows:
-        if r["case"] in walls:
-            r["simulate_wall_s"] = walls[r["case"]]
+    rows, _, missing, mean_value = simulate_and_score(cases, args)
     summary_ = factor_summary(rows, variants)
     print(factor_table(summary_))
     result = {

@@ -66,3 +66,27 @@ def mech2ep_in_process(*args: str) -> subprocess.CompletedProcess[str]:
     finally:
         sys.argv = saved
     return subprocess.CompletedProcess(["mech2ep", *args], code, out.getvalue(), err.getvalue())
+
+
+def kill_once_writing(*args: str, out: Path, settle: float = 0.0) -> None:
+    """Start ``python -m mech2ep ARGS --out OUT``, wait (≤ 120 s) until its temporary store
+    ``.OUT.*`` beside OUT exists, i.e. the run is writing, ``settle`` s more, then SIGKILL it.
+    Fails if the run never started writing."""
+    import signal
+    import time
+
+    process = subprocess.Popen(
+        [sys.executable, "-m", "mech2ep", *args, "--out", str(out)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    pattern = f".{out.name}.*"
+    try:
+        deadline = time.time() + 120
+        while not list(out.parent.glob(pattern)) and time.time() < deadline:
+            time.sleep(0.1)
+        assert list(out.parent.glob(pattern)), "the run never started writing"
+        time.sleep(settle)
+    finally:
+        process.send_signal(signal.SIGKILL)
+        process.wait()

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cli_run import mech2ep
+from cli_run import kill_once_writing, mech2ep
 from mech2ep.data.scenario import Scenario
 from mech2ep.data.schema import read_attrs
 from mech2ep.data.simulator import get_simulator
@@ -196,26 +196,8 @@ def test_bad_geometry_files_are_one_line_and_write_nothing(case: str, tmp_path: 
 
 def test_a_killed_fem_run_leaves_nothing_under_its_name(tmp_path: Path) -> None:
     """SIGKILL once the run writes (its temporary store exists): no store under --out."""
-    import signal
-    import subprocess
-    import sys
-    import time
-
     out = tmp_path / "killed.zarr"
-    args = ["fem", "simulate", "--resolution", "very-low", "--duration", "2000"]
-    process = subprocess.Popen(
-        [sys.executable, "-m", "mech2ep", *args, "--out", str(out)],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    try:
-        deadline = time.time() + 120
-        while not list(tmp_path.glob(".killed.zarr.*")) and time.time() < deadline:
-            time.sleep(0.1)  # until the temporary store exists: frames are being written
-        assert list(tmp_path.glob(".killed.zarr.*")), "the run never started writing"
-    finally:
-        process.send_signal(signal.SIGKILL)
-        process.wait()
+    kill_once_writing("fem", "simulate", "--resolution", "very-low", "--duration", "2000", out=out)
     assert not out.exists()
 
 

@@ -2,15 +2,10 @@
 
 from __future__ import annotations
 
-import signal
-import subprocess
-import sys
-import time
-
 import numpy as np
 import pytest
 
-from cli_run import mech2ep
+from cli_run import kill_once_writing, mech2ep
 from mech2ep.data.store import open_store
 from mech2ep.errors import Mech2epError
 from mech2ep.sim.config import SimulationConfig
@@ -128,31 +123,7 @@ def test_simulate_writes_positions_and_voltage(tmp_path) -> None:
 
 def test_a_killed_run_leaves_no_store(tmp_path) -> None:
     out = tmp_path / "killed.zarr"
-    process = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "mech2ep",
-            "simulate",
-            "--dp",
-            "4",
-            "--duration",
-            "2000",
-            "--out",
-            str(out),
-        ],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    try:
-        deadline = time.time() + 120
-        while not list(tmp_path.glob(".killed.zarr.*")) and time.time() < deadline:
-            time.sleep(0.2)  # until the temporary store exists: the run is writing
-        assert list(tmp_path.glob(".killed.zarr.*")), "the run never started writing"
-        time.sleep(1.0)
-    finally:
-        process.send_signal(signal.SIGKILL)
-        process.wait()
+    kill_once_writing("simulate", "--dp", "4", "--duration", "2000", out=out, settle=1.0)
     assert not out.exists()
 
 

@@ -94,8 +94,6 @@ class DirectSolver:
 
     def __init__(self, name: str, pattern: sp.csc_matrix) -> None:
         self.name = resolve_solver(name)
-        self.shape = pattern.shape
-        self._pattern = pattern
         self._lu: Any = None
         self._pardiso: _Pardiso | None = None
         if self.name == "pardiso":

@@ -19,13 +19,15 @@ Total potential energy (mm, kPa; kPa·mm³ = µJ)::
   kept for the comparison in the tests.
 * Element tangents: the exact ∂P/∂F of :func:`mech2ep.fem.material.pk1_tangent` (closed form;
   the complex-step derivative of :func:`~mech2ep.fem.material.pk1_tangent_complex` checks it).
-* Newton–Raphson with a line search on the energy along the step (the full step where the
-  directional derivative has dropped to half, else its root by Illinois secant steps); converged
-  when the
-  residual is ≤ tol times the internal-force magnitude (norm of the assembled absolute element
-  forces) and the last increment ≤ √tol · h. A step that fails (no convergence in
-  ``max_iterations``, an inverted element) is retried as two half steps of the tension (and
-  prescribed displacement) increment, down to 1/64; then a one-line Mech2epError.
+* Newton–Raphson on displacements and nodal pressures together (the perturbed Lagrangian, full
+  steps; :meth:`QuasiStaticSolid._newton_mixed`), falling back, and for the element penalty
+  always, to Newton on displacements with a line search on the energy along the step (the full
+  step where the directional derivative has dropped to half, else its root by Illinois secant
+  steps); converged when the residual of Π is ≤ tol times the internal-force magnitude (norm
+  of the assembled absolute element forces) and the last increment ≤ √tol · h. A step that
+  fails (no convergence in ``max_iterations``, an inverted element) is retried as two half
+  steps of the tension (and prescribed displacement) increment, down to 1/64; then a one-line
+  Mech2epError.
 * Linear solver: the augmented system is ordered by METIS's nested dissection of the mesh's
   node graph (the unknowns of a node together) and factorised by
   SuperLU without pivoting (the matrix is quasi-definite near equilibrium), or by PARDISO where
@@ -261,25 +263,12 @@ class QuasiStaticSolid:
         self.target = np.zeros(ndof)
         self.spring = np.zeros(ndof)
         self._pins = np.zeros(0, np.int64)
-        if options.boundary == "horizontal" and options.drag > 0:
-            # the drag of the surroundings holds the horizontal rigid motions itself
+        if options.boundary == "horizontal":
             if not base.any():
                 raise Mech2epError("base: no nodes marked; boundary 'horizontal' needs the base")
             self.fixed[3 * np.flatnonzero(base) + 2] = True
-        elif options.boundary == "horizontal":
-            if not base.any():
-                raise Mech2epError("base: no nodes marked; boundary 'horizontal' needs the base")
-            self.fixed[3 * np.flatnonzero(base) + 2] = True
-            idx = np.flatnonzero(base)
-            xy = nodes[idx, :2]
-            if len(idx) < 2 or np.ptp(xy, axis=0).max() <= 1e-9 * _extent(nodes):
-                raise Mech2epError("base: boundary 'horizontal' needs two or more base nodes apart")
-            pin = idx[np.argmin(np.linalg.norm(xy - xy.mean(axis=0), axis=1))]
-            far = idx[np.argmax(np.linalg.norm(xy - nodes[pin, :2], axis=1))]
-            d = nodes[far, :2] - nodes[pin, :2]
-            self._pins = np.array(
-                [3 * pin, 3 * pin + 1, 3 * far + (0 if abs(d[1]) >= abs(d[0]) else 1)]
-            )
+            if options.drag == 0:  # with drag the surroundings hold the horizontal rigid motions
+                self._pins = _gauge_pins(nodes, base)
         else:
             self.spring = np.repeat(
                 np.where(base, options.base_stiffness * self.nodal_volume, 0.0), 3
@@ -590,14 +579,8 @@ class QuasiStaticSolid:
             minlength=3 * n,
         )
         out = out + (self.spring + self._drag_dof) * v
-        if "dv" in parts:
-            gv = np.bincount(
-                self.tets.ravel(), weights=np.repeat((parts["dv"] * ve).sum(axis=1), 4), minlength=n
-            )
-            w = (parts["d"] * gv)[self.tets].sum(axis=1)  # Σ_{a∈e} (D G v)_a
-            out += np.bincount(
-                self._dof_of.ravel(), weights=(parts["dv"] * w[:, None]).ravel(), minlength=3 * n
-            )
+        if "dv" in parts:  # the volumetric part Gᵀ D G v
+            out += self._apply_gt(parts, parts["d"] * self._apply_g(parts, v))
         return np.asarray(out)
 
     def forces(self) -> dict[str, NDArray[np.float64]]:
@@ -942,6 +925,19 @@ class QuasiStaticSolid:
         self.stats["total_newton_iterations"] += iterations
         self.stats["volume_change"] = self.volume_change()
         return np.asarray(self.nodes + self.u)
+
+
+def _gauge_pins(nodes: NDArray[np.float64], base: NDArray[np.bool_]) -> NDArray[np.int64]:
+    """Three DOFs that fix the horizontal gauge of the ``horizontal`` base: u_x and u_y of the
+    base node nearest the base centroid, and one component of the farthest base node."""
+    idx = np.flatnonzero(base)
+    xy = nodes[idx, :2]
+    if len(idx) < 2 or np.ptp(xy, axis=0).max() <= 1e-9 * _extent(nodes):
+        raise Mech2epError("base: boundary 'horizontal' needs two or more base nodes apart")
+    pin = idx[np.argmin(np.linalg.norm(xy - xy.mean(axis=0), axis=1))]
+    far = idx[np.argmax(np.linalg.norm(xy - nodes[pin, :2], axis=1))]
+    d = nodes[far, :2] - nodes[pin, :2]
+    return np.array([3 * pin, 3 * pin + 1, 3 * far + (0 if abs(d[1]) >= abs(d[0]) else 1)])
 
 
 def _extent(nodes: NDArray[np.float64]) -> float:
