@@ -18,7 +18,11 @@ endif
 # 3.11 (CI's) uses .venv; any other version its own, so that they never share one.
 VENV ?= $(if $(filter-out 3.11,$(PYTHON_VERSION)),.venv-$(PYTHON_VERSION),.venv)
 BIN := $(VENV)/bin
-STAMP := $(VENV)/.installed
+# The extras installed. The 'pardiso' extra (Intel MKL, about 1 GB more) is left out by default:
+# on CI's machine the venv with it ran out of disk. `make install EXTRAS=all,dev` adds it.
+EXTRAS ?= nn,dev
+comma := ,
+STAMP := $(VENV)/.installed-$(subst $(comma),-,$(EXTRAS))
 
 .PHONY: install demo test golden-record golden-exact lint typecheck bench clean
 
@@ -28,7 +32,7 @@ install: $(STAMP)
 $(STAMP): pyproject.toml constraints.txt
 	@test -x $(BIN)/python || $(PYTHON_EXE) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade "pip==25.3"
-	$(BIN)/python -m pip install --quiet -c constraints.txt -e ".[all,dev]"
+	$(BIN)/python -m pip install --quiet --no-cache-dir -c constraints.txt -e ".[$(EXTRAS)]"
 	@touch $(STAMP)
 
 demo: install
