@@ -169,6 +169,7 @@ def compute(workdir: Path, k_t: float = 100.0, lr: float = 1e-3) -> dict[str, An
                 "seed": 1,
                 "lr": lr,
                 "augmentation": {},  # every transform, as when the fingerprints were recorded
+                "amp": False,  # float32 on every CPU, as when they were recorded
             }
         )
     )

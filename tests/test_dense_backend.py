@@ -226,6 +226,7 @@ def test_a_dense_run_trains_the_same_model_and_old_configs_load(
         "batch_size": 2,
         "samples_per_epoch": 2,
         "seed": 3,
+        "amp": False,  # the backends compared in float32 on every CPU
     }
     old = TrainConfig.model_validate({**settings, "out": str(tmp_path / "s")})
     assert old.backend == "sparse"  # a config written before the field
@@ -243,3 +244,55 @@ def test_a_dense_run_trains_the_same_model_and_old_configs_load(
     # the backend may change on resume: the checkpoint is the same model
     more = {**settings, "out": str(tmp_path / "s"), "epochs": 2, "backend": "dense"}
     assert len(train(TrainConfig.model_validate(more), resume=True)) == 2
+
+
+@pytest.mark.parametrize("tile_sizes", [(4, 4), (8, 4), (8,)], ids=["4-4", "8-4", "8"])
+def test_cubes_compute_the_whole_grids_function(
+    tile_sizes: tuple[int, ...], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Convolving only the occupied cubes (with their halo) is the whole grid's convolution
+    read at the non-empty nodes: outputs and every gradient agree, with cubes at every channel
+    count (TILE_MIN_CHANNELS 1) so that each 3×3×3 layer of the tiled depths uses them."""
+    from mech2ep.nn import dense
+
+    v = _voxels(seed=7)
+    target = torch.rand(v.count, generator=torch.Generator().manual_seed(8))
+    monkeypatch.setattr(dense, "TILE_MIN_CHANNELS", 1)
+    layout = dense_layout(v.octree, v.depth, tile_sizes=tile_sizes)
+    whole = dense_layout(v.octree, v.depth, tile_sizes=())
+    assert not whole.tiles
+    assert sorted(layout.tiles, reverse=True) == [v.depth - k for k in range(len(tile_sizes))]
+    for d, tiles in layout.tiles.items():
+        t = tiles.size
+        cubes = len(tiles.halo) // (t + 2) ** 3
+        sx, sy, sz = layout.shapes[d]
+        assert 0 < cubes < layout.batch_size * sx * sy * sz // t**3  # some cubes left out
+        assert int(tiles.cells.max()) < cubes * t**3
+    nets = {"cubes": _network(9).train(), "whole": _network(9).train()}
+    outs, grads = {}, {}
+    for name, lay in (("cubes", layout), ("whole", whole)):
+        out = dense_forward(nets[name], v, lay)
+        torch.nn.functional.mse_loss(out, target).backward()
+        outs[name] = out.detach()
+        grads[name] = [p.grad for p in nets[name].parameters()]
+    assert float((outs["cubes"] - outs["whole"]).abs().max()) <= OUTPUT_TOL
+    for a, b in zip(grads["cubes"], grads["whole"], strict=True):
+        assert a is not None and b is not None
+        assert float((a - b).abs().max()) <= GRAD_REL_TOL * max(float(b.abs().max()), 1e-12)
+
+
+def test_the_default_layout_uses_cubes_where_channels_are_many() -> None:
+    """``small``'s 32- and 64-filter layers run on cubes at the two finest depths; ``tiny``'s
+    (8, 16) on the whole grid (below TILE_MIN_CHANNELS), and both give the sparse function."""
+    from mech2ep.nn import dense
+
+    v = _voxels(seed=10)
+    layout = dense_layout(v.octree, v.depth)
+    assert set(layout.tiles) == {v.depth, v.depth - 1}
+    torch.manual_seed(0)
+    small = ResUNet(network_config("small").model_copy(update={"in_channels": 15})).eval()
+    assert small.encoder[0].blocks[0].conv1.conv.out_channels >= dense.TILE_MIN_CHANNELS
+    with torch.no_grad():
+        sparse = small(v.features, v.octree, v.depth)
+        tiled = dense_forward(small, v, layout)
+    assert float((sparse - tiled).abs().max()) <= OUTPUT_TOL

@@ -18,6 +18,7 @@ from mech2ep.data.samples import (
     split_by_simulation,
     window_displacements,
 )
+from mech2ep.data.store import open_store
 from mech2ep.errors import Mech2epError
 from stores import displacement, lattice, voltage, write_store
 
@@ -166,3 +167,23 @@ def test_augmentation_does_not_depend_on_loader_workers(store: Path) -> None:
     workers = DataLoader(ds, batch_size=2, collate_fn=collate, num_workers=2)
     for a, b in zip(serial, (b.features for b in workers), strict=True):
         torch.testing.assert_close(a, b, rtol=0, atol=0)
+
+
+def test_stores_held_in_memory_give_the_same_samples(store: Path, tmp_path: Path) -> None:
+    """A dataset holding its stores' frames in memory gives the very samples of one that reads
+    each window from disk, and holds no more than its budget."""
+    from mech2ep.data.augment import TRAINING_DEFAULT, Augmentation
+
+    aug = Augmentation(**TRAINING_DEFAULT)
+    held = SampleDataset([store, store], augment=aug, seed=2)
+    read = SampleDataset([store, store], augment=aug, seed=2, cache_mb=0)
+    one = open_store(store)
+    size = len(one.time) * one.voltage(0).shape[0] * 14
+    partly = SampleDataset([store, store], augment=aug, seed=2, cache_mb=1.5 * size / 2**20)
+    for k in (0, 3, len(held) - 1):
+        a, b, c = held[k], read[k], partly[k]
+        for x, y in ((a, b), (a, c)):
+            assert torch.equal(x.points, y.points) and torch.equal(x.features, y.features)
+            assert torch.equal(x.target, y.target)
+    assert len(held._memory) == 2 and not read._memory and len(partly._memory) == 1
+    assert partly._held <= partly.cache_bytes

@@ -29,10 +29,10 @@ def predict(
     device: str = typer.Option("cpu", "--device", help="cpu or cuda."),
     batch_size: int = typer.Option(4, "--batch-size", help="Windows per network call."),
     backend: str = typer.Option(
-        "sparse",
+        "auto",
         "--backend",
-        help="sparse (ocnn) | dense (conv3d grids: the same prediction, faster for the tiny "
-        "network on the CPU) [sparse].",
+        help="auto (dense on the CPU, sparse on CUDA) | sparse (ocnn) | dense (conv3d grids: "
+        "the same prediction, 3-4x faster on the CPU) [auto].",
     ),
     align: str = typer.Option(
         "auto",

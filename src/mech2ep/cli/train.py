@@ -48,6 +48,12 @@ def train(
     seed: int | None = typer.Option(None, "--seed", "-s", help="Seed of weights, order, augment."),
     device: str | None = typer.Option(None, "--device", help="auto | cpu | cuda\\[:K] \\[auto]."),
     workers: int | None = typer.Option(None, "--workers", help="Data-loader processes [0]."),
+    amp: bool | None = typer.Option(
+        None,
+        "--amp/--no-amp",
+        help="bfloat16 autocast where the device has it natively (CUDA, AVX512-BF16/AMX "
+        "CPUs) [on].",
+    ),
     backend: str | None = typer.Option(
         None,
         "--backend",
@@ -83,6 +89,7 @@ def train(
         "seed": seed,
         "device": device,
         "workers": workers,
+        "amp": amp,
         "backend": backend,
         "augment": False if no_augment else None,
         "init": init,
@@ -94,6 +101,7 @@ def train(
         given = {k: v for k, v in flags.items() if v is not None}
         names = {key: "--" + key.replace("_", "-") for key in flags}
         names["augment"] = "--no-augment"
+        names["amp"] = "--amp/--no-amp"
         settings = validate(TrainConfig, given, flags=names)
     _check_run_folder(Path(settings.out), resume)
     display = TrainingDisplay(settings.epochs)

@@ -47,6 +47,9 @@ StoreLike = str | Path | SimulationStore
 
 #: ms; displacement rates are expressed per this interval (the middle of Table 3's Δt_save range)
 REFERENCE_DT_MS = 20.0
+#: MiB of stores' frames a :class:`SampleDataset` keeps in memory (each loader process its own;
+#: 90 stores of 8,000 particles and 80 frames take 0.8 GiB)
+CACHE_MB = 2048.0
 
 
 @dataclass(frozen=True)
@@ -200,6 +203,7 @@ class SampleDataset(Dataset[Sample]):
         target_frame: Literal["last"] | int = "last",
         augment: Augmentation | None = None,
         seed: int = 0,
+        cache_mb: float = CACHE_MB,
     ) -> None:
         if window < 2:
             raise Mech2epError(f"window {window}: need at least 2 frames (1 displacement field)")
@@ -221,6 +225,9 @@ class SampleDataset(Dataset[Sample]):
         self.epoch = 0
         self.wheres = [_where(s) for s in stores]
         self._open: dict[int, SimulationStore] = {}
+        self.cache_bytes = int(cache_mb * 2**20)
+        self._memory: dict[int, tuple[NDArray[np.float32], NDArray[np.float16]]] = {}
+        self._held = 0
         index: list[tuple[int, int]] = []
         self.times: list[NDArray[np.float64]] = []
         for i, given in enumerate(stores):
@@ -247,6 +254,7 @@ class SampleDataset(Dataset[Sample]):
         # Loader workers reopen stores themselves rather than share zarr handles.
         state = self.__dict__.copy()
         state["_open"] = {}
+        state["_memory"], state["_held"] = {}, 0
         return state
 
     def _store(self, i: int) -> SimulationStore:
@@ -260,14 +268,34 @@ class SampleDataset(Dataset[Sample]):
         """Sample k before augmentation: points (N, 3), displacements (N, window−1, 3), target
         (N,), from the store's :class:`~mech2ep.data.observation.Observation` of the window."""
         s, t0 = (int(v) for v in self.index[k])
-        store = self._store(s)
         frames = slice(t0, t0 + self.window)
-        seen = Observation.from_store(store, frames, times=self.times[s][frames])
+        held = self._in_memory(s)
+        if held is not None:
+            seen = Observation(points=held[0][frames], times=self.times[s][frames])
+            voltage = held[1][t0 + self.target_frame]
+        else:
+            store = self._store(s)
+            seen = Observation.from_store(store, frames, times=self.times[s][frames])
+            voltage = store.voltage(t0 + self.target_frame)
         points, d = observation_inputs(
             seen, self.displacement, rate=self.rate, target_frame=self.target_frame
         )
-        target = store.voltage(t0 + self.target_frame).astype(np.float32)
-        return points, d, seen.observed_values(target)
+        return points, d, seen.observed_values(voltage.astype(np.float32))
+
+    def _in_memory(self, s: int) -> tuple[NDArray[np.float32], NDArray[np.float16]] | None:
+        """Store ``s``'s positions and voltage, read whole the first time they are wanted while
+        the stores held stay within ``cache_bytes``; None for a store beyond it (read by
+        window). One read of a store's frames costs about what two windows' reads cost."""
+        if s in self._memory:
+            return self._memory[s]
+        store = self._store(s)
+        frames, n = len(self.times[s]), int(store.group["frames/voltage"].shape[1])
+        size = frames * n * (3 * 4 + 2)
+        if self._held + size > self.cache_bytes:
+            return None
+        self._memory[s] = (store.positions(), store.voltage())
+        self._held += size
+        return self._memory[s]
 
     def __getitem__(self, k: int) -> Sample:
         if not -len(self) <= k < len(self):

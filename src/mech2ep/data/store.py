@@ -250,6 +250,20 @@ class SimulationStore:
         self.group = group
         self.where = where
         self.recorded = recorded
+        # a complete store does not change: its arrays are opened once (each opening reads
+        # their metadata; a training sample's reads took 4x as long with it)
+        self._arrays: dict[str, Any] = {}
+        self._frames: set[str] | None = None
+
+    def _array(self, name: str) -> Any:
+        if name not in self._arrays:
+            self._arrays[name] = self.group[name]
+        return self._arrays[name]
+
+    def _frame_names(self) -> set[str]:
+        if self._frames is None:
+            self._frames = set(self.group["frames"].keys())
+        return self._frames
 
     @property
     def attrs(self) -> dict[str, Any]:
@@ -259,7 +273,7 @@ class SimulationStore:
     def _read(self, name: str, selection: Any = Ellipsis) -> NDArray[Any]:
         """``name``'s values at ``selection``; a read error → one line naming the chunk."""
         try:
-            return np.asarray(self.group[name][selection])
+            return np.asarray(self._array(name)[selection])
         except (Mech2epError, IndexError):  # IndexError: a frame outside the store
             raise
         except Exception as exc:
@@ -281,7 +295,7 @@ class SimulationStore:
     @property
     def has_positions(self) -> bool:
         """Whether frames carry deformed positions."""
-        return "positions" in self.group["frames"]
+        return "positions" in self._frame_names()
 
     def positions(self, frames: slice | int = slice(None)) -> NDArray[np.float32]:
         """Deformed positions, mm: (T, N, 3) or one frame's (N, 3).
@@ -299,7 +313,7 @@ class SimulationStore:
 
         Raises :class:`Mech2epError` if the store has no such array.
         """
-        if name not in self.group["frames"]:
+        if name not in self._frame_names():
             raise Mech2epError(f"{self.where}: the store has no array frames/{name}")
         return self._read(f"frames/{name}", frames)
 

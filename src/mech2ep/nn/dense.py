@@ -16,6 +16,15 @@ statistics and gradients are those of the sparse path up to float rounding.
 The grid is the occupied bounding box of the batch at the leaf depth, widened to the lattice of
 ``2**LEVELS_BELOW`` voxels, so that each coarser depth's grid is exactly the parents' grid
 (a parent at depth d−1 is the cell ``xyz // 2`` of its children).
+
+Tiles: at dp 3 mm a batch's leaf grid is about 6 % occupied (a heart is a wall round empty
+cavities, and the box holds the largest sample), so a conv3d over the whole grid spends 94 % of
+its products on empty cells. At the depths of ``TILE_SIZES`` the grid is cut into cubes of T³
+cells and the convolution runs only on the cubes holding a non-empty node, each read with its
+one-cell halo ((T+2)³ cells gathered straight from the features, empty cells from a zero row)
+and convolved without padding: the same sums over the same neighbours, so the same function up
+to float rounding. At dp 3 mm the 8³ leaf cubes are 46 % occupied and the 4³ cubes a depth up
+too (docs/benchmarks.md, "Training speed").
 """
 
 from __future__ import annotations
@@ -29,7 +38,34 @@ from ocnn.octree import Octree
 from mech2ep.nn.network import ResidualBlock, ResUNet, _Conv
 from mech2ep.nn.voxel import LEVELS_BELOW, Voxels
 
-__all__ = ["DenseLayout", "dense_forward", "dense_layout"]
+__all__ = ["TILE_SIZES", "DenseLayout", "Tiles", "dense_forward", "dense_layout"]
+
+#: Edge of the convolution's cubes (cells) at the leaf depth, one depth up, …; the depths beyond
+#: run on their whole grid.
+TILE_SIZES: tuple[int, ...] = (4, 4)
+#: Output channels from which a convolution runs on cubes, with gradients (training) and
+#: without (prediction): below, gathering the halos (and, in training, scattering their
+#: gradients back) costs more than the empty cells' products it saves (measured on dp-3 mm
+#: training batches and 80,000-point hearts, docs/benchmarks.md "Training speed")
+TILE_MIN_CHANNELS = 32
+TILE_MIN_CHANNELS_NO_GRAD = 8
+
+
+@dataclass(frozen=True)
+class Tiles:
+    """The occupied T³ cubes of one depth's grid.
+
+    Attributes
+    ----------
+    size : T, cells a side
+    halo : (n·(T+2)³,) int64 row of each cube's cell and one-cell halo among the depth's
+        non-empty nodes, or V_d (a zero row) where the cell is empty; cube-major, z fastest
+    cells : (V_d,) int64 each non-empty node's row among the n·T³ output cells
+    """
+
+    size: int
+    halo: torch.Tensor
+    cells: torch.Tensor
 
 
 @dataclass(frozen=True)
@@ -46,6 +82,7 @@ class DenseLayout:
         (8 per non-empty parent; the depths below the leaf's coarsest)
     nodes : depth → number of all nodes of that depth (8 × non-empty parents)
     origin : (3,) int64 leaf-depth coordinate of the grid's first voxel (a multiple of 8)
+    tiles : depth → its occupied cubes, for the depths whose 3×3×3 convolutions run on cubes
     """
 
     batch_size: int
@@ -54,6 +91,7 @@ class DenseLayout:
     children: dict[int, torch.Tensor]
     nodes: dict[int, int]
     origin: torch.Tensor
+    tiles: dict[int, Tiles]
 
     @property
     def cells(self) -> int:
@@ -62,8 +100,17 @@ class DenseLayout:
         return self.batch_size * x * y * z
 
 
-def dense_layout(octree: Octree, depth: int, levels: int = LEVELS_BELOW) -> DenseLayout:
-    """The dense grids of depths ``depth`` … ``depth − levels`` of a batch's octree."""
+def dense_layout(
+    octree: Octree,
+    depth: int,
+    levels: int = LEVELS_BELOW,
+    tile_sizes: tuple[int, ...] | None = None,
+) -> DenseLayout:
+    """The dense grids of depths ``depth`` … ``depth − levels`` of a batch's octree, with the
+    occupied cubes of ``tile_sizes[k]`` cells a side at depth ``depth − k`` (where the cube
+    divides that grid; default :data:`TILE_SIZES`; ``()``: every depth on its whole grid)."""
+    if tile_sizes is None:
+        tile_sizes = TILE_SIZES
     step = 1 << levels
     x, y, z, _ = octree.xyzb(depth, nempty=True)
     xyz = torch.stack([x, y, z], dim=1).long()
@@ -73,6 +120,7 @@ def dense_layout(octree: Octree, depth: int, levels: int = LEVELS_BELOW) -> Dens
     batch = int(octree.batch_size)
     shapes: dict[int, tuple[int, int, int]] = {}
     rows: dict[int, torch.Tensor] = {}
+    tiles: dict[int, Tiles] = {}
     for k in range(levels + 1):
         d = depth - k
         sx, sy, sz = (s >> k for s in size)
@@ -86,6 +134,9 @@ def dense_layout(octree: Octree, depth: int, levels: int = LEVELS_BELOW) -> Dens
             raise RuntimeError(f"depth {d} nodes fall outside the dense grid")
         shapes[d] = (sx, sy, sz)
         rows[d] = ((b.long() * sx + i) * sy + j) * sz + m
+        t = tile_sizes[k] if k < len(tile_sizes) else 0
+        if t > 0 and sx % t == 0 and sy % t == 0 and sz % t == 0:
+            tiles[d] = _tiles(b.long(), i, j, m, (sx, sy, sz), batch, t)
     children: dict[int, torch.Tensor] = {}
     nodes: dict[int, int] = {}
     for d in range(depth - levels + 1, depth + 1):
@@ -94,8 +145,57 @@ def dense_layout(octree: Octree, depth: int, levels: int = LEVELS_BELOW) -> Dens
             raise RuntimeError(f"depth {d} does not hold 8 nodes per non-empty parent")
         children[d] = octree.nempty_index(d)
     return DenseLayout(
-        batch_size=batch, shapes=shapes, rows=rows, children=children, nodes=nodes, origin=lo
+        batch_size=batch,
+        shapes=shapes,
+        rows=rows,
+        children=children,
+        nodes=nodes,
+        origin=lo,
+        tiles=tiles,
     )
+
+
+def _tiles(
+    b: torch.Tensor,
+    i: torch.Tensor,
+    j: torch.Tensor,
+    m: torch.Tensor,
+    shape: tuple[int, int, int],
+    batch: int,
+    t: int,
+) -> Tiles:
+    """The occupied t³ cubes of a (batch, *shape) grid whose non-empty nodes sit at cells
+    (b, i, j, m)."""
+    sx, sy, sz = shape
+    v = len(i)
+    # each cell's node row, in a grid padded by one empty cell a side; V where empty
+    lookup = torch.full((batch, sx + 2, sy + 2, sz + 2), v, dtype=torch.int64, device=i.device)
+    lookup[b, i + 1, j + 1, m + 1] = torch.arange(v, device=i.device)
+    nx, ny, nz = sx // t, sy // t, sz // t
+    cube = ((b * nx + i // t) * ny + j // t) * nz + m // t
+    occupied, inverse = torch.unique(cube, return_inverse=True)
+    cb, rest = occupied // (nx * ny * nz), occupied % (nx * ny * nz)
+    ci, cj, ck = rest // (ny * nz) * t, rest // nz % ny * t, rest % nz * t
+    r = torch.arange(t + 2, device=i.device)
+    # padded cell c·t + r is the unpadded cell c·t + r − 1: the cube and its one-cell halo
+    halo = lookup[
+        cb[:, None, None, None],
+        ci[:, None, None, None] + r[:, None, None],
+        cj[:, None, None, None] + r[None, :, None],
+        ck[:, None, None, None] + r[None, None, :],
+    ]
+    cells = ((inverse * t + i % t) * t + j % t) * t + m % t
+    return Tiles(size=t, halo=halo.reshape(-1), cells=cells)
+
+
+def _conv_tiles(x: torch.Tensor, w: torch.Tensor, tiles: Tiles) -> torch.Tensor:
+    """A 3×3×3 convolution (weights (C_out, C_in, 3, 3, 3)) of the (V, C_in) features on their
+    occupied cubes, read back at the non-empty nodes: (V, C_out)."""
+    t, c = tiles.size, x.shape[1]
+    rows = torch.cat([x, x.new_zeros(1, c)]).index_select(0, tiles.halo)
+    cubes = rows.view(-1, t + 2, t + 2, t + 2, c).permute(0, 4, 1, 2, 3)
+    out = F.conv3d(cubes, w)
+    return out.permute(0, 2, 3, 4, 1).reshape(-1, w.shape[0]).index_select(0, tiles.cells)
 
 
 def _to_grid(x: torch.Tensor, layout: DenseLayout, depth: int) -> torch.Tensor:
@@ -103,7 +203,7 @@ def _to_grid(x: torch.Tensor, layout: DenseLayout, depth: int) -> torch.Tensor:
     sx, sy, sz = layout.shapes[depth]
     c = x.shape[1]
     flat = x.new_zeros(layout.batch_size * sx * sy * sz, c)
-    flat = flat.index_copy(0, layout.rows[depth], x)
+    flat.index_copy_(0, layout.rows[depth], x)  # in place: one pass over the grid, not two
     return flat.view(layout.batch_size, sx, sy, sz, c).permute(0, 4, 1, 2, 3)
 
 
@@ -137,8 +237,13 @@ def _conv(module: _Conv, x: torch.Tensor, layout: DenseLayout, depth: int) -> to
     else:
         kernel = tuple(conv.kernel_size)
         w = w.permute(2, 1, 0).reshape(w.shape[2], w.shape[1], *kernel)
-        grid = F.conv3d(_to_grid(x, layout, depth), w, padding=kernel[0] // 2)
-        y = _from_grid(grid, layout, depth)
+        tiles = layout.tiles.get(depth)
+        least = TILE_MIN_CHANNELS if torch.is_grad_enabled() else TILE_MIN_CHANNELS_NO_GRAD
+        if tiles is not None and kernel == (3, 3, 3) and w.shape[0] >= least:
+            y = _conv_tiles(x, w, tiles)
+        else:
+            grid = F.conv3d(_to_grid(x, layout, depth), w, padding=kernel[0] // 2)
+            y = _from_grid(grid, layout, depth)
     return y if conv.bias is None else y + conv.bias
 
 

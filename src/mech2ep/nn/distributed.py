@@ -8,7 +8,20 @@ import torch
 
 from mech2ep.errors import Mech2epError
 
-__all__ = ["Distributed", "device_from_name"]
+__all__ = ["Distributed", "bf16_native", "device_from_name"]
+
+
+def bf16_native(device: torch.device) -> bool:
+    """Whether ``device`` computes bfloat16 products natively: CUDA, or a CPU with AVX512-BF16
+    or AMX (there oneDNN's bf16 convolutions run about 2x its fp32 ones; on other CPUs bf16 is
+    emulated and slower)."""
+    if device.type == "cuda":
+        return True
+    cpu = torch.cpu
+    return device.type == "cpu" and bool(
+        getattr(cpu, "_is_avx512_bf16_supported", lambda: False)()
+        or getattr(cpu, "_is_amx_tile_supported", lambda: False)()
+    )
 
 
 def device_from_name(name: str, *, auto: bool = True) -> torch.device:

@@ -25,7 +25,14 @@ from mech2ep.nn.voxel import voxelise
 from mech2ep.progress import Progress
 from mech2ep.registry import WINDOW
 
-__all__ = ["BACKENDS", "Mech2epModel", "ModelConfig", "check_backend", "window_features"]
+__all__ = [
+    "BACKENDS",
+    "Mech2epModel",
+    "ModelConfig",
+    "check_backend",
+    "resolve_backend",
+    "window_features",
+]
 
 #: How the network's convolutions run: ocnn's octree, or dense grids (mech2ep.nn.dense) —
 #: the same function and parameters, so any checkpoint runs on either.
@@ -38,6 +45,15 @@ def check_backend(name: str, what: str = "backend") -> str:
     if name not in BACKENDS:
         raise Mech2epError(f"{what} {name}: choose {' or '.join(BACKENDS)}")
     return name
+
+
+def resolve_backend(name: str, device: torch.device) -> str:
+    """``name``, with ``auto`` resolved for prediction on ``device``: dense on the CPU (the
+    same prediction, 0.26-0.33x the sparse time at 80,000 points, docs/benchmarks.md), sparse on
+    CUDA (where ocnn's kernels are the measured path)."""
+    if name == "auto":
+        return "dense" if device.type == "cpu" else "sparse"
+    return check_backend(name)
 
 
 class ModelConfig(Strict):

@@ -145,11 +145,12 @@ def predict(
     batch_size: int = 4,
     overwrite: bool = False,
     progress: Progress | None = None,
-    backend: str = "sparse",
+    backend: str = "auto",
     align: str = "auto",
 ) -> PredictionResult:
     """``predict_to_store`` returning the summary numbers as well (for the CLI); ``backend``
-    ``"sparse"`` or ``"dense"`` (:attr:`~mech2ep.nn.model.Mech2epModel.backend`)."""
+    ``"sparse"``, ``"dense"`` (:attr:`~mech2ep.nn.model.Mech2epModel.backend`) or ``"auto"``
+    (:func:`~mech2ep.nn.model.resolve_backend`: dense on the CPU)."""
     started = time.perf_counter()
     out = Path(out_path)
     mode = check_align(align, "align")
@@ -171,6 +172,7 @@ def predict(
 
     from mech2ep.nn.checkpoint import model_from_checkpoint, read_checkpoint
     from mech2ep.nn.distributed import device_from_name
+    from mech2ep.nn.model import resolve_backend
 
     torch_device = device_from_name(device, auto=False)
     payload = read_checkpoint(model_path)
@@ -181,7 +183,7 @@ def predict(
             f"{model_path}: the checkpoint's model cannot be built ({_first_line(exc)})"
         ) from None
     model = model.to(torch_device)
-    model.backend = backend
+    model.backend = resolve_backend(backend, torch_device)
     window = model.config.window
     check_frames(motion, input_path, window)
 

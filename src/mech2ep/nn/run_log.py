@@ -24,7 +24,7 @@ class RunLog:
         self.board = SummaryWriter(str(run / "tensorboard"), purge_step=start_epoch + 1)
 
     def write(self, history: list[dict[str, Any]]) -> None:
-        fields = list(history[0])
+        fields = list(dict.fromkeys(key for row in history for key in row))  # rows may grow
         buffer = io.StringIO()
         writer = csv.DictWriter(buffer, fieldnames=fields)
         writer.writeheader()

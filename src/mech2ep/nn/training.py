@@ -40,7 +40,7 @@ from mech2ep.data.schema import read_attrs
 from mech2ep.data.store import open_store
 from mech2ep.errors import Mech2epError
 from mech2ep.nn.checkpoint import read_checkpoint, save_checkpoint
-from mech2ep.nn.distributed import Distributed, device_from_name
+from mech2ep.nn.distributed import Distributed, bf16_native, device_from_name
 from mech2ep.nn.heads import get_head
 from mech2ep.nn.losses import LossName, ValidationSums, get_loss
 from mech2ep.nn.model import Mech2epModel, ModelConfig
@@ -107,7 +107,11 @@ class TrainConfig(Strict):
     )
     seed: int = 0
     device: str = "auto"
-    amp: bool = Field(default=True, description="bfloat16 autocast on CUDA (ignored on the CPU)")
+    amp: bool = Field(
+        default=True,
+        description="bfloat16 autocast where the device computes it natively (CUDA; CPUs with "
+        "AVX512-BF16 or AMX), float32 elsewhere; each epoch records its precision",
+    )
     workers: int = Field(default=0, ge=0, description="DataLoader worker processes")
     backend: Literal["sparse", "dense"] = Field(
         default="sparse",
@@ -468,12 +472,14 @@ def _optimiser(
 
 
 def _autocast(config: TrainConfig, device: torch.device) -> Callable[[], Any]:
-    """A context factory: bfloat16 autocast on CUDA with ``config.amp``, else nothing."""
-    use_amp = config.amp and device.type == "cuda"
+    """A context factory: bfloat16 autocast with ``config.amp`` where ``device`` computes it
+    natively (:func:`~mech2ep.nn.distributed.bf16_native`), else nothing."""
+    use_amp = config.amp and bf16_native(device)
 
     def autocast() -> Any:
-        return torch.autocast("cuda", dtype=torch.bfloat16) if use_amp else nullcontext()
+        return torch.autocast(device.type, dtype=torch.bfloat16) if use_amp else nullcontext()
 
+    autocast.precision = "bfloat16" if use_amp else "float32"  # type: ignore[attr-defined]
     return autocast
 
 
@@ -578,6 +584,7 @@ def _train_epoch(
     return {
         "epoch": epoch + 1,
         "train_loss": loss_sum / points,
+        "precision": getattr(autocast, "precision", "float32"),
         "samples": int(samples),
         "samples_per_s": samples / wall if wall > 0 else float("nan"),
         "wall_s": wall,
