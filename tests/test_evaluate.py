@@ -55,8 +55,8 @@ def test_the_dense_backend_gives_the_same_scores(trained) -> None:
     """The dense backend computes the same function (tests/test_dense_backend.py): the same
     MAE to float rounding."""
     model, _, held = trained
-    (sparse,) = evaluate(model, [held], mean_value=0.4)
-    (dense,) = evaluate(model, [held], mean_value=0.4, backend="dense")
+    (sparse,) = evaluate(model, [held], mean_value=0.4, backend="sparse")
+    (dense,) = evaluate(model, [held], mean_value=0.4)  # auto: dense on the CPU
     assert dense["mae"] == pytest.approx(sparse["mae"], abs=1e-6)
     assert dense["mae_mean"] == sparse["mae_mean"]
 

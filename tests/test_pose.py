@@ -143,7 +143,8 @@ def heart_motion(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
 def test_align_none_is_the_unaligned_prediction(heart_motion: dict[str, Path]) -> None:
     files = heart_motion
     positions = np.load(files["turned"])["positions"]
-    direct = load(files["model"]).predict(positions)  # the prediction before --align existed
+    # the prediction before --align existed, on predict_to_store's backend on the CPU (dense)
+    direct = load(files["model"], backend="dense").predict(positions)
     out = predict_to_store(files["model"], files["turned"], files["root"] / "n.zarr", align="none")
     store = open_store(out)
     assert store.frames_array("voltage_pred").tobytes() == direct.tobytes()
@@ -163,7 +164,7 @@ def test_align_auto_predicts_in_the_training_frame_and_records_it(
     assert recorded["method"] == "template-fit" and not recorded["ambiguous"]
     pose = align_points(positions[0])
     assert np.allclose(recorded["rotation"], pose.rotation, atol=1e-8)
-    model = load(files["model"])
+    model = load(files["model"], backend="dense")  # predict_to_store's default on the CPU
     expected = model.predict_observation(pose.apply_observation(Observation(positions)))
     assert np.array_equal(store.frames_array("voltage_pred"), expected, equal_nan=True)
     assert np.array_equal(store.positions(), positions)  # the input's frame is what is stored

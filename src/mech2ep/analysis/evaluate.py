@@ -77,7 +77,7 @@ def evaluate(
     figure_count: int = 4,
     videos: bool = True,
     workers: int = 1,
-    backend: str = "sparse",
+    backend: str = "auto",
 ) -> list[dict[str, Any]]:
     """Score ``model_path`` on every store; one row per store (parameters and scores).
 
@@ -95,9 +95,12 @@ def evaluate(
     predicts and scores the stores in that many processes (each loads the model once and
     takes an equal share of the cores); the rows and files are the same, in the same order.
     The workers are spawned and import the caller's main module: from a script, call this
-    under ``if __name__ == "__main__":``. ``backend``: how the network runs (``"sparse"`` or
-    ``"dense"``, :attr:`~mech2ep.nn.model.Mech2epModel.backend`; the same scores).
+    under ``if __name__ == "__main__":``. ``backend``: how the network runs (``"sparse"``,
+    ``"dense"``, :attr:`~mech2ep.nn.model.Mech2epModel.backend`, the same scores; or ``"auto"``,
+    dense: the evaluation runs on the CPU, :func:`~mech2ep.nn.model.resolve_backend`).
     """
+    if backend == "auto":
+        backend = "dense"
     if isinstance(workers, bool) or not isinstance(workers, int | np.integer) or workers < 1:
         raise Mech2epError(f"workers = {workers!r}: must be a whole number ≥ 1")
     if not stores:

@@ -45,10 +45,10 @@ def evaluate(
         "of the cores and its own copy of the model [1].",
     ),
     backend: str = typer.Option(
-        "sparse",
+        "auto",
         "--backend",
-        help="sparse (ocnn) | dense (conv3d grids: the same scores, faster for the tiny "
-        "network on the CPU) [sparse].",
+        help="auto (dense: evaluation runs on the CPU) | sparse (ocnn) | dense (conv3d grids: "
+        "the same scores, 3-4x faster on the CPU) [auto].",
     ),
 ) -> None:
     """Predict every simulation from its motion and score it: MAE (all frames and frames with a
@@ -64,7 +64,8 @@ def evaluate(
     from mech2ep.nn.model import check_backend
 
     _check_counts(viewer=viewer, figures=figures, workers=workers)
-    check_backend(backend, "--backend")  # before any work, not in each worker
+    if backend != "auto":
+        check_backend(backend, "--backend")  # before any work, not in each worker
     check_output(out, what="--out", overwrite=None, folder=True)  # the report is rewritten
     stores = collect_stores(data)
     recorded = read_checkpoint(model).get("data") or {}
