@@ -99,8 +99,11 @@ def evaluate(
     ``"dense"``, :attr:`~mech2ep.nn.model.Mech2epModel.backend`, the same scores; or ``"auto"``,
     dense: the evaluation runs on the CPU, :func:`~mech2ep.nn.model.resolve_backend`).
     """
-    if backend == "auto":
-        backend = "dense"
+    import torch
+
+    from mech2ep.nn.model import resolve_backend
+
+    backend = resolve_backend(backend, torch.device("cpu"))
     if isinstance(workers, bool) or not isinstance(workers, int | np.integer) or workers < 1:
         raise Mech2epError(f"workers = {workers!r}: must be a whole number ≥ 1")
     if not stores:

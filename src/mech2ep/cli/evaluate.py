@@ -53,6 +53,8 @@ def evaluate(
 ) -> None:
     """Predict every simulation from its motion and score it: MAE (all frames and frames with a
     wave) beside the mean predictor's, activation-map correlation, focal-origin distance."""
+    import torch
+
     from mech2ep.analysis.evaluate import evaluate as run_evaluation
     from mech2ep.analysis.evaluate import write_report
     from mech2ep.analysis.metrics import aggregate
@@ -61,11 +63,11 @@ def evaluate(
     from mech2ep.data.collect import collect_stores
     from mech2ep.errors import Mech2epError
     from mech2ep.nn.checkpoint import read_checkpoint
-    from mech2ep.nn.model import check_backend
+    from mech2ep.nn.model import resolve_backend
 
     _check_counts(viewer=viewer, figures=figures, workers=workers)
-    if backend != "auto":
-        check_backend(backend, "--backend")  # before any work, not in each worker
+    # before any work, not in each worker; evaluation runs on the CPU
+    backend = resolve_backend(backend, torch.device("cpu"), "--backend")
     check_output(out, what="--out", overwrite=None, folder=True)  # the report is rewritten
     stores = collect_stores(data)
     recorded = read_checkpoint(model).get("data") or {}

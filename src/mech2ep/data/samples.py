@@ -227,6 +227,7 @@ class SampleDataset(Dataset[Sample]):
         self._open: dict[int, SimulationStore] = {}
         self.cache_bytes = int(cache_mb * 2**20)
         self._memory: dict[int, tuple[NDArray[np.float32], NDArray[np.float16]]] = {}
+        self._beyond: set[int] = set()  # stores read by window: they did not fit
         self._held = 0
         index: list[tuple[int, int]] = []
         self.times: list[NDArray[np.float64]] = []
@@ -254,7 +255,7 @@ class SampleDataset(Dataset[Sample]):
         # Loader workers reopen stores themselves rather than share zarr handles.
         state = self.__dict__.copy()
         state["_open"] = {}
-        state["_memory"], state["_held"] = {}, 0
+        state["_memory"], state["_beyond"], state["_held"] = {}, set(), 0
         return state
 
     def _store(self, i: int) -> SimulationStore:
@@ -288,10 +289,13 @@ class SampleDataset(Dataset[Sample]):
         window). One read of a store's frames costs about what two windows' reads cost."""
         if s in self._memory:
             return self._memory[s]
+        if s in self._beyond:  # the stores held only grow: it will not fit later either
+            return None
         store = self._store(s)
         frames, n = len(self.times[s]), int(store.group["frames/voltage"].shape[1])
         size = frames * n * (3 * 4 + 2)
         if self._held + size > self.cache_bytes:
+            self._beyond.add(s)
             return None
         self._memory[s] = (store.positions(), store.voltage())
         self._held += size

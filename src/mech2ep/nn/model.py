@@ -47,13 +47,14 @@ def check_backend(name: str, what: str = "backend") -> str:
     return name
 
 
-def resolve_backend(name: str, device: torch.device) -> str:
-    """``name``, with ``auto`` resolved for prediction on ``device``: dense on the CPU (the
-    same prediction, 0.26-0.33x the sparse time at 80,000 points, docs/benchmarks.md), sparse on
-    CUDA (where ocnn's kernels are the measured path)."""
+def resolve_backend(name: str, device: torch.device, what: str = "backend") -> str:
+    """``name`` checked (:func:`check_backend`, naming ``what``), with ``auto`` resolved for
+    prediction on ``device``: dense on the CPU (the same prediction, 0.29-0.36x the sparse
+    time at 80,000 points, docs/benchmarks.md "Training speed"), sparse on CUDA (where ocnn's
+    kernels are the measured path)."""
     if name == "auto":
         return "dense" if device.type == "cpu" else "sparse"
-    return check_backend(name)
+    return check_backend(name, what)
 
 
 class ModelConfig(Strict):

@@ -381,7 +381,9 @@ def train(
         optimizer.load_state_dict(saved["optimizer"])
         scheduler.load_state_dict(saved["scheduler"])
         history, best, start = list(saved["history"]), saved["best"], int(saved["epoch"])
-    autocast = _autocast(config, dist.device)
+    # bf16 with config.amp where the device computes it natively, float32 elsewhere
+    bf16 = config.amp and bf16_native(dist.device)
+    autocast = _autocast(bf16, dist.device)
     model.backend = config.backend  # how batches run; the checkpoint is the same either way
     net = _parallel(model, dist)
     target_mean = _target_mean(train_set)
@@ -403,6 +405,7 @@ def train(
                 # DDP forward can hold collectives
                 row.update(_validate(model, val_set, config, dist, autocast, target_mean))
             row["lr"] = float(optimizer.param_groups[0]["lr"])
+            row["precision"] = "bfloat16" if bf16 else "float32"
             history.append(row)
             best, improved = _best(best, row, epoch)
             if metrics is not None:
@@ -471,15 +474,12 @@ def _optimiser(
     return optimizer, scheduler
 
 
-def _autocast(config: TrainConfig, device: torch.device) -> Callable[[], Any]:
-    """A context factory: bfloat16 autocast with ``config.amp`` where ``device`` computes it
-    natively (:func:`~mech2ep.nn.distributed.bf16_native`), else nothing."""
-    use_amp = config.amp and bf16_native(device)
+def _autocast(bf16: bool, device: torch.device) -> Callable[[], Any]:
+    """A context factory: bfloat16 autocast on ``device`` with ``bf16``, else nothing."""
 
     def autocast() -> Any:
-        return torch.autocast(device.type, dtype=torch.bfloat16) if use_amp else nullcontext()
+        return torch.autocast(device.type, dtype=torch.bfloat16) if bf16 else nullcontext()
 
-    autocast.precision = "bfloat16" if use_amp else "float32"  # type: ignore[attr-defined]
     return autocast
 
 
@@ -584,7 +584,6 @@ def _train_epoch(
     return {
         "epoch": epoch + 1,
         "train_loss": loss_sum / points,
-        "precision": getattr(autocast, "precision", "float32"),
         "samples": int(samples),
         "samples_per_s": samples / wall if wall > 0 else float("nan"),
         "wall_s": wall,
