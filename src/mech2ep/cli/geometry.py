@@ -24,6 +24,12 @@ def geometry(
         "--surface",
         help="Fill this closed surface (STL/OBJ/PLY/VTK/VTP) instead of a template.",
     ),
+    shape: str | None = typer.Option(
+        None,
+        "--shape",
+        help="Fill a shape that is not a heart instead: teapot, ring, bent-tube, or blob (a "
+        "random shell drawn from --seed).",
+    ),
     n_deform: int | None = typer.Option(
         None, "--n-deform", help="FFD control points per axis (default: drawn from 8-20)."
     ),
@@ -46,7 +52,8 @@ def geometry(
         False, "--list-templates", help="Print the templates, one per line, and exit."
     ),
 ) -> None:
-    """Generate a unique bi-ventricular heart with rule-based fibres (or fill --surface)."""
+    """Generate a unique bi-ventricular heart with rule-based fibres (or fill --surface or
+    --shape)."""
     from mech2ep.geometry import list_templates as template_lines
 
     if list_templates:
@@ -57,9 +64,15 @@ def geometry(
     from rich.console import Console
 
     from mech2ep.cli.checks import check_output
+    from mech2ep.errors import Mech2epError
     from mech2ep.geometry import Heart, check_heart_path, make_heart, save_heart
     from mech2ep.geometry.io import surface_path
+    from mech2ep.geometry.shapes import shape_names
 
+    if surface is not None and shape is not None:
+        raise Mech2epError("--surface and --shape: give one of them, not both")
+    if shape is not None and shape not in shape_names():
+        raise Mech2epError(f"--shape {shape}: use one of {', '.join(shape_names())}")
     # bad places fail before the work, not after; an existing heart or picture is replaced
     check_output(check_heart_path(out), what="--out", overwrite=None)
     check_output(surface_path(out), what="--out", overwrite=None)
@@ -67,12 +80,14 @@ def geometry(
         from mech2ep.analysis.scene import check_png_path
 
         check_output(check_png_path(png), what="--png", overwrite=None)
-    source = surface if surface is not None else f"template {template}, seed {seed}"
+    source = surface or (f"shape {shape}" if shape else f"template {template}, seed {seed}")
     with Console(stderr=True).status(f"building the heart ({source}, dp {dp:g} mm)"):
         if surface is not None:
             heart = Heart.from_surface(
                 surface, dp, seed, theta_epi=theta_epi, theta_endo=theta_endo
             )
+        elif shape is not None:
+            heart = Heart.from_shape(shape, dp, seed, theta_epi=theta_epi, theta_endo=theta_endo)
         else:
             heart = make_heart(
                 template,

@@ -160,6 +160,42 @@ class Heart:
         heart = _build(surface, dp, angles, long_axis, info, {})
         return heart.replace(info={**heart.info, "seconds": _since(started)})
 
+    @classmethod
+    def from_shape(
+        cls,
+        name: str,
+        dp: float = 2.0,
+        rng: np.random.Generator | int | None = None,
+        *,
+        theta_epi: float | None = None,
+        theta_endo: float | None = None,
+    ) -> Heart:
+        """Fill one of the non-heart shapes of :mod:`~mech2ep.geometry.shapes` (a teapot
+        shell, a thick ring, a bent tube, or a random ``blob`` drawn from ``rng``) with fibred
+        particles, labelled as a heart is: its
+        ``BASE`` face held, φ from the Laplace problem between its outer and cavity faces, the
+        long axis the held face's outward normal.
+
+        Raises
+        ------
+        Mech2epError
+            On an unknown shape name or a bad dp.
+        """
+        from mech2ep.geometry.shapes import RANDOM_SHAPES, shape_surface
+
+        _check_dp(dp)
+        rng = np.random.default_rng(rng)
+        angles = _draw_angles(rng, theta_epi, theta_endo)
+        started = time.perf_counter()
+        seed = _seed_of(rng)
+        shape_seed = int(rng.integers(0, 2**31 - 1))  # drawn after the angles, used by families
+        surface = shape_surface(name, seed=shape_seed)
+        info = {"source": f"shape {name}", "shape": name, "seed": seed, **angles}
+        if name in RANDOM_SHAPES:
+            info["shape_seed"] = shape_seed
+        heart = _build(surface, dp, angles, None, info, {})
+        return heart.replace(info={**heart.info, "seconds": _since(started)})
+
 
 def make_heart(
     template: int,
