@@ -16,6 +16,7 @@ from typer.testing import CliRunner
 from mech2ep.cli.main import app
 from mech2ep.data.build import build_dataset, dataset_info, read_manifest, simulation_config
 from mech2ep.data.location import row_name, store_name
+from mech2ep.data.simulator import get_simulator
 from mech2ep.data.spec import DatasetSpec, parse_spec
 from mech2ep.data.store import open_store
 from mech2ep.errors import Mech2epError
@@ -60,7 +61,7 @@ def test_build_writes_every_store_and_row(built):
         assert row["status"] == "complete" and row["error"] is None and row["wall_s"] > 0
         assert row["restarts"] is not None and row["frames"] >= 1
         store = open_store(out / store_name(i))
-        expected = simulation_config(tiny_spec(3), 0, i, **TINY).model_dump(mode="json")
+        expected = get_simulator("sph").dump(simulation_config(tiny_spec(3), 0, i, **TINY))
         assert store.attrs["config"] == expected
         assert (
             row["parameters"]["electrophysiology.model"] == expected["electrophysiology"]["model"]

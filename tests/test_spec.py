@@ -225,3 +225,48 @@ def test_a_dataset_spec_written_before_the_fields_keeps_its_meaning_and_hash(tmp
     assert spec_hash(parse_spec(focal)) == spec_hash(
         parse_spec({"electrophysiology": {"protocols": ["S1"], "calibrate_cv": {}, "s2_radius": 9}})
     )
+
+
+def test_shape_fraction_draws_shapes_and_changes_nothing_else():
+    """``geometry.shapes`` with ``shape_fraction`` puts about that fraction of the draws on a
+    random shape, drawn after everything else: each scenario is the one the spec without
+    shapes draws (same seed, template, parameters), plus its shape; the spec without shapes
+    keeps its hash (the legacy-hash test above: the new keys are left out at their defaults)."""
+    plain = parse_spec({"n": 200})
+    shaped = parse_spec({"n": 200, "geometry": {"shapes": ["blob"], "shape_fraction": 0.3}})
+    assert spec_hash(plain) == spec_hash(parse_spec({"n": 200, "geometry": {"shapes": []}}))
+    assert spec_hash(shaped) != spec_hash(plain)
+    on_shape = 0
+    for i in range(200):
+        a, b = draw(plain, 5, i), draw(shaped, 5, i)
+        assert a.shape is None and b.shape in (None, "blob")
+        on_shape += b.shape is not None
+        assert a.model_dump(exclude={"shape"}) == b.model_dump(exclude={"shape"})
+    assert 40 <= on_shape <= 80  # binomial(200, 0.3): mean 60, sd 6.5
+    config = configure(
+        shaped, next(draw(shaped, 5, i) for i in range(200) if draw(shaped, 5, i).shape)
+    )
+    assert config.geometry.shape == "blob"
+
+
+@pytest.mark.parametrize(
+    ("geometry", "words"),
+    [
+        ({"shapes": ["teapot"]}, r"geometry.shapes: shapes \['teapot'\]: random shape families"),
+        ({"shape_fraction": 0.5}, "needs shapes"),
+        ({"shapes": ["blob"], "shape_fraction": 1.5}, "shape_fraction"),
+    ],
+)
+def test_bad_shapes_are_refused_in_one_line(geometry, words):
+    with pytest.raises(Mech2epError, match=words) as info:
+        parse_spec({"geometry": geometry})
+    assert "\n" not in str(info.value)
+
+
+def test_the_fem_simulator_refuses_a_shape():
+    from mech2ep.data.scenario import Scenario
+    from mech2ep.data.simulator import get_simulator
+
+    scenario = Scenario(model="AP", protocol="S1", calibrate_cv=False, shape="blob")
+    with pytest.raises(Mech2epError, match=r"geometry\.shape blob: the FEM simulator"):
+        get_simulator("fem").configure(scenario)

@@ -48,6 +48,7 @@ DOTTED: dict[str, str] = {
     "dt_save": "dt_save",
     "template": "geometry.template",
     "heart": "geometry.heart",
+    "shape": "geometry.shape",
     "dp": "geometry.dp",
     "n_deform": "geometry.n_deform",
     "sigma_deform": "geometry.sigma_deform",
@@ -87,6 +88,9 @@ class Scenario(Strict):
     dt_save: Finite = Field(default=20.0, gt=0, description="ms between saved frames (13-32)")
     template: int = Field(default=1, ge=1, description="heart template number")
     heart: str | None = Field(default=None, description="a heart file instead of a template")
+    shape: str | None = Field(
+        default=None, description="a non-heart shape instead of a template (geometry/shapes.py)"
+    )
     dp: Finite = Field(default=DEFAULT_DP, gt=0, description="particle or node spacing, mm")
     n_deform: int | None = Field(default=None, description="FFD lattice size (8-20)")
     sigma_deform: Finite | None = Field(default=None, description="FFD displacement scale")

@@ -64,6 +64,32 @@ class GeometrySpace(Strict):
     sigma_deform: Pair = Field(default=(0.05, 0.3), description="FFD displacement scale")
     theta_epi: Pair = Field(default=(-90.0, -60.0), description="epicardial helix angle, deg")
     theta_span: Pair = Field(default=(80.0, 120.0), description="θ_endo − θ_epi, deg")
+    shapes: tuple[str, ...] = Field(
+        default=(),
+        description="non-heart shape families drawn instead of a template (geometry/shapes.py: "
+        "blob), in a fraction shape_fraction of the simulations",
+    )
+    shape_fraction: float = Field(
+        default=0.0, ge=0.0, le=1.0, description="fraction of simulations on a drawn shape"
+    )
+
+    @field_validator("shapes")
+    @classmethod
+    def _known_shapes(cls, value: tuple[str, ...]) -> tuple[str, ...]:
+        if not value:
+            return value
+        from mech2ep.geometry.shapes import RANDOM_SHAPES
+
+        bad = [s for s in value if s not in RANDOM_SHAPES]
+        if bad:
+            raise ValueError(f"shapes {bad}: random shape families are {list(RANDOM_SHAPES)}")
+        return value
+
+    @model_validator(mode="after")
+    def _shapes_for_fraction(self) -> GeometrySpace:
+        if self.shape_fraction > 0 and not self.shapes:
+            raise ValueError("shape_fraction > 0 needs shapes (e.g. [blob])")
+        return self
 
     @field_validator("templates")
     @classmethod
@@ -334,11 +360,17 @@ def draw(spec: DatasetSpec, dataset_seed: int, index: int) -> Scenario:
     k_t = uniform(m.k_t)
     young = uniform(m.young)
     dt_save = uniform(spec.dt_save)
+    shape = None
+    if g.shape_fraction > 0:  # drawn last: a spec without shapes draws as it always did
+        on_shape = float(rng.random()) < g.shape_fraction
+        family = g.shapes[int(rng.integers(len(g.shapes)))]
+        shape = family if on_shape else None
     values: dict[str, Any] = {
         "seed": seed,
         "duration": spec.duration[protocol],  # type: ignore[index]
         "dt_save": dt_save,
         "geometry.template": template,
+        **({"geometry.shape": shape} if shape is not None else {}),
         "geometry.dp": spec.dp,
         "geometry.n_deform": n_deform,
         "geometry.sigma_deform": sigma_deform,
@@ -403,6 +435,8 @@ def spec_hash(spec: DatasetSpec) -> str:
         del ep["s2_radius"]
     if data["simulator"] == DEFAULT_SIMULATOR:
         del data["simulator"]  # a spec from before simulators were named keeps its hash
+    if not data["geometry"]["shape_fraction"] and not data["geometry"]["shapes"]:
+        del data["geometry"]["shapes"], data["geometry"]["shape_fraction"]  # likewise
     text = json.dumps(data, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()
 

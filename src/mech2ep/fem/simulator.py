@@ -39,6 +39,7 @@ _FIXED: dict[str, tuple[Any, str]] = {
     "xi_h": (0.0, "no heterogeneity is modelled (0 only)"),
     "p_scar": (0.0, "no scar is modelled (0 only)"),
     "calibrate_cv": (False, "the diffusivities are used as given (no speed calibration)"),
+    "shape": (None, "meshes hearts only (give a shape's surface as a heart file)"),
 }
 
 

@@ -28,7 +28,14 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel, Field, TypeAdapter, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    Field,
+    TypeAdapter,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from mech2ep.config import Strict, canonical_name, read_yaml, validate, with_overrides
 from mech2ep.registry import (
@@ -57,6 +64,11 @@ class GeometryParams(Strict):
     """The heart: a template and the Table 3 geometry draws (None: drawn from the seed)."""
 
     heart: Path | None = Field(default=None, description="a heart .vtu instead of generating one")
+    shape: str | None = Field(
+        default=None,
+        description="a shape that is not a heart instead of a template: teapot, ring, "
+        "bent-tube, or blob (a random shell drawn from the seed; geometry/shapes.py)",
+    )
     template: int = Field(default=1, ge=1, description="template number")
     dp: float = Field(
         default=DEFAULT_DP, gt=0, allow_inf_nan=False, description="particle spacing, mm"
@@ -69,6 +81,17 @@ class GeometryParams(Strict):
         default=None, description="epicardial helix angle, deg (-90..-60)"
     )
     theta_endo: float | None = Field(default=None, description="endocardial helix angle, deg")
+
+    @field_validator("shape")
+    @classmethod
+    def _known_shape(cls, value: str | None) -> str | None:
+        if value is None:
+            return value
+        from mech2ep.geometry.shapes import shape_names
+
+        if value not in shape_names():
+            raise ValueError(f"{value!r}: choose {', '.join(shape_names())}")
+        return value
 
 
 class MechanicsParams(SolidConfig):

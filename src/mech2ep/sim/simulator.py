@@ -74,8 +74,12 @@ class SPHSimulator:
         return SimulationConfig.model_validate(dict(data))
 
     def dump(self, config: SimulationConfig) -> dict[str, Any]:
-        """The configuration as JSON."""
-        return config.model_dump(mode="json")
+        """The configuration as JSON (``geometry.shape`` only where a shape is set, so the
+        configurations of hearts read as they did before shapes existed)."""
+        data = config.model_dump(mode="json")
+        if data["geometry"].get("shape") is None:
+            del data["geometry"]["shape"]
+        return data
 
     def describe(self, config: SimulationConfig) -> Scenario:
         """The scenario a configuration runs: its Table 3 values, the defaults resolved."""
@@ -86,6 +90,7 @@ class SPHSimulator:
             dt_save=config.dt_save,
             template=g.template,
             heart=None if g.heart is None else str(g.heart),
+            shape=g.shape,
             dp=g.dp,
             n_deform=g.n_deform,
             sigma_deform=g.sigma_deform,
@@ -123,11 +128,15 @@ class SPHSimulator:
     def body(self, config: SimulationConfig) -> Heart:
         """The configuration's heart: read from ``geometry.heart`` or generated from the
         seed."""
-        from mech2ep.geometry import load_heart, make_heart
+        from mech2ep.geometry import Heart, load_heart, make_heart
 
         g = config.geometry
         if g.heart is not None:
             return load_heart(g.heart)
+        if g.shape is not None:
+            return Heart.from_shape(
+                g.shape, g.dp, config.seed, theta_epi=g.theta_epi, theta_endo=g.theta_endo
+            )
         return make_heart(
             g.template,
             config.seed,
