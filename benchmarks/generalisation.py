@@ -1,6 +1,7 @@
 """Issue 33, generalisation experiments. ``--experiment fem``: SPH → FEM (part 1, measurement);
 ``--experiment fem-factors``: one factor at a time towards the SPH model (``FACTORS`` below) on
-the nine very-low FEM cases, scored over frames ≤ ``--common-ms``.
+the nine very-low FEM cases, scored over frames ≤ ``--common-ms``; ``--experiment shapes``:
+non-heart shapes (part 3, ``generalisation_shapes.py``).
 
 The shipped model (``pretrained``, trained only on SPH simulations) predicts the voltage of
 finite-element (FEM) focal AP beats from their motion, and of SPH focal AP beats of held-out
@@ -623,10 +624,11 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
         "--experiment",
-        choices=["fem", "fem-factors"],
+        choices=["fem", "fem-factors", "shapes"],
         required=True,
         help="fem: SPH → FEM (issue 33 part 1); fem-factors: one factor at a time towards "
-        "the SPH model on the very-low FEM cases; lomo and shapes: not yet",
+        "the SPH model on the very-low FEM cases; shapes: non-heart shapes (part 3, "
+        "generalisation_shapes.py); lomo: not yet",
     )
     parser.add_argument(
         "--variants",
@@ -674,12 +676,37 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument(
         "--figure", default=str(REPO / "docs" / "figures" / "generalisation_fem.png")
     )
+    parser.add_argument(
+        "--shapes", default="teapot,ring,bent-tube", help="shapes: which shapes [all three]"
+    )
+    parser.add_argument("--protocols", default="S1,S1S2", help="shapes: which protocols")
+    parser.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        help="shapes: simulated ms of every run [each protocol's default: 2600 S1, 3900 S1S2]",
+    )
+    parser.add_argument(
+        "--no-hearts",
+        dest="hearts",
+        action="store_false",
+        help="shapes: leave out the held-out heart references",
+    )
+    parser.add_argument(
+        "--figure-dir",
+        default=str(REPO / "docs" / "figures"),
+        help="shapes: where the figures and the teapot's videos go ('' for none)",
+    )
     args = parser.parse_args(argv)
     if args.json is None:
         name = args.experiment.replace("-", "_")
         args.json = str(REPO / "docs" / "results" / f"generalisation_{name}.json")
     if args.experiment == "fem-factors":
         experiment_fem_factors(args)
+    elif args.experiment == "shapes":
+        from generalisation_shapes import experiment_shapes
+
+        experiment_shapes(args)
     else:
         experiment_fem(args)
 
