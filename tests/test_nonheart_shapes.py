@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from cli_run import mech2ep_in_process
+from mech2ep.errors import Mech2epError
 from mech2ep.geometry import Heart
 from mech2ep.geometry.labels import Region, SurfaceLabel
 from mech2ep.geometry.shapes import (
@@ -16,9 +17,11 @@ from mech2ep.geometry.shapes import (
     TUBE_BEND_DEG,
     TUBE_MM,
     WALL_MM,
+    bent_tube_surface,
     bezier_surface,
     blob_surface,
     newell_patches,
+    ring_surface,
     shape_surface,
 )
 from mech2ep.geometry.surface import connected_components, self_intersections, topology_problems
@@ -154,3 +157,18 @@ def test_blob_is_reproducible_closed_and_sized() -> None:
         assert topology_problems(blob) == [] and self_intersections(blob) == 0
         low, high = BLOB_VOLUME_ML
         assert 0.85 * low <= blob.volume / 1000 <= 1.15 * high
+
+
+@pytest.mark.parametrize(
+    ("make", "words"),
+    [
+        (lambda: ring_surface((40.0, 30.0, 50.0)), "need 0 < inner radius < outer radius"),
+        (lambda: ring_surface((30.0, 40.0, 0.0)), "height > 0"),
+        (lambda: bent_tube_surface((15.0, 11.0, 20.0)), "centreline radius"),
+        (lambda: shape_surface("kettle"), "--shape kettle: use one of"),
+    ],
+)
+def test_bad_shape_parameters_are_one_line_errors(make, words) -> None:
+    with pytest.raises(Mech2epError, match=words) as info:
+        make()
+    assert "\n" not in str(info.value)

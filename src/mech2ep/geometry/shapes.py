@@ -138,7 +138,7 @@ def ring_surface(
 ) -> LabelledSurface:
     """A thick ring: inner radius, outer radius and height ``radii`` (mm), on z = 0."""
     r_in, r_out, height = radii
-    if not 0 < r_in < r_out and height > 0:
+    if not (0 < r_in < r_out and height > 0):
         raise Mech2epError(f"ring {radii}: need 0 < inner radius < outer radius, height > 0")
 
     def parts(x: NDArray[np.float64]) -> list[tuple[SurfaceLabel, NDArray[np.float64]]]:
