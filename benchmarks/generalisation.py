@@ -624,7 +624,7 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
         "--experiment",
-        choices=["fem", "fem-factors", "shapes"],
+        choices=["fem", "fem-factors", "shapes", "shapes-training"],
         required=True,
         help="fem: SPH → FEM (issue 33 part 1); fem-factors: one factor at a time towards "
         "the SPH model on the very-low FEM cases; shapes: non-heart shapes (part 3, "
@@ -681,6 +681,16 @@ def main(argv: list[str] | None = None) -> None:
     )
     parser.add_argument("--protocols", default="S1,S1S2", help="shapes: which protocols")
     parser.add_argument(
+        "--models",
+        default="pretrained,runs/shapes-blob-1/best.pt,runs/shapes-hearts-1/best.pt",
+        help="shapes-training: the shipped model first, then the candidates",
+    )
+    parser.add_argument(
+        "--heart-test",
+        default="data/cpu-test-v2,data/cpu-test-reentry-c",
+        help="shapes-training: held-out heart datasets (the four AP hearts are added)",
+    )
+    parser.add_argument(
         "--duration",
         type=float,
         default=None,
@@ -707,6 +717,10 @@ def main(argv: list[str] | None = None) -> None:
         from generalisation_shapes import experiment_shapes
 
         experiment_shapes(args)
+    elif args.experiment == "shapes-training":
+        from generalisation_shapes import experiment_shapes_training
+
+        experiment_shapes_training(args)
     else:
         experiment_fem(args)
 

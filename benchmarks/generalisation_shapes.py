@@ -295,3 +295,116 @@ def figures(rows: list[dict[str, Any]], folder: Path) -> list[str]:
                 draw(r["prediction"], path)
             written.append(str(path.relative_to(REPO) if path.is_relative_to(REPO) else path))
     return written
+
+
+def model_tag(model: str) -> str:
+    """A folder name for a model: ``pretrained`` or the run folder of ``RUN/best.pt``."""
+    path = Path(model)
+    return path.parent.name if path.suffix == ".pt" and path.name == "best.pt" else path.stem
+
+
+def predict_with(model: str, case: Case, pred_dir: Path, align: str) -> Path:
+    """``mech2ep predict --model MODEL --align ALIGN`` of the case's store, unless done."""
+    out = pred_dir / model_tag(model) / f"{case.name}-align-{align}.zarr"
+    if not out.exists():
+        out.parent.mkdir(parents=True, exist_ok=True)
+        command = [mech2ep(), "predict", "--model", model, "--input", str(store_path(case)),
+                   "--align", align, "--backend", "dense", "--out", str(out)]  # fmt: skip
+        subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
+    return out
+
+
+def heart_test(model: str, data: list[str], folder: Path) -> dict[str, float]:
+    """MAE per held-out heart store from ``mech2ep evaluate`` (skipped where its report is)."""
+    from generalisation import _rows
+
+    report = folder / model_tag(model)
+    if not (report / "metrics.json").exists():
+        command = [mech2ep(), "evaluate", "--model", model, "--out", str(report), "--viewer",
+                   "0", "--figures", "0", "--no-videos", "--backend", "dense"]  # fmt: skip
+        for d in data:
+            command += ["--data", d]
+        subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
+    rows = _rows(json.loads((report / "metrics.json").read_text()))
+    return {store: float(r["mae"]) for store, r in rows.items()}
+
+
+def experiment_shapes_training(args: Any) -> None:
+    """The shipped model and the shape-diversity runs on the six shape cases and the held-out
+    hearts, and the ship rule of docs/generalisation.md section 3 (models: the shipped first)."""
+    from mech2ep.nn.checkpoint import read_checkpoint
+
+    root = Path(args.root)
+    models = [m for m in args.models.split(",") if m]
+    cases = shape_cases(root)
+    shapes = [c for c in cases if c.group != "heart"]
+    hearts = [str(store_path(c)) for c in cases if c.group == "heart"]
+    data = [d for d in args.heart_test.split(",") if d] + hearts
+    result: dict[str, Any] = {"experiment": "shapes-training", "issue": 33, "models": {}}
+    for model in models:
+        mean_value = float(read_checkpoint(model)["data"]["target_mean"])
+        rows = []
+        for case in shapes:
+            auto = predict_with(model, case, root / "pred", "auto")
+            row = score(case, auto, mean_value, args.common_ms)
+            row["best_constant"], row["best_constant_mae"] = best_constant_mae(case, auto)
+            row["ratio_best_constant"] = row["mae"] / row["best_constant_mae"]
+            none = score(case, predict_with(model, case, root / "pred", "none"), mean_value, 1e9)
+            row["mae_align_none"] = none["mae"]
+            row["ratio_best_constant_align_none"] = none["mae"] / row["best_constant_mae"]
+            row.pop("common_window", None)
+            rows.append(row)
+        heart = heart_test(model, data, root / "eval-hearts")
+        result["models"][model] = {
+            "target_mean": mean_value,
+            "shapes": rows,
+            "hearts": heart,
+            "shapes_ratio_best_constant": float(np.mean([r["ratio_best_constant"] for r in rows])),
+            "shapes_ratio_align_none": float(
+                np.mean([r["ratio_best_constant_align_none"] for r in rows])
+            ),
+            "shapes_activation_r": float(np.nanmean([r["activation_r_beat"] for r in rows])),
+            "hearts_mae": float(np.mean(list(heart.values()))),
+            "hearts_n": len(heart),
+        }
+    shipped = result["models"][models[0]]
+    for model in models[1:]:
+        m = result["models"][model]
+        same = sorted(set(m["hearts"]) & set(shipped["hearts"]))
+        m["hearts_over_shipped"] = float(
+            np.mean([m["hearts"][s] for s in same]) / np.mean([shipped["hearts"][s] for s in same])
+        )
+        m["rule"] = {
+            "a_shapes_ratio_le_0.5": m["shapes_ratio_best_constant"] <= 0.5,
+            "b_hearts_le_1.05x_shipped": m["hearts_over_shipped"] <= 1.05,
+        }
+        m["ships"] = all(m["rule"].values())
+    print(training_table(result))
+    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.json).write_text(json.dumps(result, indent=1, default=_nan_none) + "\n")
+    print(f"wrote {args.json}")
+
+
+def training_table(result: dict[str, Any]) -> str:
+    lines = [
+        "| model | shapes: MAE / best constant | align none | activation r "
+        "| held-out hearts: MAE (stores) | ÷ shipped | ships by the rule |",
+        "|" + "---|" * 7,
+    ]
+    for model, m in result["models"].items():
+        lines.append(
+            f"| {model_tag(model)} | {m['shapes_ratio_best_constant']:.2f} "
+            f"| {m['shapes_ratio_align_none']:.2f} | {m['shapes_activation_r']:.2f} "
+            f"| {m['hearts_mae']:.4f} ({m['hearts_n']}) "
+            f"| {_f(m.get('hearts_over_shipped'), 3)} | {m.get('ships', '—')} |"
+        )
+    per_case = ["", "| case | " + " | ".join(model_tag(m) for m in result["models"]) + " |"]
+    per_case.append("|" + "---|" * (1 + len(result["models"])))
+    first = next(iter(result["models"].values()))
+    for i, row in enumerate(first["shapes"]):
+        cells = [
+            f"{m['shapes'][i]['mae']:.3f} ({m['shapes'][i]['ratio_best_constant']:.2f})"
+            for m in result["models"].values()
+        ]
+        per_case.append(f"| {row['label']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines + per_case)
