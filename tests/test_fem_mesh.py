@@ -244,6 +244,40 @@ def test_mesh_surface_with_a_cavity(tmp_path: Path) -> None:
     assert (mesh.face_labels[radius > 15] == L.EPI).all()
 
 
+def test_a_labelled_surface_is_meshed_as_given(tmp_path: Path) -> None:
+    """A .vtp whose triangles all carry labels (as mech2ep geometry writes) keeps its
+    triangles as the boundary: the tetrahedra fill exactly the given polyhedron (volume to
+    1e-9, against 2 % when gmsh re-meshes) and each label covers exactly its given area."""
+    import pyvista as pv
+
+    outer, outer_tris = icosphere(20.0, 3)
+    inner, inner_tris = icosphere(10.0, 2)
+    points = np.concatenate([outer, inner])
+    tris = np.concatenate([outer_tris, inner_tris[:, ::-1] + len(outer)])
+    top = points[outer_tris].mean(axis=1)[:, 2] > 16.0
+    labels = np.concatenate(
+        [np.where(top, L.BASE, L.EPI), np.full(len(inner_tris), L.LV_ENDO)]
+    ).astype(np.uint8)
+    poly = pv.PolyData(points, np.hstack([np.full((len(tris), 1), 3), tris]).ravel())
+    poly.cell_data["label"] = labels
+    poly.save(tmp_path / "shell.vtp")
+    mesh = fm.mesh_surface(tmp_path / "shell.vtp", 4.0)
+    assert mesh.source["labels"] == "file" and len(mesh.faces) == len(tris)
+    assert (p1.volumes(mesh.nodes, mesh.tets) > 0).all()
+    expected = polyhedron_volume(outer, outer_tris) - polyhedron_volume(inner, inner_tris)
+    assert mesh.volume() == pytest.approx(expected, rel=1e-9)
+
+    def areas(x: np.ndarray, faces: np.ndarray, values: np.ndarray) -> dict[int, float]:
+        a = 0.5 * np.linalg.norm(np.cross(x[faces[:, 1]] - x[faces[:, 0]],
+                                          x[faces[:, 2]] - x[faces[:, 0]]), axis=1)  # fmt: skip
+        return {int(v): float(a[values == v].sum()) for v in np.unique(values)}
+
+    given, made = areas(points, tris, labels), areas(mesh.nodes, mesh.faces, mesh.face_labels)
+    assert given.keys() == made.keys()
+    for label, area in given.items():
+        assert made[label] == pytest.approx(area, rel=1e-9)
+
+
 def test_mesh_surface_errors(tmp_path: Path) -> None:
     points, tris = icosphere(20.0, 2)
     meshio.write(tmp_path / "open.stl", meshio.Mesh(points, [("triangle", tris[:-3])]))

@@ -555,44 +555,54 @@ def read_mesh(path: Path) -> TetMesh:
     return infer_labels(mesh, require=False)
 
 
-def _surface_triangles(path: Path, what: str) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
-    """(points, triangles) of a surface file (.vtp through pyvista, the rest through meshio);
-    quadrilaterals are split in two."""
+def _surface_triangles(
+    path: Path, what: str
+) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.int64] | None]:
+    """(points, triangles, their labels or None) of a surface file (.vtp through pyvista, with
+    a ``label`` cell array as :mod:`mech2ep.geometry` writes it; the rest through meshio,
+    unlabelled); quadrilaterals are split in two."""
     if path.suffix.lower() == ".vtp":
         if not path.is_file():
             raise Mech2epError(f"surface file {path}: file not found")
         import pyvista as pv
 
         try:
-            poly = pv.read(path).extract_surface().triangulate()
+            poly = pv.read(path).extract_surface(algorithm=None).triangulate()
         except Exception as exc:
             raise Mech2epError(f"{what}: cannot read it ({' '.join(str(exc).split())})") from exc
-        return np.asarray(poly.points, dtype=np.float64), poly.faces.reshape(-1, 4)[:, 1:].astype(
-            np.int64
+        labels = poly.cell_data.get("label")
+        tris = poly.faces.reshape(-1, 4)[:, 1:].astype(np.int64)
+        return (
+            np.asarray(poly.points, dtype=np.float64),
+            tris,
+            None if labels is None else np.asarray(labels, dtype=np.int64).ravel(),
         )
     data = _read_meshio(path, "surface file")
     tris = [b.data for b in data.cells if b.type == "triangle"]
     tris += [b.data[:, [0, 1, 2, 0, 2, 3]].reshape(-1, 3) for b in data.cells if b.type == "quad"]
     if not tris:
         raise Mech2epError(f"{what}: no triangles")
-    return np.asarray(data.points, dtype=np.float64)[:, :3], np.concatenate(tris).astype(np.int64)
+    points = np.asarray(data.points, dtype=np.float64)[:, :3]
+    return points, np.concatenate(tris).astype(np.int64), None
 
 
 def _welded(
     points: NDArray[np.float64], tris: NDArray[np.int64]
-) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.int64]]:
     """Merge coincident points (within 1e-6 of the bounding box) and drop collapsed or
-    duplicate triangles and unused points."""
+    duplicate triangles and unused points: (points, triangles, the input index of each kept
+    triangle)."""
     size = float(np.ptp(points, axis=0).max()) or 1.0
     key = np.round(points / (1e-6 * size)).astype(np.int64)
     _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
     tris = inverse.ravel()[tris]
     ok = (tris[:, 0] != tris[:, 1]) & (tris[:, 1] != tris[:, 2]) & (tris[:, 0] != tris[:, 2])
+    kept = np.flatnonzero(ok)
     tris = tris[ok]
     _, unique = np.unique(np.sort(tris, axis=1), axis=0, return_index=True)
-    tris = tris[np.sort(unique)]
+    kept, tris = kept[np.sort(unique)], tris[np.sort(unique)]
     used, tris = np.unique(tris, return_inverse=True)
-    return points[first][used], tris.reshape(-1, 3)
+    return points[first][used], tris.reshape(-1, 3), kept
 
 
 def _check_closed(tris: NDArray[np.int64], what: str) -> None:
@@ -619,12 +629,20 @@ def _components(tris: NDArray[np.int64], n_points: int) -> NDArray[np.int64]:
 
 def mesh_surface(path: Path, element_size: float) -> TetMesh:
     """Tetrahedra of about ``element_size`` mm filling a closed triangle surface (.stl, .obj,
-    .ply, .off, .vtk through meshio, .vtp through pyvista); the surface is re-meshed by gmsh
-    (classified into patches at 40°, reparametrised). Nested closed shells bound cavities.
-    Labels are inferred (:func:`infer_labels`, lenient)."""
+    .ply, .off, .vtk through meshio, .vtp through pyvista). Nested closed shells bound
+    cavities.
+
+    A surface whose every triangle carries a label (a ``label`` cell array of SurfaceLabel
+    codes in a .vtp, as ``mech2ep geometry`` writes beside every heart) is meshed **as given**:
+    its triangles become the boundary faces and their labels the face labels, so its spacing
+    sets the boundary's element size (``element_size`` the interior's). Any other surface is
+    re-meshed by gmsh (classified into patches at 40°, reparametrised) and its labels are
+    inferred (:func:`infer_labels`, lenient)."""
     path = Path(path)
     what = f"surface file {path.name}"
-    points, tris = _welded(*_surface_triangles(path, what))
+    points, tris, labels = _surface_triangles(path, what)
+    points, tris, kept = _welded(points, tris)
+    labels = None if labels is None else labels[kept]
     _check_closed(tris, what)
     component = _components(tris, len(points))
     bbox = [np.ptp(points[component == c], axis=0).prod() for c in range(component.max() + 1)]
@@ -637,6 +655,14 @@ def mesh_surface(path: Path, element_size: float) -> TetMesh:
         / 6.0
     )
     _check_size(element_size, volume, float(np.ptp(points, axis=0).max()), what)
+    source = {
+        "kind": "surface",
+        "file": path.name,
+        "sha256": _sha256(path),
+        "element_size_mm": float(element_size),
+    }
+    if labels is not None and (labels > 0).all():
+        return _mesh_as_given(points, tris, labels, component, bbox, element_size, source, what)
     with _gmsh(what) as gmsh:
         surface = gmsh.model.addDiscreteEntity(2)
         gmsh.model.mesh.addNodes(2, surface, np.arange(1, len(points) + 1), points.ravel())
@@ -651,13 +677,49 @@ def mesh_surface(path: Path, element_size: float) -> TetMesh:
         nodes, tets, _ = _gmsh_arrays(gmsh)
     if len(tets) == 0:
         raise Mech2epError(f"{what}: gmsh made no tetrahedra")
-    source = {
-        "kind": "surface",
-        "file": path.name,
-        "sha256": _sha256(path),
-        "element_size_mm": float(element_size),
-    }
     return infer_labels(tet_mesh(nodes, tets, source, what), require=False)
+
+
+def _mesh_as_given(
+    points: NDArray[np.float64],
+    tris: NDArray[np.int64],
+    labels: NDArray[np.int64],
+    component: NDArray[np.int64],
+    bbox: list[Any],
+    element_size: float,
+    source: dict[str, Any],
+    what: str,
+) -> TetMesh:
+    """Tetrahedra inside a labelled surface whose triangles stay the boundary (one discrete
+    gmsh surface per closed shell, no reparametrisation), labelled from the triangles."""
+    bad = sorted(set(np.unique(labels).tolist()) - {int(v) for v in SurfaceLabel})
+    if bad:
+        raise Mech2epError(f"{what}: labels {bad[:5]} are not surface labels 1-5")
+    shells = np.unique(component[tris[:, 0]])
+    order = sorted(shells.tolist(), key=lambda c: -bbox[c])  # the outer shell first
+    with _gmsh(what) as gmsh:
+        loops = []
+        for shell in order:
+            mine = tris[component[tris[:, 0]] == shell]
+            tag = gmsh.model.addDiscreteEntity(2)
+            used = np.unique(mine)
+            gmsh.model.mesh.addNodes(2, tag, used + 1, points[used].ravel())
+            gmsh.model.mesh.addElementsByType(tag, 2, [], (mine + 1).ravel())
+            loops.append(gmsh.model.geo.addSurfaceLoop([tag]))
+        gmsh.model.geo.addVolume(loops)
+        gmsh.model.geo.synchronize()
+        _set_size(gmsh, float(element_size))
+        gmsh.model.mesh.generate(3)
+        nodes, tets, _ = _gmsh_arrays(gmsh)
+    if len(tets) == 0:
+        raise Mech2epError(f"{what}: gmsh made no tetrahedra")
+    mesh = tet_mesh(nodes, tets, {**source, "labels": "file"}, what)
+    from scipy.spatial import cKDTree
+
+    distance, nearest = cKDTree(points[tris].mean(axis=1)).query(mesh.nodes[mesh.faces].mean(1))
+    if distance.max() > 1e-6 * float(np.ptp(points, axis=0).max()):
+        raise Mech2epError(f"{what}: gmsh changed the given boundary triangles")
+    return replace(mesh, face_labels=labels[nearest].astype(np.uint8))
 
 
 def _surface_loops(
