@@ -104,7 +104,10 @@ def fem_cases(root: Path, low_duration: float, more_duration: float) -> list[Cas
 #: SPH solid's drag of the surroundings (0.3 kPa·ms/mm²) and viscosity (10 kPa·ms) as
 #: backward-Euler damping of the FEM's quasi-static solves (the SPH solid is overdamped,
 #: ζ ≈ 50, so its inertia is left out); "bulk833": the SPH's bulk modulus cap (ν 0.498 gives
-#: κ = 833 kPa instead of 3,333); "elastic": the SPH's base held by an elastic medium.
+#: κ = 833 kPa instead of 3,333); "elastic": the SPH's base held by an elastic medium;
+#: "geometry": the FEM on the SPH reference hearts' own labelled surfaces (SPH_CASES, the
+#: three hearts in place of generated hearts 0, 1, 2), re-meshed to the very-low 6 mm and
+#: meshed as given (their labels kept), instead of its truncated ellipsoids.
 FACTORS: dict[str, dict[str, Any]] = {
     "paper": {},
     "damped": {"flags": ("--drag", "0.3", "--viscosity", "10")},
@@ -114,7 +117,30 @@ FACTORS: dict[str, dict[str, Any]] = {
         "config": {"mechanics": {"poisson": 0.498}},
     },
     "elastic": {"flags": ("--boundary", "elastic")},
+    "geometry": {"surfaces": True},
 }
+#: Spacing of the SPH hearts' surfaces for the "geometry" variant, mm (very-low's elements).
+GEOMETRY_SPACING_MM = 6.0
+
+
+def sph_surface(root: Path, heart: int) -> Path:
+    """The labelled surface of SPH reference heart ``heart`` (0-2, SPH_CASES) re-meshed to
+    GEOMETRY_SPACING_MM, made once: ``mech2ep geometry`` at dp 3, then remesh and repair."""
+    template, seed = SPH_CASES[heart]
+    folder = root / "fem-factors" / "geometry" / "surfaces"
+    out = folder / f"t{template}-s{seed}-{GEOMETRY_SPACING_MM:g}mm.vtp"
+    if out.exists():
+        return out
+    folder.mkdir(parents=True, exist_ok=True)
+    vtu = folder / f"t{template}-s{seed}.vtu"
+    command = [mech2ep(), "geometry", "--template", str(template), "--seed", str(seed),
+               "--dp", "3", "--out", str(vtu)]  # fmt: skip
+    subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
+    from mech2ep.geometry.surface import read_surface, remesh, repair
+
+    coarse = repair(remesh(read_surface(vtu.with_suffix(".vtp")), GEOMETRY_SPACING_MM))
+    coarse.to_pyvista().save(out)
+    return out
 
 
 def factor_cases(root: Path, variants: list[str], duration: float) -> list[Case]:
@@ -132,15 +158,25 @@ def factor_cases(root: Path, variants: list[str], duration: float) -> list[Case]
             extra += ("--config", str(path))
         folder = root / "fem" if variant == "paper" else root / "fem-factors" / variant
         for seed in (0, 1, 2):
+            heart = (
+                ("--surface", str(sph_surface(root, seed)))
+                if spec.get("surfaces")
+                else ("--seed", str(seed))
+            )
             for site in SITES:
                 name = f"{site}-very-low-s{seed}"
                 out = folder / f"{name}.zarr"
                 command = (
                     mech2ep(), "fem", "simulate", "--site", site, "--resolution", "very-low",
-                    "--seed", str(seed), "--duration", f"{duration:g}",
+                    *heart, "--duration", f"{duration:g}",
                     "--dt-save", f"{DT_SAVE_MS:g}", *extra, "--out", str(out),
                 )  # fmt: skip
-                label = f"{variant}: FEM {site}, very-low, heart {seed}"
+                which = (
+                    "SPH heart t{}-s{}".format(*SPH_CASES[seed])
+                    if spec.get("surfaces")
+                    else f"heart {seed}"
+                )
+                label = f"{variant}: FEM {site}, very-low, {which}"
                 key = name if variant == "paper" else f"{variant}/{name}"
                 cases.append(Case(key, "fem", variant, command, label))
     return cases
