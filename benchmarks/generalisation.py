@@ -107,7 +107,8 @@ def fem_cases(root: Path, low_duration: float, more_duration: float) -> list[Cas
 #: κ = 833 kPa instead of 3,333); "elastic": the SPH's base held by an elastic medium;
 #: "geometry": the FEM on the SPH reference hearts' own labelled surfaces (SPH_CASES, the
 #: three hearts in place of generated hearts 0, 1, 2), re-meshed to the very-low 6 mm and
-#: meshed as given (their labels kept), instead of its truncated ellipsoids.
+#: meshed as given (their labels kept), instead of its truncated ellipsoids; "slow-wave": the
+#: FEM wave slowed to the SPH's speed at dp 3 (the diffusivities × 1/1.5²).
 FACTORS: dict[str, dict[str, Any]] = {
     "paper": {},
     "damped": {"flags": ("--drag", "0.3", "--viscosity", "10")},
@@ -118,6 +119,9 @@ FACTORS: dict[str, dict[str, Any]] = {
     },
     "elastic": {"flags": ("--boundary", "elastic")},
     "geometry": {"surfaces": True},
+    # the FEM's S1 diffusivity 0.3 × 1/1.5² (speed ∝ √D): its wave then crosses template 9 in
+    # about the SPH's 518 ms instead of 310-352 ms (second round)
+    "slow-wave": {"flags": ("--d-iso", "0.133")},
 }
 #: Spacing of the SPH hearts' surfaces for the "geometry" variant, mm (very-low's elements).
 GEOMETRY_SPACING_MM = 6.0
