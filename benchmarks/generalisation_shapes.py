@@ -315,10 +315,14 @@ def predict_with(model: str, case: Case, pred_dir: Path, align: str) -> Path:
 
 
 def heart_test(model: str, data: list[str], folder: Path) -> dict[str, float]:
-    """MAE per held-out heart store from ``mech2ep evaluate`` (skipped where its report is)."""
+    """MAE per held-out heart store from ``mech2ep evaluate`` (skipped where its report for
+    the same data is)."""
+    import hashlib
+
     from generalisation import _rows
 
-    report = folder / model_tag(model)
+    key = hashlib.sha256("\n".join(data).encode()).hexdigest()[:8]
+    report = folder / f"{model_tag(model)}-{key}"
     if not (report / "metrics.json").exists():
         command = [mech2ep(), "evaluate", "--model", model, "--out", str(report), "--viewer",
                    "0", "--figures", "0", "--no-videos", "--backend", "dense"]  # fmt: skip
