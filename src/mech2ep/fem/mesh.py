@@ -509,7 +509,7 @@ def _file_labels(data: Any, what: str) -> tuple[NDArray[np.int64], NDArray[np.in
                 t: SurfaceLabel[n].value for t, n in names.items() if n in SurfaceLabel.__members__
             }
             labels = np.array([by_name.get(int(v), 0) for v in labels], dtype=np.int64)
-        bad = sorted(set(np.unique(labels).tolist()) - {int(v) for v in SurfaceLabel})
+        bad = _not_surface_labels(labels)
         if bad:
             raise Mech2epError(
                 f"{what}: cell array {array!r} has values {bad[:5]} that are not surface labels "
@@ -517,6 +517,11 @@ def _file_labels(data: Any, what: str) -> tuple[NDArray[np.int64], NDArray[np.in
             )
         return np.concatenate(tris), labels
     return None
+
+
+def _not_surface_labels(values: NDArray[np.int64]) -> list[int]:
+    """The values, sorted, that are no SurfaceLabel code."""
+    return sorted(set(np.unique(values).tolist()) - {int(v) for v in SurfaceLabel})
 
 
 def read_mesh(path: Path) -> TetMesh:
@@ -670,14 +675,23 @@ def mesh_surface(path: Path, element_size: float) -> TetMesh:
         gmsh.model.mesh.classifySurfaces(math.radians(40), True, True, math.pi)
         gmsh.model.mesh.createGeometry()
         loops = _surface_loops(gmsh, points, component, bbox)
-        gmsh.model.geo.addVolume(loops)
-        gmsh.model.geo.synchronize()
-        _set_size(gmsh, float(element_size))
-        gmsh.model.mesh.generate(3)
-        nodes, tets, _ = _gmsh_arrays(gmsh)
+        nodes, tets = _fill(gmsh, loops, element_size, what)
+    return infer_labels(tet_mesh(nodes, tets, source, what), require=False)
+
+
+def _fill(
+    gmsh: Any, loops: list[int], element_size: float, what: str
+) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """(nodes, tets) of tetrahedra of about ``element_size`` mm filling the gmsh surface
+    loops (the outer one first); none made is a one-line error."""
+    gmsh.model.geo.addVolume(loops)
+    gmsh.model.geo.synchronize()
+    _set_size(gmsh, float(element_size))
+    gmsh.model.mesh.generate(3)
+    nodes, tets, _ = _gmsh_arrays(gmsh)
     if len(tets) == 0:
         raise Mech2epError(f"{what}: gmsh made no tetrahedra")
-    return infer_labels(tet_mesh(nodes, tets, source, what), require=False)
+    return nodes, tets
 
 
 def _mesh_as_given(
@@ -692,7 +706,7 @@ def _mesh_as_given(
 ) -> TetMesh:
     """Tetrahedra inside a labelled surface whose triangles stay the boundary (one discrete
     gmsh surface per closed shell, no reparametrisation), labelled from the triangles."""
-    bad = sorted(set(np.unique(labels).tolist()) - {int(v) for v in SurfaceLabel})
+    bad = _not_surface_labels(labels)
     if bad:
         raise Mech2epError(f"{what}: labels {bad[:5]} are not surface labels 1-5")
     shells = np.unique(component[tris[:, 0]])
@@ -706,20 +720,15 @@ def _mesh_as_given(
             gmsh.model.mesh.addNodes(2, tag, used + 1, points[used].ravel())
             gmsh.model.mesh.addElementsByType(tag, 2, [], (mine + 1).ravel())
             loops.append(gmsh.model.geo.addSurfaceLoop([tag]))
-        gmsh.model.geo.addVolume(loops)
-        gmsh.model.geo.synchronize()
-        _set_size(gmsh, float(element_size))
-        gmsh.model.mesh.generate(3)
-        nodes, tets, _ = _gmsh_arrays(gmsh)
-    if len(tets) == 0:
-        raise Mech2epError(f"{what}: gmsh made no tetrahedra")
+        nodes, tets = _fill(gmsh, loops, element_size, what)
     mesh = tet_mesh(nodes, tets, {**source, "labels": "file"}, what)
     from scipy.spatial import cKDTree
 
-    distance, nearest = cKDTree(points[tris].mean(axis=1)).query(mesh.nodes[mesh.faces].mean(1))
-    if distance.max() > 1e-6 * float(np.ptp(points, axis=0).max()):
+    distance, node = cKDTree(mesh.nodes).query(points)  # gmsh keeps the given nodes
+    at = _match_faces(mesh.faces, node[tris])
+    if distance.max() > 1e-6 * float(np.ptp(points, axis=0).max()) or (at < 0).any():
         raise Mech2epError(f"{what}: gmsh changed the given boundary triangles")
-    return replace(mesh, face_labels=labels[nearest].astype(np.uint8))
+    return replace(mesh, face_labels=labels[at].astype(np.uint8))
 
 
 def _surface_loops(
