@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from generalisation import REPO, Case, _f, _nan_none, mech2ep, predict, score, store_path
+from generalisation import MODEL, REPO, Case, _f, _nan_none, mech2ep, score, simulate, store_path
 
 SHAPES = ("teapot", "ring", "bent-tube")
 #: (template, seed, protocol) of the held-out heart references.
@@ -99,26 +99,38 @@ def make_shapes(root: Path, shapes: tuple[str, ...] = SHAPES) -> None:
         subprocess.run(command, check=True)
 
 
-def simulate_case(case: Case, log_dir: Path) -> float | None:
-    out = store_path(case)
-    if out.exists():
-        return None
-    log_dir.mkdir(parents=True, exist_ok=True)
-    print(f"simulating {case.name}: {' '.join(case.command[1:])}", flush=True)
-    started = time.perf_counter()
-    with open(log_dir / f"{case.name}.log", "w") as log:
-        subprocess.run(case.command, check=True, stdout=log, stderr=subprocess.STDOUT)
-    return time.perf_counter() - started
+def model_tag(model: str) -> str:
+    """A folder name for a model: ``pretrained`` or the run folder of ``RUN/best.pt``."""
+    path = Path(model)
+    return path.parent.name if path.suffix == ".pt" and path.name == "best.pt" else path.stem
 
 
-def predict_unaligned(case: Case, pred_dir: Path) -> Path:
-    out = pred_dir / f"{case.name}-align-none.zarr"
+def predict_with(model: str, case: Case, pred_dir: Path, align: str) -> Path:
+    """``mech2ep predict --model MODEL --align ALIGN`` of the case's store, unless done."""
+    out = pred_dir / model_tag(model) / f"{case.name}-align-{align}.zarr"
     if not out.exists():
         out.parent.mkdir(parents=True, exist_ok=True)
-        command = [mech2ep(), "predict", "--input", str(store_path(case)), "--align", "none",
-                   "--out", str(out)]  # fmt: skip
-        subprocess.run(command, check=True)
+        command = [mech2ep(), "predict", "--model", model, "--input", str(store_path(case)),
+                   "--align", align, "--backend", "dense", "--out", str(out)]  # fmt: skip
+        subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
     return out
+
+
+def score_shape(
+    model: str, case: Case, pred_dir: Path, mean_value: float, common_ms: float
+) -> dict[str, Any]:
+    """The figures of one case for one model: ``score`` of the prediction at predict's
+    defaults (align auto), the best constant beside it, and the MAE with ``--align none``."""
+    auto = predict_with(model, case, pred_dir, "auto")
+    row = score(case, auto, mean_value, common_ms)
+    row["best_constant"], row["best_constant_mae"] = best_constant_mae(case, auto)
+    row["ratio_best_constant"] = row["mae"] / row["best_constant_mae"]
+    none = score(case, predict_with(model, case, pred_dir, "none"), mean_value, common_ms)
+    row["mae_align_none"] = none["mae"]
+    row["ratio_best_constant_align_none"] = none["mae"] / row["best_constant_mae"]
+    row["activation_r_align_none"] = none["activation_r_beat"]
+    row.pop("common_window", None)
+    return row
 
 
 def best_constant_mae(case: Case, pred_path: Path) -> tuple[float, float]:
@@ -229,24 +241,17 @@ def experiment_shapes(args: Any) -> None:
     cases = shape_cases(root, shapes, protocols, args.hearts, args.duration)
     if args.simulate:
         make_shapes(root, shapes)
-        walls = {c.name: simulate_case(c, root / "logs") for c in cases}
+        walls = {c.name: simulate(c, root / "logs") for c in cases}
     else:
         walls = {}
     ready = [c for c in cases if store_path(c).exists()]
-    mean_value = float(read_checkpoint("pretrained")["data"]["target_mean"])
+    mean_value = float(read_checkpoint(MODEL)["data"]["target_mean"])
     rows = []
     for case in ready:
-        pred = predict(case, root / "pred")
-        row = score(case, pred, mean_value, args.common_ms)
-        row["best_constant"], row["best_constant_mae"] = best_constant_mae(case, pred)
-        row["ratio_best_constant"] = row["mae"] / row["best_constant_mae"]
-        unaligned = score(case, predict_unaligned(case, root / "pred"), mean_value, args.common_ms)
-        row["mae_align_none"] = unaligned["mae"]
-        row["activation_r_align_none"] = unaligned["activation_r_beat"]
+        row = score_shape(MODEL, case, root / "pred", mean_value, args.common_ms)
         row["motion"] = motion_check(case)
         if walls.get(case.name) is not None:
             row["simulate_wall_s"] = walls[case.name]
-        row.pop("common_window", None)
         rows.append(row)
     print(shapes_table(rows))
     result = {
@@ -297,23 +302,6 @@ def figures(rows: list[dict[str, Any]], folder: Path) -> list[str]:
     return written
 
 
-def model_tag(model: str) -> str:
-    """A folder name for a model: ``pretrained`` or the run folder of ``RUN/best.pt``."""
-    path = Path(model)
-    return path.parent.name if path.suffix == ".pt" and path.name == "best.pt" else path.stem
-
-
-def predict_with(model: str, case: Case, pred_dir: Path, align: str) -> Path:
-    """``mech2ep predict --model MODEL --align ALIGN`` of the case's store, unless done."""
-    out = pred_dir / model_tag(model) / f"{case.name}-align-{align}.zarr"
-    if not out.exists():
-        out.parent.mkdir(parents=True, exist_ok=True)
-        command = [mech2ep(), "predict", "--model", model, "--input", str(store_path(case)),
-                   "--align", align, "--backend", "dense", "--out", str(out)]  # fmt: skip
-        subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
-    return out
-
-
 def heart_test(model: str, data: list[str], folder: Path) -> dict[str, float]:
     """MAE per held-out heart store from ``mech2ep evaluate`` (skipped where its report for
     the same data is)."""
@@ -347,17 +335,7 @@ def experiment_shapes_training(args: Any) -> None:
     result: dict[str, Any] = {"experiment": "shapes-training", "issue": 33, "models": {}}
     for model in models:
         mean_value = float(read_checkpoint(model)["data"]["target_mean"])
-        rows = []
-        for case in shapes:
-            auto = predict_with(model, case, root / "pred", "auto")
-            row = score(case, auto, mean_value, args.common_ms)
-            row["best_constant"], row["best_constant_mae"] = best_constant_mae(case, auto)
-            row["ratio_best_constant"] = row["mae"] / row["best_constant_mae"]
-            none = score(case, predict_with(model, case, root / "pred", "none"), mean_value, 1e9)
-            row["mae_align_none"] = none["mae"]
-            row["ratio_best_constant_align_none"] = none["mae"] / row["best_constant_mae"]
-            row.pop("common_window", None)
-            rows.append(row)
+        rows = [score_shape(model, c, root / "pred", mean_value, args.common_ms) for c in shapes]
         heart = heart_test(model, data, root / "eval-hearts")
         result["models"][model] = {
             "target_mean": mean_value,
