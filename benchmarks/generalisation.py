@@ -1,7 +1,8 @@
 """Issue 33, generalisation experiments. ``--experiment fem``: SPH → FEM (part 1, measurement);
 ``--experiment fem-factors``: one factor at a time towards the SPH model (``FACTORS`` below) on
 the nine very-low FEM cases, scored over frames ≤ ``--common-ms``; ``--experiment shapes``:
-non-heart shapes (part 3, ``generalisation_shapes.py``).
+non-heart shapes (part 3, ``generalisation_shapes.py``); ``--experiment lomo``: leave one ionic
+model out (part 2, ``generalisation_lomo.py``).
 
 The shipped model (``pretrained``, trained only on SPH simulations) predicts the voltage of
 finite-element (FEM) focal AP beats from their motion, and of SPH focal AP beats of held-out
@@ -664,11 +665,12 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
         "--experiment",
-        choices=["fem", "fem-factors", "shapes", "shapes-training"],
+        choices=["fem", "fem-factors", "shapes", "shapes-training", "lomo"],
         required=True,
         help="fem: SPH → FEM (issue 33 part 1); fem-factors: one factor at a time towards "
         "the SPH model on the very-low FEM cases; shapes: non-heart shapes (part 3, "
-        "generalisation_shapes.py); lomo: not yet",
+        "generalisation_shapes.py); lomo: leave one ionic model out (part 2, "
+        "generalisation_lomo.py)",
     )
     parser.add_argument(
         "--variants",
@@ -731,6 +733,12 @@ def main(argv: list[str] | None = None) -> None:
         help="shapes-training: held-out heart datasets (the four AP hearts are added)",
     )
     parser.add_argument(
+        "--lomo-test",
+        default=None,
+        help="lomo: test datasets or stores, comma-separated [data/lomo-test, data/cpu-test-v2, "
+        "data/cpu-test-reentry-c]",
+    )
+    parser.add_argument(
         "--duration",
         type=float,
         default=None,
@@ -761,6 +769,10 @@ def main(argv: list[str] | None = None) -> None:
         from generalisation_shapes import experiment_shapes_training
 
         experiment_shapes_training(args)
+    elif args.experiment == "lomo":
+        from generalisation_lomo import experiment_lomo
+
+        experiment_lomo(args)
     else:
         experiment_fem(args)
 

@@ -100,9 +100,12 @@ def make_shapes(root: Path, shapes: tuple[str, ...] = SHAPES) -> None:
 
 
 def model_tag(model: str) -> str:
-    """A folder name for a model: ``pretrained`` or the run folder of ``RUN/best.pt``."""
+    """A folder name for a model: ``pretrained``, the run folder of ``RUN/best.pt``, or
+    ``RUN-last`` for ``RUN/last.pt``."""
     path = Path(model)
-    return path.parent.name if path.suffix == ".pt" and path.name == "best.pt" else path.stem
+    if path.suffix == ".pt" and path.name in ("best.pt", "last.pt"):
+        return path.parent.name + ("-last" if path.name == "last.pt" else "")
+    return path.stem
 
 
 def predict_with(model: str, case: Case, pred_dir: Path, align: str) -> Path:
@@ -302,9 +305,9 @@ def figures(rows: list[dict[str, Any]], folder: Path) -> list[str]:
     return written
 
 
-def heart_test(model: str, data: list[str], folder: Path) -> dict[str, float]:
-    """MAE per held-out heart store from ``mech2ep evaluate`` (skipped where its report for
-    the same data is)."""
+def evaluate_rows(model: str, data: list[str], folder: Path) -> dict[str, dict[str, Any]]:
+    """``mech2ep evaluate`` rows of ``model`` on ``data`` by store (the report for the same
+    model and data is kept and reused)."""
     import hashlib
 
     from generalisation import _rows
@@ -317,8 +320,12 @@ def heart_test(model: str, data: list[str], folder: Path) -> dict[str, float]:
         for d in data:
             command += ["--data", d]
         subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
-    rows = _rows(json.loads((report / "metrics.json").read_text()))
-    return {store: float(r["mae"]) for store, r in rows.items()}
+    return _rows(json.loads((report / "metrics.json").read_text()))
+
+
+def heart_test(model: str, data: list[str], folder: Path) -> dict[str, float]:
+    """MAE per held-out heart store from ``mech2ep evaluate``."""
+    return {store: float(r["mae"]) for store, r in evaluate_rows(model, data, folder).items()}
 
 
 def experiment_shapes_training(args: Any) -> None:
