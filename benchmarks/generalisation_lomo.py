@@ -33,6 +33,8 @@ from generalisation_shapes import evaluate_rows, model_tag
 #: The left-out ionic model → its run's scored weights.
 LEFT_OUT = {"MS": "runs/lomo-no-ms/last.pt", "BOCF": "runs/lomo-no-bocf/last.pt"}
 REFERENCE = "runs/lomo-all/last.pt"
+#: The reference trained with another seed: the run-to-run spread of the same ratios.
+REFERENCE_SEED4 = "runs/lomo-all-seed4/last.pt"
 TEST = ("data/lomo-test", "data/cpu-test-v2", "data/cpu-test-reentry-c")
 CONTROL_MODELS = ("AP", "FK")
 PROTOCOLS = ("S1", "S1S2")
@@ -135,6 +137,12 @@ def experiment_lomo(args: Any) -> None:
                 if s in reference
             },
         }
+    if (REPO / REFERENCE_SEED4).exists() or Path(REFERENCE_SEED4).exists():
+        rows = evaluate_rows(REFERENCE_SEED4, data, root)
+        result["reference_seed4"] = {
+            "model": REFERENCE_SEED4,
+            **{m: _by_protocol(rows, reference, (m,)) for m in (*LEFT_OUT, *CONTROL_MODELS)},
+        }
     result["waves"] = describe_waves(reference, args)
     print(lomo_table(result))
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
@@ -199,6 +207,14 @@ def lomo_table(result: dict[str, Any]) -> str:
                     f"({r['reference_mae_mean_predictor']:.3f}) | {r['ratio']:.2f} "
                     f"| {_f(r['activation_r'], 2)} ({_f(r['reference_activation_r'], 2)}) |"
                 )
+    spread = result.get("reference_seed4")
+    if spread:
+        lines += ["", "| reference seed 4 ÷ seed 3 | " + " | ".join(PROTOCOLS) + " | all |"]
+        lines.append("|" + "---|" * (2 + len(PROTOCOLS)))
+        for m in (*LEFT_OUT, *CONTROL_MODELS):
+            cells = [_f(spread[m][p]["ratio"] if spread[m][p] else None, 2)
+                     for p in (*PROTOCOLS, "all")]  # fmt: skip
+            lines.append(f"| {m} | " + " | ".join(cells) + " |")
     lines += [
         "",
         "| ionic model, protocol | split (n) | APD50 ms | plateau | excited fraction "
