@@ -1,0 +1,189 @@
+"""What each step of imaging realism costs the shipped model, at the observed points (issue 35).
+
+Each held-out test store (templates 9-10, never trained on) is seen through every row of
+``ROWS`` (:mod:`mech2ep.data.imaging`: the full motion, grids of 2/4/8 mm, the 4 mm grid with
+noise, the walls only, short-axis slices) at the store's own frames, and the model predicts the
+voltage at the observed points (``Mech2epModel.predict_observation``, the motion as given:
+the stores are in the training frame). Scored with
+:func:`mech2ep.analysis.metrics.score_simulation` (the function ``mech2ep evaluate`` uses)
+against the truth at those points: a wall or slice point is a particle, its own voltage; a
+grid node takes the voltage of the particle nearest it at rest (within √3/2 dp). Beside each
+MAE the mean predictor's (the model's training mean) on the same points and frames.
+
+This is the shipped model as it is: it predicts where motion was observed. Prediction at the
+heart's points from motion observed elsewhere, and models trained with these observations,
+are the next parts of the issue (docs/imaging.md).
+
+    python benchmarks/imaging_cost.py [--model pretrained] [--data data/cpu-test-v2 ...]
+        [--rows full,grid-4] [--json docs/results/imaging_cost_shipped.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+#: (name, observation model or None for the full motion, its parameters)
+ROWS: tuple[tuple[str, str | None, dict[str, Any]], ...] = (
+    ("full", None, {}),
+    ("grid-2", "grid", {"spacing": 2.0, "smoothing": 1.0}),
+    ("grid-4", "grid", {"spacing": 4.0, "smoothing": 2.0}),
+    ("grid-8", "grid", {"spacing": 8.0, "smoothing": 4.0}),
+    ("grid-4-noise-0.25", "grid", {"spacing": 4.0, "smoothing": 2.0, "noise": 0.25}),
+    ("grid-4-noise-0.5", "grid", {"spacing": 4.0, "smoothing": 2.0, "noise": 0.5}),
+    ("grid-4-noise-1", "grid", {"spacing": 4.0, "smoothing": 2.0, "noise": 1.0}),
+    ("walls", "walls", {}),
+    ("slices-8", "slices", {"spacing": 8.0}),
+)
+DATA = ("data/cpu-test-v2", "data/cpu-test-reentry-c")
+
+
+def stores_of(data: list[str]) -> list[Path]:
+    """The complete stores of each dataset directory (or the stores given)."""
+    from mech2ep.data.collect import collect_stores
+
+    return [Path(s) for s in collect_stores(data)]
+
+
+def observed(store: Any, kind: str | None, parameters: dict[str, Any]) -> tuple[Any, Any, Any]:
+    """(observation, rest positions (M, 3), the truth (T, M)) of one row."""
+    from scipy.spatial import cKDTree
+
+    from mech2ep.data.imaging import observe
+    from mech2ep.data.observation import Observation
+
+    x0 = store.reference("positions").astype(np.float64)
+    voltage = store.voltage().astype(np.float32)
+    if kind is None:
+        return Observation(store.positions(), np.asarray(store.time)), x0, voltage
+    imaged = observe(store, kind, **parameters)
+    if imaged.particles is not None:
+        return imaged.observation, imaged.reference, voltage[:, imaged.particles]
+    _, nearest = cKDTree(x0).query(imaged.reference)
+    return imaged.observation, imaged.reference, voltage[:, nearest]
+
+
+def score_row(
+    model: Any, mean_value: float, store_path: Path, row: tuple[str, str | None, dict[str, Any]]
+) -> dict[str, Any]:
+    """The figures of one store under one row."""
+    from mech2ep.analysis.evaluate import store_parameters
+    from mech2ep.analysis.metrics import score_simulation
+    from mech2ep.data import open_store
+
+    name, kind, parameters = row
+    store = open_store(store_path)
+    observation, rest, truth = observed(store, kind, parameters)
+    start = time.perf_counter()
+    prediction = model.predict_observation(observation)
+    wall = time.perf_counter() - start
+    score = score_simulation(truth, prediction, np.asarray(store.time), rest, mean_value)
+    info = store_parameters(store.attrs, str(store_path))
+    return {
+        "row": name,
+        "store": str(store_path),
+        "model": info.get("model"),
+        "protocol": info.get("protocol"),
+        "points": int(observation.n_points),
+        "particles": len(store.reference("positions")),
+        "mae": score.mae,
+        "mae_mean": score.mae_mean,
+        "activation_correlation": score.activation_correlation,
+        "origin_distance_mm": score.origin_distance_mm,
+        "predict_s": wall,
+    }
+
+
+def summary(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Means by row and protocol, and each row's MAE over the full motion's on the same
+    stores."""
+    full = {(r["store"]): r["mae"] for r in rows if r["row"] == "full"}
+    out = []
+    for name, *_ in ROWS:
+        for protocol in ("S1", "S1S2"):
+            group = [r for r in rows if r["row"] == name and r["protocol"] == protocol]
+            if not group:
+                continue
+            both = [r for r in group if r["store"] in full]
+            out.append({
+                "row": name,
+                "protocol": protocol,
+                "n": len(group),
+                "points": float(np.mean([r["points"] / r["particles"] for r in group])),
+                "mae": float(np.mean([r["mae"] for r in group])),
+                "mae_mean": float(np.mean([r["mae_mean"] for r in group])),
+                "ratio_mean_predictor": float(
+                    np.mean([r["mae"] for r in group]) / np.mean([r["mae_mean"] for r in group])
+                ),
+                "ratio_full": float(
+                    np.mean([r["mae"] for r in both]) / np.mean([full[r["store"]] for r in both])
+                ) if both else None,
+                "activation_r": float(np.nanmean([r["activation_correlation"] for r in group])),
+                "origin_mm": float(np.nanmean([r["origin_distance_mm"] for r in group]))
+                if protocol == "S1" else None,
+            })  # fmt: skip
+    return out
+
+
+def table(summary_rows: list[dict[str, Any]]) -> str:
+    lines = [
+        "| observation | protocol | stores | points / particles | MAE | mean predictor "
+        "| ÷ mean predictor | ÷ full motion | activation r | origin mm |",
+        "|" + "---|" * 10,
+    ]
+    for s in summary_rows:
+        origin = "—" if s["origin_mm"] is None else f"{s['origin_mm']:.1f}"
+        ratio_full = "—" if s["ratio_full"] is None else f"{s['ratio_full']:.2f}"
+        lines.append(
+            f"| {s['row']} | {s['protocol']} | {s['n']} | {s['points']:.2f} | {s['mae']:.3f} "
+            f"| {s['mae_mean']:.3f} | {s['ratio_mean_predictor']:.2f} | {ratio_full} "
+            f"| {s['activation_r']:.2f} | {origin} |"
+        )
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> None:
+    import torch
+
+    from mech2ep.nn.checkpoint import load, read_checkpoint
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--model", default="pretrained")
+    parser.add_argument("--data", nargs="+", default=list(DATA))
+    parser.add_argument("--rows", default=",".join(name for name, *_ in ROWS))
+    parser.add_argument("--threads", type=int, default=None, help="torch threads [torch's]")
+    parser.add_argument("--json", default=str(REPO / "docs/results/imaging_cost_shipped.json"))
+    args = parser.parse_args(argv)
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    wanted = args.rows.split(",")
+    rows_spec = [r for r in ROWS if r[0] in wanted]
+    model = load(args.model, backend="dense")
+    mean_value = float(read_checkpoint(args.model)["data"]["target_mean"])
+    rows = []
+    for store in stores_of(args.data):
+        for row in rows_spec:
+            rows.append(score_row(model, mean_value, store, row))
+            r = rows[-1]
+            print(f"{store.name} {r['row']}: MAE {r['mae']:.3f} (mean {r['mae_mean']:.3f})")
+    result = {
+        "model": args.model,
+        "machine": platform.processor() or platform.machine(),
+        "rows": rows,
+        "summary": summary(rows),
+    }
+    print(table(result["summary"]))
+    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.json).write_text(json.dumps(result, indent=1) + "\n")
+    print(f"wrote {args.json}")
+
+
+if __name__ == "__main__":
+    main()
