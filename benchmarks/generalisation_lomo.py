@@ -137,6 +137,8 @@ def experiment_lomo(args: Any) -> None:
                 if s in reference
             },
         }
+    for run in result["runs"].values():
+        run["by_parameter"] = by_parameter(run["per_store"], run["model"])
     if (REPO / REFERENCE_SEED4).exists() or Path(REFERENCE_SEED4).exists():
         rows = evaluate_rows(REFERENCE_SEED4, data, root)
         result["reference_seed4"] = {
@@ -148,6 +150,27 @@ def experiment_lomo(args: Any) -> None:
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
     Path(args.json).write_text(json.dumps(result, indent=1, default=_nan_none) + "\n")
     print(f"wrote {args.json}")
+
+
+def by_parameter(per_store: dict[str, Any], model: str) -> dict[str, Any]:
+    """Spearman's rank correlation, over the left-out model's test stores of each protocol,
+    between each drawn Table 3 parameter and the store's MAE ratio (left-out run ÷ reference):
+    which draws carry over. (S1-S2 draws fix D_iso; a correlation needs 4 stores.)"""
+    from scipy.stats import spearmanr
+
+    left_out = next(m for m, path in LEFT_OUT.items() if path == model)
+    out: dict[str, Any] = {}
+    for protocol in PROTOCOLS:
+        pair = (left_out, protocol)
+        rows = [r for r in per_store.values() if (r["model"], r["protocol"]) == pair]
+        ratios = [r["mae"] / r["reference_mae"] for r in rows]
+        out[protocol] = {"n": len(rows)}
+        for name in ("d_iso", "d_ratio", "xi_h"):
+            values = [r[name] for r in rows]
+            if len(rows) >= 4 and len(set(values)) > 1:
+                rho, p = spearmanr(values, ratios)
+                out[protocol][name] = {"spearman": float(rho), "p": float(p)}
+    return out
 
 
 def describe_waves(test_rows: dict[str, dict[str, Any]], args: Any) -> dict[str, Any]:
