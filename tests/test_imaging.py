@@ -163,6 +163,7 @@ def test_export_observe_writes_a_motion_file_predict_reads(tmp_path: Path) -> No
         (["--observe", "grid", "--npz", "m.npz", "--noise", "-0.5"], "--noise -0.5"),
         (["--npz", "m.npz"], "give --observe"),
         (["--vtu", "v", "--spacing", "4"], "options of --observe"),
+        (["--vtu", "v", "--noise", "0.5"], "--noise: options of --observe"),
     ],
 )
 def test_export_observe_bad_options(tmp_path: Path, args: list[str], message: str) -> None:

@@ -164,7 +164,9 @@ def _observation_options(
     if kind is None:
         if npz is not None:
             raise Mech2epError("--npz: give --observe grid|walls|slices (what to record)")
-        used = [f"--{k}" for k in ("spacing", "smoothing", "thickness", "axis") if given[k]]
+        used = [f"--{k}" for k in ("spacing", "smoothing", "thickness", "axis", "interval")
+                if given[k] is not None]  # fmt: skip
+        used += [f"--{k}" for k in ("noise", "seed") if given[k]]
         if used:
             raise Mech2epError(f"{', '.join(used)}: options of --observe; give --observe KIND")
         return {}
