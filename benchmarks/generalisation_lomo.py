@@ -35,6 +35,8 @@ LEFT_OUT = {"MS": "runs/lomo-no-ms/last.pt", "BOCF": "runs/lomo-no-bocf/last.pt"
 REFERENCE = "runs/lomo-all/last.pt"
 #: The reference trained with another seed: the run-to-run spread of the same ratios.
 REFERENCE_SEED4 = "runs/lomo-all-seed4/last.pt"
+#: The reference's config: its training stores are described beside the test stores.
+REFERENCE_CONFIG = REPO / "specs" / "train" / "lomo-all.yaml"
 TEST = ("data/lomo-test", "data/cpu-test-v2", "data/cpu-test-reentry-c")
 CONTROL_MODELS = ("AP", "FK")
 PROTOCOLS = ("S1", "S1S2")
@@ -112,11 +114,19 @@ def _by_protocol(rows: Any, ref: Any, models: tuple[str, ...]) -> dict[str, Any]
     return out
 
 
+def weights(run_checkpoint: str) -> str:
+    """``RUN/last.pt`` where the run is here, else its shipped copy in models/experiments/
+    (``mech2ep model ship``: the same weights) as a fresh checkout has it."""
+    if Path(run_checkpoint).exists():
+        return run_checkpoint
+    return str(REPO / "models" / "experiments" / f"{Path(run_checkpoint).parent.name}.pt")
+
+
 def experiment_lomo(args: Any) -> None:
     """Score the three runs by the rule and describe the waves of every ionic model."""
     root = Path(args.root) / "eval-lomo"
     data = [d for d in (args.lomo_test or ",".join(TEST)).split(",") if d]
-    reference = evaluate_rows(REFERENCE, data, root)
+    reference = evaluate_rows(weights(REFERENCE), data, root)
     result: dict[str, Any] = {
         "experiment": "lomo",
         "issue": 33,
@@ -126,7 +136,7 @@ def experiment_lomo(args: Any) -> None:
         "runs": {},
     }
     for left_out, model in LEFT_OUT.items():
-        rows = evaluate_rows(model, data, root)
+        rows = evaluate_rows(weights(model), data, root)
         result["runs"][left_out] = {
             "model": model,
             "left_out": _by_protocol(rows, reference, (left_out,)),
@@ -139,8 +149,8 @@ def experiment_lomo(args: Any) -> None:
         }
     for run in result["runs"].values():
         run["by_parameter"] = by_parameter(run["per_store"], run["model"])
-    if (REPO / REFERENCE_SEED4).exists() or Path(REFERENCE_SEED4).exists():
-        rows = evaluate_rows(REFERENCE_SEED4, data, root)
+    if Path(weights(REFERENCE_SEED4)).exists():
+        rows = evaluate_rows(weights(REFERENCE_SEED4), data, root)
         result["reference_seed4"] = {
             "model": REFERENCE_SEED4,
             **{m: _by_protocol(rows, reference, (m,)) for m in (*LEFT_OUT, *CONTROL_MODELS)},
@@ -181,7 +191,7 @@ def describe_waves(test_rows: dict[str, dict[str, Any]], args: Any) -> dict[str,
     stores: list[tuple[str, str, str, str]] = [
         ("test", r["model"], r["protocol"], s) for s, r in test_rows.items()
     ]
-    for s in training_stores(REPO / "specs" / "train" / "lomo-all.yaml"):
+    for s in training_stores(REFERENCE_CONFIG):
         path = str((REPO / s).resolve())
         if Path(path).exists():
             sc = open_store(path).attrs["scenario"]

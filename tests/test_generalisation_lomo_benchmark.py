@@ -75,6 +75,14 @@ def test_the_rule_scores_left_out_and_control_against_the_reference(
         lomo.LEFT_OUT["MS"]: _rows(stores, reference | {"MS": 0.13, "AP": 0.09, "FK": 0.09}),
         lomo.LEFT_OUT["BOCF"]: _rows(stores, reference | {"BOCF": 0.5}),
     }
+    seed4 = tmp_path / "seed4.pt"
+    seed4.touch()
+    by_model[str(seed4)] = _rows(stores, {m: 1.1 * v for m, v in reference.items()})
+    monkeypatch.setattr(lomo, "REFERENCE_SEED4", str(seed4))
+    monkeypatch.setattr(lomo, "weights", lambda run: run)
+    config = tmp_path / "train.yaml"  # no training stores to describe: the same on any checkout
+    config.write_text("data: []\n")
+    monkeypatch.setattr(lomo, "REFERENCE_CONFIG", config)
     monkeypatch.setattr(lomo, "evaluate_rows", lambda model, data, folder: by_model[model])
     out = tmp_path / "lomo.json"
     args = SimpleNamespace(root=str(tmp_path), lomo_test="x", json=str(out))
@@ -87,4 +95,5 @@ def test_the_rule_scores_left_out_and_control_against_the_reference(
     assert ms["control"]["all"]["n"] == 4
     assert bocf["left_out"]["S1S2"]["ratio"] == pytest.approx(2.5)
     assert bocf["control"]["all"]["ratio"] == pytest.approx(1.0)
+    assert result["reference_seed4"]["MS"]["all"]["ratio"] == pytest.approx(1.1)
     assert result["waves"]["MS S1"]["test"]["n"] == 1
