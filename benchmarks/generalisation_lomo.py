@@ -122,6 +122,22 @@ def weights(run_checkpoint: str) -> str:
     return str(REPO / "models" / "experiments" / f"{Path(run_checkpoint).parent.name}.pt")
 
 
+def finished(checkpoint: str) -> bool:
+    """Whether ``checkpoint`` exists and, for a run's ``last.pt``, the run has done every epoch
+    of its config (a run still training has a ``last.pt`` of an earlier epoch)."""
+    import yaml
+
+    path = Path(checkpoint)
+    if not path.exists():
+        return False
+    config, metrics = path.parent / "config.yaml", path.parent / "metrics.csv"
+    if path.name != "last.pt" or not config.exists():
+        return True
+    epochs = int(yaml.safe_load(config.read_text())["epochs"])
+    done = len(metrics.read_text().splitlines()) - 1 if metrics.exists() else 0
+    return done >= epochs
+
+
 def experiment_lomo(args: Any) -> None:
     """Score the three runs by the rule and describe the waves of every ionic model."""
     root = Path(args.root) / "eval-lomo"
@@ -149,7 +165,7 @@ def experiment_lomo(args: Any) -> None:
         }
     for run in result["runs"].values():
         run["by_parameter"] = by_parameter(run["per_store"], run["model"])
-    if Path(weights(REFERENCE_SEED4)).exists():
+    if finished(weights(REFERENCE_SEED4)):
         rows = evaluate_rows(weights(REFERENCE_SEED4), data, root)
         result["reference_seed4"] = {
             "model": REFERENCE_SEED4,
