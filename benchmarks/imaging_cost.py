@@ -106,8 +106,9 @@ def summary(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     stores."""
     full = {(r["store"]): r["mae"] for r in rows if r["row"] == "full"}
     out = []
+    protocols = sorted({r["protocol"] for r in rows}, key=str)
     for name, *_ in ROWS:
-        for protocol in ("S1", "S1S2"):
+        for protocol in protocols:
             group = [r for r in rows if r["row"] == name and r["protocol"] == protocol]
             if not group:
                 continue
@@ -125,11 +126,20 @@ def summary(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 "ratio_full": float(
                     np.mean([r["mae"] for r in both]) / np.mean([full[r["store"]] for r in both])
                 ) if both else None,
-                "activation_r": float(np.nanmean([r["activation_correlation"] for r in group])),
-                "origin_mm": float(np.nanmean([r["origin_distance_mm"] for r in group]))
+                "activation_r": _finite_mean([r["activation_correlation"] for r in group]),
+                "origin_mm": _finite_mean([r["origin_distance_mm"] for r in group])
                 if protocol == "S1" else None,
             })  # fmt: skip
     return out
+
+
+def _finite_mean(values: list[float]) -> float | None:
+    finite = [v for v in values if v is not None and np.isfinite(v)]
+    return float(np.mean(finite)) if finite else None
+
+
+def _f(value: float | None) -> str:
+    return "—" if value is None else f"{value:.2f}"
 
 
 def table(summary_rows: list[dict[str, Any]]) -> str:
@@ -144,7 +154,7 @@ def table(summary_rows: list[dict[str, Any]]) -> str:
         lines.append(
             f"| {s['row']} | {s['protocol']} | {s['n']} | {s['points']:.2f} | {s['mae']:.3f} "
             f"| {s['mae_mean']:.3f} | {s['ratio_mean_predictor']:.2f} | {ratio_full} "
-            f"| {s['activation_r']:.2f} | {origin} |"
+            f"| {_f(s['activation_r'])} | {origin} |"
         )
     return "\n".join(lines)
 
