@@ -2,7 +2,8 @@
 
 Each held-out test store (templates 9-10, never trained on) is seen through every row of
 ``ROWS`` (:mod:`mech2ep.data.imaging`: the full motion, grids of 2/4/8 mm, the 4 mm grid with
-noise, the walls only, short-axis slices) at the store's own frames, and the model predicts the
+noise, the walls only, short-axis slices; and, as a lever rather than an imager, the motion
+smoothed in time before prediction) at the store's own frames, and the model predicts the
 voltage at the observed points (``Mech2epModel.predict_observation``, the motion as given:
 the stores are in the training frame). Scored with
 :func:`mech2ep.analysis.metrics.score_simulation` (the function ``mech2ep evaluate`` uses)
@@ -15,7 +16,7 @@ heart's points from motion observed elsewhere, and models trained with these obs
 are the next parts of the issue (docs/imaging.md).
 
     python benchmarks/imaging_cost.py [--model pretrained] [--data data/cpu-test-v2 ...]
-        [--rows full,grid-4] [--json docs/results/imaging_cost_shipped.json]
+        [--rows full,grid-4] [--json docs/results/imaging_cost_shipped.json] [--merge]
 """
 
 from __future__ import annotations
@@ -41,7 +42,13 @@ ROWS: tuple[tuple[str, str | None, dict[str, Any]], ...] = (
     ("grid-4-noise-1", "grid", {"spacing": 4.0, "smoothing": 2.0, "noise": 1.0}),
     ("walls", "walls", {}),
     ("slices-8", "slices", {"spacing": 8.0}),
-)
+    # a lever, not an imager: the motion smoothed in time (Gaussian, std in frames) first
+    ("full-smooth-2", None, {"time_smoothing": 2.0}),
+    ("grid-4-noise-0.25-smooth-2", "grid",
+     {"spacing": 4.0, "smoothing": 2.0, "noise": 0.25, "time_smoothing": 2.0}),
+    ("grid-4-noise-0.5-smooth-2", "grid",
+     {"spacing": 4.0, "smoothing": 2.0, "noise": 0.5, "time_smoothing": 2.0}),
+)  # fmt: skip
 DATA = ("data/cpu-test-v2", "data/cpu-test-reentry-c")
 
 
@@ -56,14 +63,22 @@ def observed(store: Any, kind: str | None, parameters: dict[str, Any]) -> tuple[
     """(observation, rest positions (M, 3), the truth (T, M)) of one row."""
     from scipy.spatial import cKDTree
 
-    from mech2ep.data.imaging import observe
+    from mech2ep.data.imaging import ImagedMotion, observe, smooth_in_time
     from mech2ep.data.observation import Observation
 
     x0 = store.reference("positions").astype(np.float64)
     voltage = store.voltage().astype(np.float32)
-    if kind is None:
-        return Observation(store.positions(), np.asarray(store.time)), x0, voltage
+    parameters = dict(parameters)
+    frames = parameters.pop("time_smoothing", None)
+    if kind is None:  # every particle
+        full = Observation(store.positions(), np.asarray(store.time))
+        if frames is None:
+            return full, x0, voltage
+        every = ImagedMotion(full, x0, np.arange(len(x0)), "full")
+        return smooth_in_time(every, frames).observation, x0, voltage
     imaged = observe(store, kind, **parameters)
+    if frames is not None:
+        imaged = smooth_in_time(imaged, frames)
     if imaged.particles is not None:
         return imaged.observation, imaged.reference, voltage[:, imaged.particles]
     _, nearest = cKDTree(x0).query(imaged.reference)
@@ -170,6 +185,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--rows", default=",".join(name for name, *_ in ROWS))
     parser.add_argument("--threads", type=int, default=None, help="torch threads [torch's]")
     parser.add_argument("--json", default=str(REPO / "docs/results/imaging_cost_shipped.json"))
+    parser.add_argument(
+        "--merge", action="store_true", help="keep --json's other rows (same model), replace these"
+    )
     args = parser.parse_args(argv)
     if args.threads:
         torch.set_num_threads(args.threads)
@@ -183,6 +201,13 @@ def main(argv: list[str] | None = None) -> None:
             rows.append(score_row(model, mean_value, store, row))
             r = rows[-1]
             print(f"{store.name} {r['row']}: MAE {r['mae']:.3f} (mean {r['mae_mean']:.3f})")
+    if args.merge and Path(args.json).exists():
+        before = json.loads(Path(args.json).read_text())
+        if before["model"] != args.model:
+            held = before["model"]
+            raise SystemExit(f"--merge: {args.json} holds model {held}, not {args.model}")
+        new = {(r["store"], r["row"]) for r in rows}
+        rows = [r for r in before["rows"] if (r["store"], r["row"]) not in new] + rows
     result = {
         "model": args.model,
         "machine": platform.processor() or platform.machine(),

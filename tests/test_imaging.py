@@ -116,6 +116,21 @@ def test_slices_keep_one_lattice_layer_per_plane_and_in_plane_motion_only() -> N
     assert np.all(jitter[..., 2] == 0.0) and np.std(jitter[..., :2]) > 0.2
 
 
+def test_smoothing_in_time_keeps_linear_motion_and_cuts_white_noise() -> None:
+    x0 = box(6)
+    x, t = moving(x0, frames=40, dt=10.0)  # linear in time
+    clean = imaging.walls(x0, x, t)
+    kept = imaging.smooth_in_time(clean, 2.0).observation.points
+    # a symmetric kernel keeps a linear trend exactly away from the ends (4 std in)
+    assert np.allclose(kept[8:-8], clean.observation.points[8:-8], atol=1e-9)
+    noisy = imaging.walls(x0, x, t, noise=0.5, seed=2)
+    smooth = imaging.smooth_in_time(noisy, 2.0)
+    residual = (smooth.observation.points - clean.observation.points)[8:-8]
+    # white noise through a Gaussian of std s frames: std σ / sqrt(2 s sqrt(pi)) = 0.38 σ
+    assert np.std(residual) == pytest.approx(0.5 / np.sqrt(2 * 2.0 * np.sqrt(np.pi)), rel=0.05)
+    assert smooth.parameters["time_smoothing_frames"] == 2.0
+
+
 def test_bad_parameters_are_one_line_errors() -> None:
     x0 = box(4)
     x, t = moving(x0)
@@ -125,6 +140,8 @@ def test_bad_parameters_are_one_line_errors() -> None:
         imaging.walls(x0, x, t, noise=-1.0)
     with pytest.raises(Mech2epError, match="axis 'w'"):
         imaging.slices(x0, x, t, axis="w")
+    with pytest.raises(Mech2epError, match="temporal smoothing 0 frames"):
+        imaging.smooth_in_time(imaging.walls(x0, x, t), 0.0)
     with pytest.raises(Mech2epError, match="no particle in a plane"):
         imaging.slices(x0, x, t, spacing=8.0, thickness=0.5)
 

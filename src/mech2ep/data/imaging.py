@@ -38,6 +38,7 @@ __all__ = [
     "observe",
     "resample_times",
     "slices",
+    "smooth_in_time",
     "surface_points",
     "volumetric",
     "walls",
@@ -273,6 +274,22 @@ def slices(
                   "planes_mm": np.round(planes, 6).tolist(), "noise_mm": noise,
                   "interval_ms": interval, "seed": seed}  # fmt: skip
     return ImagedMotion(Observation(rest[None] + moved, t), rest, keep, "slices", parameters)
+
+
+def smooth_in_time(imaged: ImagedMotion, frames: float) -> ImagedMotion:
+    """The tracked positions smoothed along time by a Gaussian of std ``frames`` frames (the
+    ends held at their values): a denoiser one can apply offline before prediction. It uses
+    later frames too, so it is not causal."""
+    from scipy.ndimage import gaussian_filter1d
+
+    if not frames > 0:
+        raise Mech2epError(f"temporal smoothing {frames:g} frames: must be > 0")
+    seen = imaged.observation
+    points = gaussian_filter1d(np.asarray(seen.points, dtype=np.float64), frames, axis=0,
+                               mode="nearest")  # fmt: skip
+    parameters = {**imaged.parameters, "time_smoothing_frames": frames}
+    observation = Observation(points, seen.times, seen.mask, seen.query)
+    return ImagedMotion(observation, imaged.reference, imaged.particles, imaged.kind, parameters)
 
 
 def observe(store: Any, kind: str, **parameters: Any) -> ImagedMotion:
