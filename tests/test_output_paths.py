@@ -83,6 +83,9 @@ CASES = (
     _case("export", "--mp4", UNDER_A_FILE, EXPORT, "{d}/afile/x.mp4"),
     _case("export", "--mp4", UNWRITABLE, EXPORT, "{d}/ro/x.mp4"),
     _case("export", "--mp4", EXISTS, EXPORT, "{d}/adir.mp4"),
+    _case("export", "--npz", UNDER_A_FILE, (*EXPORT, "--observe", "walls"), "{d}/afile/m.npz"),
+    _case("export", "--npz", UNWRITABLE, (*EXPORT, "--observe", "walls"), "{d}/ro/m.npz"),
+    _case("export", "--npz", EXISTS, (*EXPORT, "--observe", "walls"), "{d}/old.npz"),
     _case("predict", "--out", UNDER_A_FILE, PREDICT, "{d}/afile/p.zarr"),
     _case("predict", "--out", UNWRITABLE, PREDICT, "{d}/ro/p.zarr"),
     _case("predict", "--out", EXISTS, PREDICT, "{d}/old.zarr"),
@@ -135,7 +138,7 @@ ELSEWHERE: dict[tuple[str, str], str] = {}
 
 #: Parameters (by name) that name a place to write, and those that name a file to read: a
 #: new path parameter must be put in one of them (and, if an output, get its cases).
-OUTPUT_PARAMETERS = {"out", "png", "activation_png", "mp4", "vtu", "json_path"}
+OUTPUT_PARAMETERS = {"out", "png", "activation_png", "mp4", "vtu", "json_path", "npz"}
 INPUT_PATH_PARAMETERS = {"config", "heart", "surface", "mesh", "spec", "checkpoint", "directory"}
 
 
@@ -153,6 +156,7 @@ def _inputs(d: Path) -> None:
     (d / "oldvtu" / "old_00000.vtu").write_text("old")
     (d / "oldrun" / "last.pt").write_text("a run's checkpoint")
     (d / "old.pt").write_text("old")
+    (d / "old.npz").write_bytes(b"an earlier motion file")
     for i in range(2):
         write_wave_store(d / "waves" / f"{i:05d}.zarr", seed=i, side=4, frames=7)
     tiny = Mech2epModel(ModelConfig(network=network_config("tiny"), voxel_size=2.0))
