@@ -376,6 +376,12 @@ def _f(v: Any, digits: int = 3) -> str:
     return "—" if v is None or not np.isfinite(v) else f"{v:.{digits}f}"
 
 
+def _finite_mean(values: list[Any]) -> float | None:
+    """The mean of the finite values (None where there are none)."""
+    finite = [v for v in values if v is not None and np.isfinite(v)]
+    return float(np.mean(finite)) if finite else None
+
+
 def table(rows: list[dict[str, Any]]) -> str:
     head = (
         "| case | nodes | MAE | mean predictor | ratio | MAE, wave frames | mean pred., wave "

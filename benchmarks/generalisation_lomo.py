@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from generalisation import REPO, _f, _nan_none
+from generalisation import REPO, _f, _finite_mean, _nan_none
 from generalisation_shapes import evaluate_rows, model_tag
 
 #: The left-out ionic model → its run's scored weights.
@@ -202,6 +202,7 @@ def by_parameter(per_store: dict[str, Any], model: str) -> dict[str, Any]:
 def describe_waves(test_rows: dict[str, dict[str, Any]], args: Any) -> dict[str, Any]:
     """The wave descriptors by ionic model and protocol over the test stores and the
     reference's training stores."""
+    from mech2ep.analysis.evaluate import store_parameters
     from mech2ep.data.store import open_store
 
     stores: list[tuple[str, str, str, str]] = [
@@ -210,10 +211,8 @@ def describe_waves(test_rows: dict[str, dict[str, Any]], args: Any) -> dict[str,
     for s in training_stores(REFERENCE_CONFIG):
         path = str((REPO / s).resolve())
         if Path(path).exists():
-            sc = open_store(path).attrs["scenario"]
-            sc = json.loads(sc) if isinstance(sc, str) else sc
-            ep = sc.get("electrophysiology", sc)
-            stores.append(("train", ep["model"], ep["protocol"], path))
+            info = store_parameters(open_store(path).attrs, path)
+            stores.append(("train", info["model"], info["protocol"], path))
     table: dict[str, Any] = {}
     for split, model, protocol, path in stores:
         key = f"{model} {protocol}"
@@ -223,7 +222,7 @@ def describe_waves(test_rows: dict[str, dict[str, Any]], args: Any) -> dict[str,
     return {
         key: {
             split: {
-                name: _mean_finite([d[name] for d in ds])
+                name: _finite_mean([d[name] for d in ds])
                 for name in ("apd50_ms", "plateau", "excited_fraction", "cv_mm_per_ms")
             }
             | {"n": len(ds)}
@@ -231,11 +230,6 @@ def describe_waves(test_rows: dict[str, dict[str, Any]], args: Any) -> dict[str,
         }
         for key, groups in sorted(table.items())
     }
-
-
-def _mean_finite(values: list[float]) -> float | None:
-    finite = [v for v in values if np.isfinite(v)]
-    return float(np.mean(finite)) if finite else None
 
 
 def lomo_table(result: dict[str, Any]) -> str:

@@ -30,6 +30,8 @@ from typing import Any
 
 import numpy as np
 
+from generalisation import _f, _finite_mean
+
 REPO = Path(__file__).resolve().parents[1]
 #: (name, observation model or None for the full motion, its parameters)
 ROWS: tuple[tuple[str, str | None, dict[str, Any]], ...] = (
@@ -148,15 +150,6 @@ def summary(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
-def _finite_mean(values: list[float]) -> float | None:
-    finite = [v for v in values if v is not None and np.isfinite(v)]
-    return float(np.mean(finite)) if finite else None
-
-
-def _f(value: float | None) -> str:
-    return "—" if value is None else f"{value:.2f}"
-
-
 def table(summary_rows: list[dict[str, Any]]) -> str:
     lines = [
         "| observation | protocol | stores | points / particles | MAE | mean predictor "
@@ -164,12 +157,10 @@ def table(summary_rows: list[dict[str, Any]]) -> str:
         "|" + "---|" * 10,
     ]
     for s in summary_rows:
-        origin = "—" if s["origin_mm"] is None else f"{s['origin_mm']:.1f}"
-        ratio_full = "—" if s["ratio_full"] is None else f"{s['ratio_full']:.2f}"
         lines.append(
             f"| {s['row']} | {s['protocol']} | {s['n']} | {s['points']:.2f} | {s['mae']:.3f} "
-            f"| {s['mae_mean']:.3f} | {s['ratio_mean_predictor']:.2f} | {ratio_full} "
-            f"| {_f(s['activation_r'])} | {origin} |"
+            f"| {s['mae_mean']:.3f} | {s['ratio_mean_predictor']:.2f} | {_f(s['ratio_full'], 2)} "
+            f"| {_f(s['activation_r'], 2)} | {_f(s['origin_mm'], 1)} |"
         )
     return "\n".join(lines)
 

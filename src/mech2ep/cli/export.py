@@ -183,9 +183,9 @@ def _observation_options(
     ]  # fmt: skip
     if foreign:
         raise Mech2epError(f"{', '.join(foreign)}: not an option of --observe {kind}")
-    for name in ("spacing", "smoothing", "interval", "thickness"):
+    for name in ("spacing", "interval", "thickness"):
         value = given[name]
-        if value is not None and (not np.isfinite(value) or value <= 0) and name != "smoothing":
+        if value is not None and not (np.isfinite(value) and value > 0):
             raise Mech2epError(f"--{name} {value:g}: must be > 0")
     if given["smoothing"] is not None and not given["smoothing"] >= 0:
         raise Mech2epError(f"--smoothing {given['smoothing']:g}: must be ≥ 0")

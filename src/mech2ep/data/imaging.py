@@ -112,17 +112,22 @@ def resample_times(
     return (1 - w) * x[before] + w * x[after], new
 
 
-def _noisy(x: Array, noise: float, rng: np.random.Generator) -> Array:
+def _noisy(x: Array, noise: float, rng: np.random.Generator, *, flat: int | None = None) -> Array:
+    """``x`` (..., 3) mm plus Gaussian noise of std ``noise`` mm per component; none along
+    axis ``flat`` (the in-plane noise of a slice)."""
     if noise < 0:
         raise Mech2epError(f"noise {noise:g} mm: must be ≥ 0")
-    return x + rng.normal(0.0, noise, size=x.shape) if noise > 0 else x
+    if noise == 0:
+        return x
+    jitter = rng.normal(0.0, noise, size=x.shape)
+    if flat is not None:
+        jitter[..., flat] = 0.0
+    return x + jitter
 
 
-def _spacing(reference: Array) -> float:
-    """The median distance between nearest points, mm."""
-    from scipy.spatial import cKDTree
-
-    d, _ = cKDTree(reference).query(reference, k=2)
+def _spacing(tree: Any) -> float:
+    """The median distance between nearest points of a ``cKDTree``'s points, mm."""
+    d, _ = tree.query(tree.data, k=2)
     return float(np.median(d[:, 1]))
 
 
@@ -151,13 +156,13 @@ def volumetric(
         raise Mech2epError(f"spacing {spacing:g} mm: must be > 0")
     if smoothing < 0:
         raise Mech2epError(f"smoothing {smoothing:g} mm: must be ≥ 0")
-    dp = _spacing(x0)
+    tree = cKDTree(x0)
+    dp = _spacing(tree)
     lo, hi = x0.min(axis=0), x0.max(axis=0)
     counts = np.floor((hi - lo) / spacing).astype(int) + 1
     start = (lo + hi) / 2 - spacing * (counts - 1) / 2
     axes = [start[i] + spacing * np.arange(counts[i]) for i in range(3)]
     nodes = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-    tree = cKDTree(x0)
     nearest, _ = tree.query(nodes)
     nodes = nodes[nearest <= math.sqrt(3) / 2 * dp + 1e-9]
     if len(nodes) == 0:
@@ -190,8 +195,9 @@ def surface_points(reference: NDArray[np.floating]) -> NDArray[np.int64]:
     from scipy.spatial import cKDTree
 
     x0 = np.asarray(reference, dtype=np.float64)
-    dp = _spacing(x0)
-    pairs = cKDTree(x0).query_pairs(SURFACE_RADIUS * dp, output_type="ndarray")
+    tree = cKDTree(x0)
+    dp = _spacing(tree)
+    pairs = tree.query_pairs(SURFACE_RADIUS * dp, output_type="ndarray")
     i, j = pairs[:, 0], pairs[:, 1]
     step = x0[j] - x0[i]
     total = np.zeros_like(x0)
@@ -246,8 +252,10 @@ def slices(
         raise Mech2epError(f"axis {axis!r}: choose x, y or z")
     if not spacing > 0:
         raise Mech2epError(f"spacing {spacing:g} mm: must be > 0")
+    from scipy.spatial import cKDTree
+
     x0 = np.asarray(reference, dtype=np.float64)
-    depth = _spacing(x0) if thickness is None else thickness
+    depth = _spacing(cKDTree(x0)) if thickness is None else thickness
     if not depth > 0:
         raise Mech2epError(f"thickness {thickness:g} mm: must be > 0")
     a = "xyz".index(axis)
@@ -263,13 +271,7 @@ def slices(
     rest = x0[keep]
     moved = x - rest[None]
     moved[..., a] = 0.0  # in-plane only
-    rng = np.random.default_rng(seed)
-    if noise < 0:
-        raise Mech2epError(f"noise {noise:g} mm: must be ≥ 0")
-    if noise > 0:
-        jitter = rng.normal(0.0, noise, size=moved.shape)
-        jitter[..., a] = 0.0
-        moved = moved + jitter
+    moved = _noisy(moved, noise, np.random.default_rng(seed), flat=a)
     parameters = {"spacing_mm": spacing, "thickness_mm": depth, "axis": axis,
                   "planes_mm": np.round(planes, 6).tolist(), "noise_mm": noise,
                   "interval_ms": interval, "seed": seed}  # fmt: skip
