@@ -35,8 +35,13 @@ from mech2ep.errors import Mech2epError
 __all__ = [
     "KINDS",
     "ImagedMotion",
+    "add_noise",
+    "grid_nodes",
+    "in_plane",
+    "kernel_mean",
     "observe",
     "resample_times",
+    "slice_members",
     "slices",
     "smooth_in_time",
     "surface_points",
@@ -112,7 +117,9 @@ def resample_times(
     return (1 - w) * x[before] + w * x[after], new
 
 
-def _noisy(x: Array, noise: float, rng: np.random.Generator, *, flat: int | None = None) -> Array:
+def add_noise(
+    x: Array, noise: float, rng: np.random.Generator, *, flat: int | None = None
+) -> Array:
     """``x`` (..., 3) mm plus Gaussian noise of std ``noise`` mm per component; none along
     axis ``flat`` (the in-plane noise of a slice)."""
     if noise < 0:
@@ -149,6 +156,22 @@ def volumetric(
     narrower than dp/2 is taken as dp/2: particles are dp apart, and a narrower one would
     weigh a single particle.
     """
+    x0 = np.asarray(reference, dtype=np.float64)
+    nodes, weights, sigma = grid_nodes(x0, spacing, smoothing)
+    x, t = resample_times(positions, times, interval)
+    u = x - x0[None]
+    points = add_noise(nodes[None] + kernel_mean(weights, u), noise, np.random.default_rng(seed))
+    parameters = {"spacing_mm": spacing, "smoothing_mm": smoothing, "kernel_sigma_mm": sigma,
+                  "noise_mm": noise, "interval_ms": interval, "seed": seed}  # fmt: skip
+    return ImagedMotion(Observation(points, t), nodes, None, "grid", parameters)
+
+
+def grid_nodes(
+    reference: NDArray[np.floating], spacing: float, smoothing: float
+) -> tuple[Array, Any, float]:
+    """The grid of :func:`volumetric` for particles at rest ``reference`` (N, 3) mm: its nodes
+    inside the tissue (M, 3) mm, the (M, N) sparse row-normalised kernel weights and the
+    kernel's standard deviation used, mm (at least dp/2)."""
     from scipy.spatial import cKDTree
 
     x0 = np.asarray(reference, dtype=np.float64)
@@ -168,15 +191,13 @@ def volumetric(
     if len(nodes) == 0:
         raise Mech2epError(f"spacing {spacing:g} mm: no grid node falls inside the tissue")
     sigma = max(smoothing, dp / 2)
-    weights = _kernel_weights(tree, x0, nodes, sigma)
-    x, t = resample_times(positions, times, interval)
-    u = x - x0[None]
-    grid_u = np.stack([weights @ u[k] for k in range(len(t))])
-    rng = np.random.default_rng(seed)
-    points = _noisy(nodes[None] + grid_u, noise, rng)
-    parameters = {"spacing_mm": spacing, "smoothing_mm": smoothing, "kernel_sigma_mm": sigma,
-                  "noise_mm": noise, "interval_ms": interval, "seed": seed}  # fmt: skip
-    return ImagedMotion(Observation(points, t), nodes, None, "grid", parameters)
+    return nodes, _kernel_weights(tree, x0, nodes, sigma), sigma
+
+
+def kernel_mean(weights: Any, displacement: NDArray[np.floating]) -> Array:
+    """The particles' displacements (T, N, 3) mm averaged at the grid's nodes by the kernel
+    ``weights`` (:func:`grid_nodes`): (T, M, 3) mm."""
+    return np.stack([weights @ frame for frame in np.asarray(displacement, dtype=np.float64)])
 
 
 def _kernel_weights(tree: Any, x0: Array, nodes: Array, sigma: float) -> Any:
@@ -222,10 +243,45 @@ def walls(
     """Surface tracking: the surface particles' motion only (the module's second operator)."""
     keep = surface_points(reference)
     x, t = resample_times(np.asarray(positions)[:, keep], times, interval)
-    points = _noisy(x, noise, np.random.default_rng(seed))
+    points = add_noise(x, noise, np.random.default_rng(seed))
     parameters = {"noise_mm": noise, "interval_ms": interval, "seed": seed}
     x0 = np.asarray(reference, dtype=np.float64)[keep]
     return ImagedMotion(Observation(points, t), x0, keep, "walls", parameters)
+
+
+def slice_members(
+    reference: NDArray[np.floating], spacing: float, thickness: float | None, axis: str
+) -> tuple[NDArray[np.int64], Array, float]:
+    """The planes of :func:`slices` for particles at rest ``reference`` (N, 3) mm: the indices
+    of the particles in a plane, the planes' offsets along ``axis`` (mm) and the thickness
+    used (mm; default the particle spacing)."""
+    if axis not in ("x", "y", "z"):
+        raise Mech2epError(f"axis {axis!r}: choose x, y or z")
+    if not spacing > 0:
+        raise Mech2epError(f"spacing {spacing:g} mm: must be > 0")
+    from scipy.spatial import cKDTree
+
+    x0 = np.asarray(reference, dtype=np.float64)
+    depth = _spacing(cKDTree(x0)) if thickness is None else thickness
+    if not depth > 0:
+        raise Mech2epError(f"thickness {thickness:g} mm: must be > 0")
+    a = "xyz".index(axis)
+    lo, hi = x0[:, a].min(), x0[:, a].max()
+    count = math.floor((hi - lo) / spacing) + 1
+    planes = (lo + hi) / 2 + spacing * (np.arange(count) - (count - 1) / 2)
+    signed = x0[:, a, None] - planes[None]
+    nearest = signed[np.arange(len(x0)), np.abs(signed).argmin(axis=1)]
+    keep = np.flatnonzero((-depth / 2 <= nearest + 1e-9) & (nearest < depth / 2 - 1e-9))
+    if len(keep) == 0:
+        raise Mech2epError(f"slices every {spacing} mm of {depth} mm: no particle in a plane")
+    return keep, planes, depth
+
+
+def in_plane(displacement: NDArray[np.floating], axis: int) -> Array:
+    """Displacements (..., 3) mm with the component along ``axis`` (0, 1, 2) removed."""
+    moved = np.array(displacement, dtype=np.float64)
+    moved[..., axis] = 0.0
+    return moved
 
 
 def slices(
@@ -248,30 +304,12 @@ def slices(
     (default thickness: the particle spacing, so exactly one layer of a lattice). Noise is
     added in-plane only.
     """
-    if axis not in ("x", "y", "z"):
-        raise Mech2epError(f"axis {axis!r}: choose x, y or z")
-    if not spacing > 0:
-        raise Mech2epError(f"spacing {spacing:g} mm: must be > 0")
-    from scipy.spatial import cKDTree
-
     x0 = np.asarray(reference, dtype=np.float64)
-    depth = _spacing(cKDTree(x0)) if thickness is None else thickness
-    if not depth > 0:
-        raise Mech2epError(f"thickness {thickness:g} mm: must be > 0")
+    keep, planes, depth = slice_members(x0, spacing, thickness, axis)
     a = "xyz".index(axis)
-    lo, hi = x0[:, a].min(), x0[:, a].max()
-    count = math.floor((hi - lo) / spacing) + 1
-    planes = (lo + hi) / 2 + spacing * (np.arange(count) - (count - 1) / 2)
-    signed = x0[:, a, None] - planes[None]
-    nearest = signed[np.arange(len(x0)), np.abs(signed).argmin(axis=1)]
-    keep = np.flatnonzero((-depth / 2 <= nearest + 1e-9) & (nearest < depth / 2 - 1e-9))
-    if len(keep) == 0:
-        raise Mech2epError(f"slices every {spacing} mm of {depth} mm: no particle in a plane")
     x, t = resample_times(np.asarray(positions)[:, keep], times, interval)
     rest = x0[keep]
-    moved = x - rest[None]
-    moved[..., a] = 0.0  # in-plane only
-    moved = _noisy(moved, noise, np.random.default_rng(seed), flat=a)
+    moved = add_noise(in_plane(x - rest[None], a), noise, np.random.default_rng(seed), flat=a)
     parameters = {"spacing_mm": spacing, "thickness_mm": depth, "axis": axis,
                   "planes_mm": np.round(planes, 6).tolist(), "noise_mm": noise,
                   "interval_ms": interval, "seed": seed}  # fmt: skip

@@ -38,14 +38,17 @@ class Observation:
     mask : which points were observed: (N,) in every frame, or (T, N) per frame; None: all.
         Features are formed at the points observed in every frame of a window
         (:attr:`observed`)
-    query : (M, 3) points at which the voltage is wanted, mm, in the last frame; None: the
-        observed points (the only kind the model predicts at today)
+    query : (M, 3) points at which the voltage is wanted, mm, at rest (the configuration of
+        ``reference``); they follow the observed points' motion (:mod:`mech2ep.data.query`).
+        None: the observed points
+    reference : (N, 3) the tracked points at rest, mm; None: the first frame's positions
     """
 
     points: NDArray[np.floating]
     times: NDArray[np.floating] | None = None
     mask: NDArray[np.bool_] | None = None
     query: NDArray[np.floating] | None = None
+    reference: NDArray[np.floating] | None = None
 
     def __post_init__(self) -> None:
         x = np.asarray(self.points)
@@ -67,6 +70,11 @@ class Observation:
             if q.ndim != 2 or q.shape[1] != 3:
                 raise ValueError(f"query of shape {q.shape}: need (M, 3) mm")
             object.__setattr__(self, "query", q)
+        if self.reference is not None:
+            r = np.asarray(self.reference)
+            if r.shape != x.shape[1:]:
+                raise ValueError(f"reference of shape {r.shape}: need (N, 3) = {x.shape[1:]}")
+            object.__setattr__(self, "reference", r)
 
     @classmethod
     def from_store(
@@ -99,12 +107,18 @@ class Observation:
             return np.ones(self.n_points, dtype=bool)
         return self.mask if self.mask.ndim == 1 else np.asarray(self.mask.all(axis=0))
 
+    @property
+    def rest(self) -> NDArray[np.floating]:
+        """(N, 3) the tracked points at rest: ``reference``, else the first frame, mm."""
+        return self.points[0] if self.reference is None else self.reference
+
     def observed_values(self, values: NDArray[Any]) -> NDArray[Any]:
         """Per-point ``values`` (N, …) at the observed points only (:attr:`observed`)."""
         return values if self.mask is None else values[self.observed]
 
     def window(self, start: int, length: int) -> Observation:
-        """Frames ``start`` … ``start + length − 1``: their points, times and mask."""
+        """Frames ``start`` … ``start + length − 1``: their points, times and mask (the query
+        and the rest positions, :attr:`rest`, kept)."""
         if not (0 <= start and length >= 1 and start + length <= self.n_frames):
             raise ValueError(f"frames {start}..{start + length - 1} of {self.n_frames}")
         frames = slice(start, start + length)
@@ -112,4 +126,4 @@ class Observation:
         if mask is not None and mask.ndim == 2:
             mask = mask[frames]
         times = None if self.times is None else self.times[frames]
-        return Observation(self.points[frames], times, mask, self.query)
+        return Observation(self.points[frames], times, mask, self.query, self.rest)

@@ -123,12 +123,17 @@ class Pose:
 
     def apply_observation(self, observation: Observation) -> Observation:
         """An observation with every frame's points in the training frame (times, mask and
-        query kept; the query points transformed too); the identity returns it unchanged."""
+        query kept; the query points and the rest positions transformed too); the identity
+        returns it unchanged."""
         if self.is_identity:
             return observation
         query = None if observation.query is None else self.apply(observation.query)
         return Observation(
-            self.apply(observation.points), observation.times, observation.mask, query
+            self.apply(observation.points),
+            observation.times,
+            observation.mask,
+            query,
+            self.apply(observation.rest),
         )
 
     def inverse(self, points: NDArray[np.floating]) -> Array:

@@ -27,7 +27,10 @@ from numpy.typing import NDArray
 from torch.utils.data import Dataset
 
 from mech2ep.data.augment import Augmentation, apply_augmentation
+from mech2ep.data.features import REFERENCE_DT_MS, observation_inputs, window_displacements
+from mech2ep.data.imaging_augment import Imager, ImagingAugmentation
 from mech2ep.data.observation import Observation
+from mech2ep.data.query import masked_inputs
 from mech2ep.data.store import SimulationStore, open_store
 from mech2ep.errors import Mech2epError
 from mech2ep.registry import WINDOW
@@ -45,8 +48,6 @@ __all__ = [
 
 StoreLike = str | Path | SimulationStore
 
-#: ms; displacement rates are expressed per this interval (the middle of Table 3's Δt_save range)
-REFERENCE_DT_MS = 20.0
 #: MiB of stores' frames a :class:`SampleDataset` keeps in memory (each loader process its own;
 #: 90 stores of 8,000 particles and 80 frames take 0.8 GiB)
 CACHE_MB = 2048.0
@@ -103,50 +104,6 @@ class Batch:
         return len(self.sizes)
 
 
-def window_displacements(
-    positions: NDArray[np.floating],
-    displacement: Literal["frame", "first"],
-    times: NDArray[np.floating] | None = None,
-) -> NDArray[np.float64]:
-    """Positions of one window (W, N, 3), mm → displacements (N, W−1, 3), mm: x(f_k) − x(f_{k−1})
-    for ``"frame"``, x(f_k) − x(f₀) for ``"first"``, k = 1…W−1 (the one convention of training
-    and prediction). Given the window's frame ``times`` (W,), ms, they become rates: divided by
-    the mean frame interval and multiplied by ``REFERENCE_DT_MS`` (mm per 20 ms)."""
-    x = np.asarray(positions, dtype=np.float64)
-    d = np.diff(x, axis=0) if displacement == "frame" else x[1:] - x[:1]
-    if times is not None:
-        t = np.asarray(times, dtype=np.float64)
-        if t.shape != (len(x),):
-            raise ValueError(f"times of shape {t.shape} for a window of {len(x)} frames")
-        dt = (t[-1] - t[0]) / (len(t) - 1)
-        if not dt > 0:
-            raise Mech2epError(f"frame times {t[0]:g}..{t[-1]:g} ms do not increase")
-        d = d * (REFERENCE_DT_MS / dt)
-    return np.ascontiguousarray(d.transpose(1, 0, 2))
-
-
-def observation_inputs(
-    observation: Observation,
-    displacement: Literal["frame", "first"],
-    *,
-    rate: bool = False,
-    target_frame: int = -1,
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """A window's observation → the network's inputs at its observed points
-    (:attr:`~mech2ep.data.observation.Observation.observed`): their positions at
-    ``target_frame`` (N′, 3) mm and their displacements (N′, W−1, 3) mm
-    (:func:`window_displacements`; with ``rate``, per 20 ms from the observation's times)."""
-    x = np.asarray(observation.points, dtype=np.float64)
-    if observation.mask is not None:
-        x = x[:, observation.observed]
-    times = None
-    if rate:
-        if observation.times is None:
-            raise Mech2epError("displacement rates need the frame times of the observation")
-        times = observation.times
-    return x[target_frame], window_displacements(x, displacement, times)
-
-
 def collate(samples: list[Sample]) -> Batch:
     """Batch variable-size point clouds: concatenate points and record each point's sample.
 
@@ -184,6 +141,12 @@ class SampleDataset(Dataset[Sample]):
     target_frame : ``"last"`` or the frame 0…window−1 within the window whose voltage (and
         positions) form the target
     augment : transforms applied per sample (``None``: none)
+    mask_channel : features for a model with a mask channel (:mod:`mech2ep.data.query`):
+        the displacements and a last column, 1 at observed points, 0 at query-only points
+        (whose displacements are 0); the target is NaN at points without one (grid nodes)
+    imaging : observation models each window is seen through
+        (:class:`~mech2ep.data.imaging_augment.ImagingAugmentation`; implies
+        ``mask_channel``); ``None``: every particle observed
     seed : augmentation seed; sample k of epoch e is augmented with
         ``numpy.random.default_rng([seed, e, k])``, so it is reproducible and independent of
         loader workers and order
@@ -202,6 +165,8 @@ class SampleDataset(Dataset[Sample]):
         rate: bool = False,
         target_frame: Literal["last"] | int = "last",
         augment: Augmentation | None = None,
+        mask_channel: bool = False,
+        imaging: ImagingAugmentation | None = None,
         seed: int = 0,
         cache_mb: float = CACHE_MB,
     ) -> None:
@@ -221,6 +186,9 @@ class SampleDataset(Dataset[Sample]):
         self.rate = bool(rate)
         self.target_frame = target
         self.augment = augment
+        self.imager = None if imaging is None else Imager(imaging)
+        self.mask_channel = bool(mask_channel) or imaging is not None
+        self._rest: dict[int, NDArray[np.float64]] = {}
         self.seed = seed
         self.epoch = 0
         self.wheres = [_where(s) for s in stores]
@@ -256,6 +224,7 @@ class SampleDataset(Dataset[Sample]):
         state = self.__dict__.copy()
         state["_open"] = {}
         state["_memory"], state["_beyond"], state["_held"] = {}, set(), 0
+        state["_rest"] = {}
         return state
 
     def _store(self, i: int) -> SimulationStore:
@@ -268,20 +237,49 @@ class SampleDataset(Dataset[Sample]):
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float32]]:
         """Sample k before augmentation: points (N, 3), displacements (N, window−1, 3), target
         (N,), from the store's :class:`~mech2ep.data.observation.Observation` of the window."""
+        seen, voltage = self._window(k)
+        points, d = observation_inputs(
+            seen, self.displacement, rate=self.rate, target_frame=self.target_frame
+        )
+        return points, d, seen.observed_values(voltage.astype(np.float32))
+
+    def masked_arrays(
+        self, k: int, rng: np.random.Generator
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float32]]:
+        """Sample k for a model with a mask channel, before geometric augmentation: points
+        (P, 3) mm, features (P, 3·(window−1) + 1) and target (P,) (NaN at grid nodes), the
+        window seen through an observation model drawn with ``rng`` (with ``imaging``)."""
+        seen, voltage = self._window(k)
+        query = None
+        if self.imager is not None:
+            s = int(self.index[k][0])
+            imaged = self.imager.observe(s, self._rest_of(s), seen.points, seen.times, rng)
+            seen, query = imaged.observation, imaged.query
+        points, features, at = masked_inputs(
+            seen, self.displacement, rate=self.rate, query=query, target_frame=self.target_frame
+        )
+        target = np.full(len(points), np.nan, dtype=np.float32)
+        target[at] = voltage
+        return points, features, target
+
+    def _window(self, k: int) -> tuple[Observation, NDArray[Any]]:
+        """Sample k's window of every particle and its target frame's voltage."""
         s, t0 = (int(v) for v in self.index[k])
         frames = slice(t0, t0 + self.window)
         held = self._in_memory(s)
         if held is not None:
             seen = Observation(points=held[0][frames], times=self.times[s][frames])
-            voltage = held[1][t0 + self.target_frame]
-        else:
-            store = self._store(s)
-            seen = Observation.from_store(store, frames, times=self.times[s][frames])
-            voltage = store.voltage(t0 + self.target_frame)
-        points, d = observation_inputs(
-            seen, self.displacement, rate=self.rate, target_frame=self.target_frame
-        )
-        return points, d, seen.observed_values(voltage.astype(np.float32))
+            return seen, held[1][t0 + self.target_frame]
+        store = self._store(s)
+        seen = Observation.from_store(store, frames, times=self.times[s][frames])
+        return seen, store.voltage(t0 + self.target_frame)
+
+    def _rest_of(self, s: int) -> NDArray[np.float64]:
+        """Store ``s``'s particles at rest (its reference positions), mm."""
+        if s not in self._rest:
+            rest = self._store(s).reference("positions")
+            self._rest[s] = np.asarray(rest, dtype=np.float64)
+        return self._rest[s]
 
     def _in_memory(self, s: int) -> tuple[NDArray[np.float32], NDArray[np.float16]] | None:
         """Store ``s``'s positions and voltage, read whole the first time they are wanted while
@@ -305,15 +303,27 @@ class SampleDataset(Dataset[Sample]):
         if not -len(self) <= k < len(self):
             raise IndexError(f"sample {k} outside 0..{len(self) - 1}")
         k = int(k) % len(self)
-        points, d, target = self.window_arrays(k)
+        rng = np.random.default_rng([self.seed, self.epoch, k])
+        mask = None
+        if self.mask_channel:
+            points, features, target = self.masked_arrays(k, rng)
+            mask = features[:, -1] > 0
+            d = features[:, :-1].reshape(len(points), self.window - 1, 3)
+        else:
+            points, d, target = self.window_arrays(k)
         if self.augment is not None:
-            rng = np.random.default_rng([self.seed, self.epoch, k])
             out = apply_augmentation(self.augment, points, d, target, rng)
             points, d, target = out.points, out.displacements, out.target
+            if mask is not None:
+                mask = mask[out.index]
+                d[~mask] = 0.0  # the displacement noise only where something was observed
+        flat = d.reshape(len(d), -1)
+        if mask is not None:
+            flat = np.concatenate([flat, mask[:, None]], axis=1)
         s, t0 = (int(v) for v in self.index[k])
         return Sample(
             points=torch.from_numpy(points.astype(np.float32)),
-            features=torch.from_numpy(d.reshape(len(d), -1).astype(np.float32)),
+            features=torch.from_numpy(flat.astype(np.float32)),
             target=torch.from_numpy(np.ascontiguousarray(target, dtype=np.float32)),
             store=s,
             start=t0,

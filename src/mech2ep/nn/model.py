@@ -16,8 +16,9 @@ from numpy.typing import NDArray
 from pydantic import Field
 
 from mech2ep.config import Strict
+from mech2ep.data.features import observation_inputs, window_displacements
 from mech2ep.data.observation import Observation
-from mech2ep.data.samples import observation_inputs, window_displacements
+from mech2ep.data.query import QueryMap, masked_inputs
 from mech2ep.errors import Mech2epError
 from mech2ep.nn.dense import dense_forward
 from mech2ep.nn.network import NetworkConfig, ResUNet
@@ -77,6 +78,16 @@ class ModelConfig(Strict):
         gt=0,
         description="mm; displacements are divided by it (RMS of the training data)",
     )
+    mask_channel: bool = Field(
+        default=False,
+        description="one more input channel: 1 at observed points, 0 at query points "
+        "(mech2ep.data.query); such a model predicts at points other than the observed",
+    )
+
+    @property
+    def displacement_channels(self) -> int:
+        """3 · (window − 1): the displacement features per point."""
+        return 3 * (self.window - 1)
 
 
 def window_features(
@@ -96,10 +107,11 @@ class Mech2epModel(torch.nn.Module):
 
     def __init__(self, config: ModelConfig, backend: str = "sparse") -> None:
         super().__init__()
-        if config.network.in_channels != 3 * (config.window - 1):
+        expected = config.displacement_channels + int(config.mask_channel)
+        if config.network.in_channels != expected:
             raise ValueError(
-                f"network in_channels {config.network.in_channels} != 3 × (window − 1) = "
-                f"{3 * (config.window - 1)}"
+                f"network in_channels {config.network.in_channels} != 3 × (window − 1)"
+                f"{' + 1 (mask)' if config.mask_channel else ''} = {expected}"
             )
         self.config = config
         self.network = ResUNet(config.network)
@@ -122,11 +134,13 @@ class Mech2epModel(torch.nn.Module):
         batch: torch.Tensor,
         batch_size: int,
     ) -> torch.Tensor:
-        """(ΣN, 3) mm, (ΣN, F) mm, (ΣN,) sample index → the head's prediction per point:
-        (ΣN,) voltage in (0, 1) for the ``sigmoid`` head (:mod:`mech2ep.nn.heads`)."""
-        voxels = voxelise(
-            points, features / self.config.feature_scale, batch, batch_size, self.config.voxel_size
-        )
+        """(ΣN, 3) mm, (ΣN, F) mm (and the mask column last, for a model with a mask
+        channel), (ΣN,) sample index → the head's prediction per point: (ΣN,) voltage in
+        (0, 1) for the ``sigmoid`` head (:mod:`mech2ep.nn.heads`)."""
+        scaled = features / self.config.feature_scale
+        if self.config.mask_channel:  # the mask is not a displacement
+            scaled = torch.cat([scaled[:, :-1], features[:, -1:]], dim=1)
+        voxels = voxelise(points, scaled, batch, batch_size, self.config.voxel_size)
         if self.backend == "dense":
             out = dense_forward(self.network, voxels)
         else:
@@ -186,15 +200,27 @@ class Mech2epModel(torch.nn.Module):
         """Voltage at every frame of an :class:`~mech2ep.data.observation.Observation`.
 
         As :meth:`predict`: (T, N) float32, NaN before frame window − 1, and NaN at the
-        points a window does not observe (its mask). An observation with ``query`` points is
-        refused: the model predicts at the observed points.
+        points a window does not observe (its mask). With ``query`` points (a model with a
+        mask channel only, ``ModelConfig.mask_channel``): (T, M) at the query points, which
+        follow the observed motion (:mod:`mech2ep.data.query`).
         """
+        query = None
         if observation.query is not None:
-            raise ValueError("prediction at points other than the observed ones is not built yet")
+            if not self.config.mask_channel:
+                raise ValueError(
+                    "this model predicts at the observed points only (it was trained without "
+                    "a mask channel); predict without query points or use a model trained "
+                    "with imaging augmentation"
+                )
+            if observation.mask is not None and observation.mask.ndim == 2:
+                raise ValueError("query points need one mask for every frame, (N,)")
+            rest = observation.observed_values(observation.rest)
+            query = QueryMap.build(observation.query, rest)
         if self.config.rate and observation.times is None:
             raise ValueError("this model takes displacement rates: give the frame times")
         w = self.config.window
-        frames, n = observation.n_frames, observation.n_points
+        frames = observation.n_frames
+        n = observation.n_points if query is None else len(query.rest)
         out = np.full((frames, n), np.nan, dtype=np.float32)
         targets = list(range(w - 1, frames))
         was_training = self.training
@@ -206,9 +232,12 @@ class Mech2epModel(torch.nn.Module):
                 progress(done, len(targets))
             for chunk in chunks:
                 windows = [observation.window(t - w + 1, w) for t in chunk]
-                voltages = self._predict_windows(windows)
+                voltages = self._predict_windows(windows, query)
                 for t, seen, voltage in zip(chunk, windows, voltages, strict=True):
-                    out[t, seen.observed] = voltage
+                    if query is None:
+                        out[t, seen.observed] = voltage
+                    else:
+                        out[t] = voltage
                 done += len(chunk)
                 if progress:
                     progress(done, len(targets))
@@ -216,18 +245,26 @@ class Mech2epModel(torch.nn.Module):
             self.train(was_training)
         return out
 
-    def _predict_windows(self, windows: list[Observation]) -> list[NDArray[np.float32]]:
+    def _predict_windows(
+        self, windows: list[Observation], query: QueryMap | None = None
+    ) -> list[NDArray[np.float32]]:
         """One network call on windows of ``config.window`` frames: the voltage at each
-        window's observed points in its last frame (:func:`observation_inputs`)."""
+        window's observed points (or at the ``query`` points) in its last frame
+        (:func:`~mech2ep.data.features.observation_inputs`, and for a model with a mask
+        channel :func:`~mech2ep.data.query.masked_inputs`)."""
         config = self.config
-        inputs = [
-            observation_inputs(seen, config.displacement, rate=config.rate) for seen in windows
-        ]
-        points = np.concatenate([x for x, _ in inputs]).astype(np.float32)
-        features = np.concatenate(
-            [np.ascontiguousarray(d.reshape(len(d), -1), dtype=np.float32) for _, d in inputs]
-        )
-        sizes = [len(x) for x, _ in inputs]
+        inputs: list[tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]] = []
+        for seen in windows:
+            if config.mask_channel:
+                inputs.append(
+                    masked_inputs(seen, config.displacement, rate=config.rate, query=query)
+                )
+            else:
+                x, d = observation_inputs(seen, config.displacement, rate=config.rate)
+                inputs.append((x, d.reshape(len(d), -1), np.arange(len(x), dtype=np.int64)))
+        points = np.concatenate([x for x, _, _ in inputs]).astype(np.float32)
+        features = np.concatenate([f for _, f, _ in inputs]).astype(np.float32)
+        sizes = [len(x) for x, _, _ in inputs]
         batch = np.repeat(np.arange(len(windows)), sizes)
         device = self.device
         out = self(
@@ -237,4 +274,5 @@ class Mech2epModel(torch.nn.Module):
             len(windows),
         )
         voltage = self.network.head_kind.voltage(out).float().cpu().numpy()
-        return np.split(voltage, np.cumsum(sizes)[:-1])
+        parts = np.split(voltage, np.cumsum(sizes)[:-1])
+        return [part[at] for part, (_, _, at) in zip(parts, inputs, strict=True)]

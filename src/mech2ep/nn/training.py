@@ -35,6 +35,7 @@ from mech2ep._atomic import atomic_path
 from mech2ep.config import Strict, read_yaml, validate
 from mech2ep.data.augment import TRAINING_DEFAULT, Augmentation
 from mech2ep.data.collect import collect_stores
+from mech2ep.data.imaging_augment import ImagingAugmentation
 from mech2ep.data.samples import Batch, SampleDataset, collate, split_by_simulation
 from mech2ep.data.schema import read_attrs
 from mech2ep.data.store import open_store
@@ -118,6 +119,12 @@ class TrainConfig(Strict):
         description="run the convolutions on ocnn's octree (sparse) or on dense grids (dense, "
         "mech2ep.nn.dense): the same function and parameters, so checkpoints are the same",
     )
+    imaging: dict[str, Any] | None = Field(
+        default=None,
+        description="ImagingAugmentation args (mech2ep.data.imaging_augment): see each window "
+        "through a random observation model (grid, walls, slices, noise) and predict at every "
+        "particle; the model gets a mask channel. {} = the defaults; null = full motion",
+    )
     init: str | None = Field(
         default=None,
         description="start from this checkpoint's weights and input scale (a .pt or a shipped "
@@ -126,7 +133,8 @@ class TrainConfig(Strict):
 
     def network_config(self) -> NetworkConfig:
         base = self.network or network_config(self.size)
-        return base.model_copy(update={"in_channels": 3 * (self.window - 1)})
+        mask = int(self.imaging is not None)
+        return base.model_copy(update={"in_channels": 3 * (self.window - 1) + mask})
 
     def augmentation_object(self) -> Augmentation | None:
         if not self.augment:
@@ -135,6 +143,14 @@ class TrainConfig(Strict):
             return Augmentation(**self.augmentation)
         except TypeError as exc:
             raise Mech2epError(f"augmentation settings: {exc}") from None
+
+    def imaging_object(self) -> ImagingAugmentation | None:
+        if self.imaging is None:
+            return None
+        try:
+            return ImagingAugmentation(**self.imaging)
+        except TypeError as exc:
+            raise Mech2epError(f"imaging settings: {exc}") from None
 
 
 def _dp_of(store: str) -> float:
@@ -233,6 +249,7 @@ def _check_init(payload: dict[str, Any], config: TrainConfig, stores: list[str])
         ("window", saved.window, config.window),
         ("displacement", saved.displacement, config.displacement),
         ("displacement rates", saved.rate, config.rate),
+        ("mask channel", saved.mask_channel, config.imaging is not None),
     ]
     differ = [f"{name} {old} (this run: {new})" for name, old, new in pairs if old != new]
     if differ:
@@ -276,12 +293,15 @@ def _model_and_data(
         "displacement": config.displacement,
         "rate": config.rate,
     }
+    imaging = config.imaging_object()
     train_set = SampleDataset(
-        stores, augment=config.augmentation_object(), seed=config.seed, **common
+        stores, augment=config.augmentation_object(), imaging=imaging, seed=config.seed, **common
     )
     if len(train_set) == 0:
         raise Mech2epError(f"the training stores give no windows of {config.window} frames")
-    val_set = SampleDataset(val_stores, **common) if val_stores else None
+    # validation: the full motion (a model with a mask channel sees every particle observed)
+    mask = imaging is not None
+    val_set = SampleDataset(val_stores, mask_channel=mask, **common) if val_stores else None
     if saved is not None:
         return ModelConfig.model_validate(saved), train_set, val_set
     voxel = config.voxel_size if config.voxel_size is not None else _dp_of(stores[0])
@@ -292,6 +312,7 @@ def _model_and_data(
         displacement=config.displacement,
         rate=config.rate,
         feature_scale=_feature_scale(train_set),
+        mask_channel=imaging is not None,
     )
     return model_config, train_set, val_set
 
@@ -300,6 +321,15 @@ def _forward(model: torch.nn.Module, batch: Batch) -> torch.Tensor:
     """The head's prediction per point of ``batch`` (:meth:`Mech2epModel.forward`)."""
     out: torch.Tensor = model(batch.points, batch.features, batch.batch, len(batch))
     return out
+
+
+def _scored(prediction: torch.Tensor, target: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """The prediction and target at the points with a target (a finite one: imaging samples'
+    grid nodes have none, ``SampleDataset``)."""
+    has = torch.isfinite(target)
+    if bool(has.all()):
+        return prediction, target
+    return prediction[has], target[has]
 
 
 def _validation_batches(n: int, batch_size: int, dist: Distributed) -> list[list[int]]:
@@ -329,7 +359,7 @@ def _validate(
         batch = batch.to(dist.device)
         with autocast():
             prediction = _forward(model, batch).float()
-        sums.add(prediction, batch.target, loss, head, target_mean)
+        sums.add(*_scored(prediction, batch.target), loss, head, target_mean)
     model.train()
     return ValidationSums(*dist.sum(sums.totals())).metrics()
 
@@ -568,8 +598,8 @@ def _train_epoch(
     for done, batch in enumerate(loader, 1):
         batch = batch.to(dist.device)
         with autocast():
-            pred = _forward(net, batch).float()
-        loss = loss_of(pred, batch.target)
+            pred, target = _scored(_forward(net, batch).float(), batch.target)
+        loss = loss_of(pred, target)
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         optimizer.step()
