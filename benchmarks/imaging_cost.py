@@ -11,12 +11,14 @@ against the truth at those points: a wall or slice point is a particle, its own 
 grid node takes the voltage of the particle nearest it at rest (within √3/2 dp). Beside each
 MAE the mean predictor's (the model's training mean) on the same points and frames.
 
-This is the shipped model as it is: it predicts where motion was observed. Prediction at the
-heart's points from motion observed elsewhere, and models trained with these observations,
-are the next parts of the issue (docs/imaging.md).
+With ``--at particles`` (a model with a mask channel, trained with imaging augmentation)
+the voltage is predicted at every particle from the motion observed at the row's points (the
+particles at rest are the query points, :mod:`mech2ep.data.query`) and scored against every
+particle's voltage.
 
     python benchmarks/imaging_cost.py [--model pretrained] [--data data/cpu-test-v2 ...]
-        [--rows full,grid-4] [--json docs/results/imaging_cost_shipped.json] [--merge]
+        [--rows full,grid-4] [--at observed|particles]
+        [--json docs/results/imaging_cost_shipped.json] [--merge]
 """
 
 from __future__ import annotations
@@ -87,10 +89,23 @@ def observed(store: Any, kind: str | None, parameters: dict[str, Any]) -> tuple[
     return imaged.observation, imaged.reference, voltage[:, nearest]
 
 
+def at_particles(store: Any, observation: Any, rest: Any) -> tuple[Any, Any, Any]:
+    """(observation asking for every particle, the particles at rest, their voltage)."""
+    from mech2ep.data.observation import Observation
+
+    x0 = store.reference("positions").astype(np.float64)
+    asked = Observation(observation.points, observation.times, query=x0, reference=rest)
+    return asked, x0, store.voltage().astype(np.float32)
+
+
 def score_row(
-    model: Any, mean_value: float, store_path: Path, row: tuple[str, str | None, dict[str, Any]]
+    model: Any,
+    mean_value: float,
+    store_path: Path,
+    row: tuple[str, str | None, dict[str, Any]],
+    at: str = "observed",
 ) -> dict[str, Any]:
-    """The figures of one store under one row."""
+    """The figures of one store under one row, at the observed points or every particle."""
     from mech2ep.analysis.evaluate import store_parameters
     from mech2ep.analysis.metrics import score_simulation
     from mech2ep.data import open_store
@@ -98,6 +113,9 @@ def score_row(
     name, kind, parameters = row
     store = open_store(store_path)
     observation, rest, truth = observed(store, kind, parameters)
+    tracked = observation.n_points
+    if at == "particles":
+        observation, rest, truth = at_particles(store, observation, rest)
     start = time.perf_counter()
     prediction = model.predict_observation(observation)
     wall = time.perf_counter() - start
@@ -108,7 +126,8 @@ def score_row(
         "store": str(store_path),
         "model": info.get("model"),
         "protocol": info.get("protocol"),
-        "points": int(observation.n_points),
+        "at": at,
+        "points": int(tracked),
         "particles": len(store.reference("positions")),
         "mae": score.mae,
         "mae_mean": score.mae_mean,
@@ -174,6 +193,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--model", default="pretrained")
     parser.add_argument("--data", nargs="+", default=list(DATA))
     parser.add_argument("--rows", default=",".join(name for name, *_ in ROWS))
+    parser.add_argument(
+        "--at",
+        choices=("observed", "particles"),
+        default="observed",
+        help="predict at the observed points, or at every particle (a mask-channel model)",
+    )
     parser.add_argument("--threads", type=int, default=None, help="torch threads [torch's]")
     parser.add_argument("--json", default=str(REPO / "docs/results/imaging_cost_shipped.json"))
     parser.add_argument(
@@ -189,18 +214,19 @@ def main(argv: list[str] | None = None) -> None:
     rows = []
     for store in stores_of(args.data):
         for row in rows_spec:
-            rows.append(score_row(model, mean_value, store, row))
+            rows.append(score_row(model, mean_value, store, row, args.at))
             r = rows[-1]
             print(f"{store.name} {r['row']}: MAE {r['mae']:.3f} (mean {r['mae_mean']:.3f})")
     if args.merge and Path(args.json).exists():
         before = json.loads(Path(args.json).read_text())
-        if before["model"] != args.model:
-            held = before["model"]
-            raise SystemExit(f"--merge: {args.json} holds model {held}, not {args.model}")
+        if (before["model"], before.get("at", "observed")) != (args.model, args.at):
+            held = f"{before['model']} at {before.get('at', 'observed')}"
+            raise SystemExit(f"--merge: {args.json} holds {held}, not {args.model} at {args.at}")
         new = {(r["store"], r["row"]) for r in rows}
         rows = [r for r in before["rows"] if (r["store"], r["row"]) not in new] + rows
     result = {
         "model": args.model,
+        "at": args.at,
         "machine": platform.processor() or platform.machine(),
         "rows": rows,
         "summary": summary(rows),

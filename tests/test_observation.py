@@ -111,11 +111,3 @@ def test_unobserved_points_get_no_prediction(store: Path, model: Mech2epModel) -
     alone = model.predict_observation(Observation(x, mask=mask), batch_size=1)
     only = model.predict_observation(Observation(x[:, 10:]), batch_size=1)
     np.testing.assert_array_equal(alone[6:, 10:], only[6:])
-
-
-def test_other_points_to_predict_at_are_refused_until_built(
-    store: Path, model: Mech2epModel
-) -> None:
-    x = open_store(store).positions()
-    with pytest.raises(ValueError, match="not built yet"):
-        model.predict_observation(Observation(x, query=x[-1, :3]))

@@ -139,7 +139,16 @@ ELSEWHERE: dict[tuple[str, str], str] = {}
 #: Parameters (by name) that name a place to write, and those that name a file to read: a
 #: new path parameter must be put in one of them (and, if an output, get its cases).
 OUTPUT_PARAMETERS = {"out", "png", "activation_png", "mp4", "vtu", "json_path", "npz"}
-INPUT_PATH_PARAMETERS = {"config", "heart", "surface", "mesh", "spec", "checkpoint", "directory"}
+INPUT_PATH_PARAMETERS = {
+    "config",
+    "heart",
+    "surface",
+    "mesh",
+    "spec",
+    "checkpoint",
+    "directory",
+    "points",
+}
 
 
 def _inputs(d: Path) -> None:

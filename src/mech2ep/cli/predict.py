@@ -26,6 +26,14 @@ def predict(
         "(optionally time (T,) ms), a directory of .vtu files or a .pvd file.",
     ),
     out: Path = typer.Option(..., "--out", help="Prediction store to write (PRED.zarr)."),
+    points: Path | None = typer.Option(
+        None,
+        "--points",
+        help="Predict at these points (a mesh: .vtu, .vtk, ...; or an .npz with points (M, 3) "
+        "mm), given at rest in the motion's coordinates, instead of at the tracked points: "
+        "motion observed elsewhere (a grid, walls, slices). Needs a model trained with "
+        "imaging augmentation (docs/imaging.md).",
+    ),
     device: str = typer.Option("cpu", "--device", help="cpu or cuda."),
     batch_size: int = typer.Option(4, "--batch-size", help="Windows per network call."),
     backend: str = typer.Option(
@@ -96,6 +104,7 @@ def predict(
             progress=report,
             backend=backend,
             align=align,
+            points=points,
         )
     summary = (
         f"wrote {result.path}: {result.n_frames} frames × {result.n_points} points, "

@@ -6,7 +6,9 @@ can be predicted from. Accepted inputs:
 
 * a simulation store (a ``*.zarr`` directory, or an fsspec URL) with deformed positions; its
   voltage (ground truth) and reference arrays come along;
-* an ``.npz`` holding ``positions`` (T, N, 3) in mm and optionally ``time`` (T,) in ms;
+* an ``.npz`` holding ``positions`` (T, N, 3) in mm and optionally ``time`` (T,) in ms,
+  ``reference`` (N, 3) mm (the tracked points at rest: the configuration ``--points`` are
+  given in; default frame 0) and ``mask`` (N,) or (T, N) (which points were observed, bool);
 * a directory of ``*.vtu`` files, one frame per file, taken in natural name order
   (``f2.vtu`` before ``f10.vtu``); no times;
 * a ``.pvd`` collection (as ``mech2ep export --vtu`` writes): its ``DataSet`` files in order,
@@ -31,7 +33,14 @@ from mech2ep.data.store import REFERENCE_ARRAYS, open_store
 from mech2ep.errors import Mech2epError
 from mech2ep.registry import WINDOW
 
-__all__ = ["MAX_EXTENT_MM", "MIN_EXTENT_MM", "Motion", "check_frames", "read_motion"]
+__all__ = [
+    "MAX_EXTENT_MM",
+    "MIN_EXTENT_MM",
+    "Motion",
+    "check_frames",
+    "read_motion",
+    "read_points",
+]
 
 #: Plausible extent (largest bounding-box edge of frame 0) of a heart given in mm.
 MIN_EXTENT_MM = 1.0
@@ -50,6 +59,9 @@ class Motion:
     reference : reference arrays (positions, fiber, sheet, scar, region), only from stores
     source : what was read, e.g. ``"store runs/sim.zarr"``
     attrs : the store's attributes (configuration, seed, ...), only from stores
+    rest : (N, 3) the tracked points at rest, mm (an .npz's ``reference``; a store's reference
+        positions), or None: frame 0
+    mask : (N,) or (T, N) which points were observed (an .npz's ``mask``), or None: all
     """
 
     positions: NDArray[np.float32]
@@ -58,6 +70,8 @@ class Motion:
     reference: dict[str, NDArray[Any]] | None
     source: str
     attrs: dict[str, Any] | None = None
+    rest: NDArray[np.float32] | None = None
+    mask: NDArray[np.bool_] | None = None
 
     @property
     def n_frames(self) -> int:
@@ -69,8 +83,9 @@ class Motion:
 
     def observation(self) -> Observation:
         """What the motion observed (:class:`~mech2ep.data.observation.Observation`): every
-        point in every frame, at the frame times when the input has them."""
-        return Observation(points=self.positions, times=self.time)
+        point (or the masked ones) in every frame, at the frame times when the input has
+        them, with their rest positions."""
+        return Observation(self.positions, self.time, self.mask, reference=self.rest)
 
 
 def read_motion(path: str | Path, *, min_frames: int = WINDOW) -> Motion:
@@ -126,6 +141,7 @@ def _read_store(where: str) -> Motion:
         reference={name: store.reference(name) for name in REFERENCE_ARRAYS},
         source=f"store {where}",
         attrs=store.attrs,
+        rest=np.asarray(store.reference("positions"), dtype=np.float32),
     )
 
 
@@ -163,7 +179,76 @@ def _read_npz(where: Path) -> Motion:
         voltage=None,
         reference=None,
         source=f"npz {where}",
+        rest=_npz_rest(arrays, where, positions.shape[1]),
+        mask=_npz_mask(arrays, where, positions.shape[:2]),
     )
+
+
+def _npz_rest(arrays: dict[str, NDArray[Any]], where: Path, n: int) -> NDArray[np.float32] | None:
+    """An .npz's ``reference`` (N, 3) mm, checked; None when it has none."""
+    if "reference" not in arrays:
+        return None
+    rest = arrays["reference"]
+    if rest.shape != (n, 3) or not np.issubdtype(rest.dtype, np.number):
+        raise Mech2epError(
+            f"{where}: reference of shape {rest.shape}; need ({n}, 3) mm, the {n} tracked "
+            "points at rest"
+        )
+    if not np.isfinite(rest).all():
+        raise Mech2epError(f"{where}: reference has non-finite positions (NaN or infinity)")
+    return rest.astype(np.float32)
+
+
+def _npz_mask(
+    arrays: dict[str, NDArray[Any]], where: Path, shape: tuple[int, ...]
+) -> NDArray[np.bool_] | None:
+    """An .npz's ``mask`` (N,) or (T, N) of booleans (or 0/1), checked; None when absent."""
+    if "mask" not in arrays:
+        return None
+    mask = arrays["mask"]
+    t, n = shape
+    if mask.shape not in ((n,), (t, n)):
+        raise Mech2epError(
+            f"{where}: mask of shape {mask.shape}; need ({n},) or ({t}, {n}): which of the "
+            f"{n} points were observed"
+        )
+    if mask.dtype != bool and not np.isin(mask, (0, 1)).all():
+        raise Mech2epError(f"{where}: mask holds values other than true/false (0/1)")
+    observed = mask.astype(bool)
+    if not observed.any():
+        raise Mech2epError(f"{where}: the mask observes no point (an empty observation)")
+    return observed
+
+
+def read_points(path: str | Path) -> NDArray[np.float64]:
+    """Points to predict at, (M, 3) mm: a mesh's points (``.vtu``, ``.vtk``, ``.ply``, ...,
+    what pyvista reads) or an ``.npz`` with ``points`` (M, 3); one-line errors."""
+    where = Path(path)
+    if not where.is_file():
+        raise Mech2epError(f"{where}: no such file (--points: a mesh or an .npz with points)")
+    if where.suffix.lower() == ".npz":
+        try:
+            with np.load(where, allow_pickle=False) as npz:
+                if "points" not in npz.files:
+                    found = ", ".join(sorted(npz.files)) or "none"
+                    raise Mech2epError(f"{where}: no array 'points' (M, 3) mm (found: {found})")
+                points = np.asarray(npz["points"])
+        except Mech2epError:
+            raise
+        except Exception as exc:
+            raise Mech2epError(f"{where}: not a readable .npz ({type(exc).__name__})") from None
+    else:
+        import pyvista as pv
+
+        try:
+            points = np.asarray(pv.read(where).points)
+        except Exception as exc:
+            raise Mech2epError(f"{where}: not a readable mesh ({type(exc).__name__})") from None
+    if points.ndim != 2 or points.shape[1:] != (3,) or len(points) == 0:
+        raise Mech2epError(f"{where}: points of shape {points.shape}; need (M, 3) mm, M ≥ 1")
+    if not np.issubdtype(points.dtype, np.number) or not np.isfinite(points).all():
+        raise Mech2epError(f"{where}: the points must be finite numbers (mm)")
+    return points.astype(np.float64)
 
 
 def _natural_key(name: str) -> list[Any]:

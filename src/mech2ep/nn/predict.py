@@ -16,21 +16,19 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from mech2ep import __version__
+from mech2ep.data.observation import Observation
 from mech2ep.data.pose import Pose, align_points, check_align
 from mech2ep.data.schema import DESCRIBING, SCHEMA_VERSION, read_attrs
 from mech2ep.data.store import StoreWriter
 from mech2ep.errors import Mech2epError
-from mech2ep.nn.inputs import check_frames, read_motion
+from mech2ep.nn.inputs import Motion, check_frames, read_motion
 from mech2ep.progress import Progress
-
-if TYPE_CHECKING:
-    from mech2ep.nn.inputs import Motion
 
 __all__ = ["PredictionResult", "predict_to_store"]
 
@@ -67,6 +65,7 @@ def predict_to_store(
     overwrite: bool = False,
     progress: Progress | None = None,
     align: str = "auto",
+    points: str | Path | None = None,
 ) -> Path:
     """Predict the voltage of a motion with a checkpoint and write it as ``out_path`` (a store).
 
@@ -86,6 +85,12 @@ def predict_to_store(
         turned into the training frame (:func:`mech2ep.data.pose.align_points`; the voltage
         belongs to the same points, so nothing is mapped back but the points' identity);
         ``"none"``: predict from the motion as given
+    points : predict at these points instead of the tracked ones (a mesh or an ``.npz``
+        with ``points`` (M, 3), :func:`~mech2ep.nn.inputs.read_points`), given at rest in the
+        motion's coordinates; they follow the tracked points' motion
+        (:mod:`mech2ep.data.query`). Needs a model with a mask channel (trained with imaging
+        augmentation). The store's points are then these points: their positions per frame
+        are the followed ones, their voltage unknown (NaN)
 
     Returns
     -------
@@ -133,6 +138,7 @@ def predict_to_store(
         overwrite=overwrite,
         progress=progress,
         align=align,
+        points=points,
     ).path
 
 
@@ -147,6 +153,7 @@ def predict(
     progress: Progress | None = None,
     backend: str = "auto",
     align: str = "auto",
+    points: str | Path | None = None,
 ) -> PredictionResult:
     """``predict_to_store`` returning the summary numbers as well (for the CLI); ``backend``
     ``"sparse"``, ``"dense"`` (:attr:`~mech2ep.nn.model.Mech2epModel.backend`) or ``"auto"``
@@ -169,6 +176,9 @@ def predict(
     motion = read_motion(input_path, min_frames=2)
     if motion.attrs is not None:  # a store of a newer schema, or a broken one: one line
         read_attrs(motion.attrs, str(input_path))
+    query = None
+    if points is not None:
+        motion, query = _at_points(motion, points)
 
     from mech2ep.nn.checkpoint import model_from_checkpoint, read_checkpoint
     from mech2ep.nn.distributed import device_from_name
@@ -192,7 +202,12 @@ def predict(
             f"{input_path}: no frame times, and {model_path} takes displacement rates; give "
             "motion with times (a store, an .npz with time (T,) ms, or a .pvd)"
         )
-    observation = motion.observation()
+    if query is not None and not model.config.mask_channel:
+        raise Mech2epError(
+            f"{model_path}: this model predicts at the tracked points only (no mask channel); "
+            "--points needs a model trained with imaging augmentation (docs/imaging.md)"
+        )
+    observation = query.observation if query is not None else motion.observation()
     pose = align_points(observation.points[0], mode)
     voltage_pred = model.predict_observation(
         pose.apply_observation(observation), batch_size=batch_size, progress=progress
@@ -233,6 +248,8 @@ def predict(
         attrs["input_attrs"] = {k: v for k, v in motion.attrs.items() if k not in DESCRIBING}
     if mae is not None:
         attrs["mae"] = mae
+    if query is not None:
+        attrs["query"] = {"points": str(points), "tracked_points": query.tracked}
 
     reference = motion.reference if motion.reference is not None else _foreign_reference(motion)
     with StoreWriter(
@@ -245,6 +262,47 @@ def predict(
         writer.finish(predict_wall_s=round(wall, 3))
     aligned = None if mode == "none" else pose
     return PredictionResult(out, n_frames, n, wall, mae, n_frames - window + 1, aligned)
+
+
+class _Query:
+    """Motion asked at other points: the observation with its query, and the motion of the
+    query points themselves (what the prediction store holds)."""
+
+    def __init__(self, observation: Observation, tracked: int) -> None:
+        self.observation = observation
+        self.tracked = tracked
+
+
+def _at_points(motion: Motion, points: str | Path) -> tuple[Motion, _Query]:
+    """The motion of the points at ``points`` (followed from the tracked points), and the
+    observation that asks for them; one-line errors for bad points (before any model)."""
+    from mech2ep.data.query import QueryMap
+    from mech2ep.nn.inputs import read_points
+
+    query = read_points(points)
+    seen = motion.observation()
+    if seen.mask is not None and seen.mask.ndim == 2:
+        raise Mech2epError(
+            f"{motion.source}: a mask per frame (T, N); --points needs one mask (N,) for "
+            "every frame"
+        )
+    rest = seen.observed_values(seen.rest)
+    try:
+        follow = QueryMap.build(query, rest)
+    except Mech2epError as exc:
+        raise Mech2epError(f"--points {points}: {exc}") from None
+    tracked = seen.points[:, seen.observed]
+    positions = np.stack([follow.positions(rest, frame) for frame in tracked]).astype(np.float32)
+    asked = Observation(seen.points, seen.times, seen.mask, query, seen.rest)
+    moved = Motion(
+        positions=positions,
+        time=motion.time,
+        voltage=None,
+        reference=None,
+        source=f"{motion.source} at the points of {points}",
+        attrs=motion.attrs,
+    )
+    return moved, _Query(asked, int(seen.observed.sum()))
 
 
 def _foreign_reference(motion: Motion) -> dict[str, NDArray[Any]]:
