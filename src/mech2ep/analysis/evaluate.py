@@ -26,12 +26,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mech2ep.analysis.activation_render import render_activation_comparison
+from mech2ep.analysis.calibration import calibration_score
 from mech2ep.analysis.frames import store_spacing
 from mech2ep.analysis.heart_render import mesh_for_store, render_comparison, write_comparison_video
 from mech2ep.analysis.metrics import aggregate, score_simulation
 from mech2ep.analysis.report_figures import write_figures
 from mech2ep.analysis.report_html import write_index
 from mech2ep.analysis.viewer import viewer_data, write_viewer_data
+from mech2ep.data.observation import Observation
 from mech2ep.data.schema import read_attrs
 from mech2ep.data.store import open_store
 from mech2ep.errors import Mech2epError
@@ -150,11 +152,19 @@ def _evaluate_store(model: Any, number: int, path: str, job: _Job) -> dict[str, 
     store = open_store(path)
     truth = store.voltage().astype(np.float32)
     positions = store.positions()
-    prediction = model.predict(positions, time=store.time, batch_size=job.batch_size)
+    uncertain = model.network.head_kind.name == "gaussian"
+    if uncertain:  # the voltage and its σ in one pass
+        seen = Observation(positions, np.asarray(store.time))
+        prediction, std = model.predict_uncertainty(seen, batch_size=job.batch_size)
+    else:
+        prediction = model.predict(positions, time=store.time, batch_size=job.batch_size)
     score = score_simulation(
         truth, prediction, store.time, store.reference("positions"), job.mean_value
     )
     row = {"store": path, **store_parameters(store.attrs, path), **score.as_dict()}
+    if uncertain:  # how honest the σ is (mech2ep.analysis.calibration)
+        calibration = calibration_score(truth, prediction, std).as_dict()
+        row.update({f"std_{k}": v for k, v in calibration.items() if k != "mae"})
     name = f"sim{number:03d}"
     viewer = job.viewer_folder is not None and number <= job.viewer_count
     figures = job.figure_folder is not None and number <= job.figure_count
@@ -397,7 +407,7 @@ def write_report(
         "by": {"+".join(keys) or "all": aggregate(rows, keys) for keys in CATEGORIES},
     }
     (folder / "metrics.json").write_text(json.dumps(summary, indent=1) + "\n")
-    columns = [k for k in rows[0] if k != "per_frame_mae"]
+    columns = [k for k in rows[0] if k not in ("per_frame_mae", "std_reliability")]
     with (folder / "metrics.csv").open("w", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=columns, extrasaction="ignore")
         writer.writeheader()

@@ -330,6 +330,9 @@ def aggregate(rows: list[dict[str, Any]], keys: tuple[str, ...]) -> list[dict[st
         "filaments_truth",
         "filaments_pred",
         "filaments_difference",
+        "std_coverage_90",  # with an uncertainty (mech2ep.analysis.calibration)
+        "std_frame_spearman",
+        "std_mean_std",
     )
     groups: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
     for row in rows:

@@ -1,5 +1,6 @@
-"""``mech2ep model summary|init|ship``: the layer table, an untrained checkpoint, a checkpoint
-for users (weights without the optimizer state)."""
+"""``mech2ep model summary|init|ship|calibrate``: the layer table, an untrained checkpoint, a
+checkpoint for users (weights without the optimizer state), an uncertainty calibrated on
+held-out stores."""
 
 from __future__ import annotations
 
@@ -89,3 +90,33 @@ def ship(
     keep = ("epoch", "train_config", "history", "best", "data")
     save_checkpoint(out, model_from_checkpoint(payload), **{k: payload[k] for k in keep})
     typer.echo(f"wrote {out}: {out.stat().st_size / 1e6:.1f} MB, epoch {payload['epoch']}")
+
+
+@model_app.command()
+def calibrate(
+    checkpoint: Path = typer.Argument(..., help="A model trained with the gaussian_nll loss."),
+    data: list[str] = typer.Option(
+        ...,
+        "--data",
+        help="Held-out stores or dataset directories to calibrate on (validation data, never "
+        "the data you will test on); repeat for more.",
+    ),
+    out: Path = typer.Option(..., "--out", "-o", help="The calibrated checkpoint to write."),
+    level: float = typer.Option(0.9, "--level", help="Interval level to make exact [0.9]."),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Replace an existing --out."),
+) -> None:
+    """Scale the model's uncertainty so that its --level interval covers --level of the points
+    of held-out stores (their full motion); write the checkpoint with the scale."""
+    from mech2ep.data.collect import collect_stores
+    from mech2ep.nn.calibrate import calibrated_checkpoint
+
+    check_output(out, what="--out", overwrite=overwrite)
+    if not 0 < level < 1:
+        raise Mech2epError(f"--level {level}: need 0 < level < 1")
+    stores = collect_stores(data)
+    fit = calibrated_checkpoint(checkpoint, stores, out, level=level)
+    typer.echo(
+        f"wrote {out}: σ × {fit['scale']:.3f} (std_scale {fit['std_scale']:.3f}); "
+        f"{level:.0%} interval covered {fit['coverage_before']:.1%} of "
+        f"{int(fit['points']):,} points of {len(stores)} stores, now {fit['coverage_after']:.1%}"
+    )

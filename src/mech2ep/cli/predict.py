@@ -34,6 +34,12 @@ def predict(
         "motion observed elsewhere (a grid, walls, slices). Needs a model trained with "
         "imaging augmentation (docs/imaging.md).",
     ),
+    uncertainty: bool = typer.Option(
+        False,
+        "--uncertainty",
+        help="Also write voltage_std, the predicted standard deviation of the voltage (a model "
+        "trained with the gaussian_nll loss; docs/imaging.md, Confidence).",
+    ),
     device: str = typer.Option("cpu", "--device", help="cpu or cuda."),
     batch_size: int = typer.Option(4, "--batch-size", help="Windows per network call."),
     backend: str = typer.Option(
@@ -105,6 +111,7 @@ def predict(
             backend=backend,
             align=align,
             points=points,
+            uncertainty=uncertainty,
         )
     summary = (
         f"wrote {result.path}: {result.n_frames} frames × {result.n_points} points, "

@@ -183,4 +183,6 @@ def _structure(rest: Array, drawn: dict[str, Any]) -> _Structure:
     else:
         particles = np.arange(len(rest), dtype=np.int64)
         tracked = rest
-    return _Structure(tracked, particles, weights, QueryMap.build(rest, tracked, check_outside=False))
+    return _Structure(
+        tracked, particles, weights, QueryMap.build(rest, tracked, check_outside=False)
+    )

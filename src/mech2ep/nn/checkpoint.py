@@ -62,6 +62,7 @@ def save_checkpoint(path: str | Path, model: Mech2epModel, **state: Any) -> Path
         "history",
         "best",
         "data",
+        "calibration",
     }
     if unknown:
         raise ValueError(f"unknown checkpoint entries {sorted(unknown)}")

@@ -78,6 +78,12 @@ class ModelConfig(Strict):
         gt=0,
         description="mm; displacements are divided by it (RMS of the training data)",
     )
+    std_scale: float = Field(
+        default=1.0,
+        gt=0,
+        description="a gaussian head's standard deviation is multiplied by it (calibration, "
+        "mech2ep.analysis.calibration.std_scale, fitted on validation data)",
+    )
     mask_channel: bool = Field(
         default=False,
         description="one more input channel: 1 at observed points, 0 at query points "
@@ -204,6 +210,36 @@ class Mech2epModel(torch.nn.Module):
         mask channel only, ``ModelConfig.mask_channel``): (T, M) at the query points, which
         follow the observed motion (:mod:`mech2ep.data.query`).
         """
+        return self._predict_frames(observation, batch_size, progress, with_std=False)[0]
+
+    @torch.no_grad()
+    def predict_uncertainty(
+        self,
+        observation: Observation,
+        *,
+        batch_size: int = 4,
+        progress: Progress | None = None,
+    ) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+        """The voltage (as :meth:`predict_observation`) and its standard deviation (the same
+        shape, normalised voltage; the gaussian head's, × ``config.std_scale``). A model
+        without the gaussian head has no uncertainty: a ValueError."""
+        if self.network.head_kind.name != "gaussian":
+            raise ValueError(
+                "this model predicts no uncertainty (its head is "
+                f"{self.network.head_kind.name}); train with loss gaussian_nll"
+            )
+        voltage, std = self._predict_frames(observation, batch_size, progress, with_std=True)
+        assert std is not None
+        return voltage, std
+
+    def _predict_frames(
+        self,
+        observation: Observation,
+        batch_size: int,
+        progress: Progress | None,
+        *,
+        with_std: bool,
+    ) -> tuple[NDArray[np.float32], NDArray[np.float32] | None]:
         query = None
         if observation.query is not None:
             if not self.config.mask_channel:
@@ -222,6 +258,7 @@ class Mech2epModel(torch.nn.Module):
         frames = observation.n_frames
         n = observation.n_points if query is None else len(query.rest)
         out = np.full((frames, n), np.nan, dtype=np.float32)
+        std = np.full((frames, n), np.nan, dtype=np.float32) if with_std else None
         targets = list(range(w - 1, frames))
         was_training = self.training
         self.eval()
@@ -232,22 +269,22 @@ class Mech2epModel(torch.nn.Module):
                 progress(done, len(targets))
             for chunk in chunks:
                 windows = [observation.window(t - w + 1, w) for t in chunk]
-                voltages = self._predict_windows(windows, query)
-                for t, seen, voltage in zip(chunk, windows, voltages, strict=True):
-                    if query is None:
-                        out[t, seen.observed] = voltage
-                    else:
-                        out[t] = voltage
+                outputs = self._predict_windows(windows, query, with_std=with_std)
+                for t, seen, (voltage, sigma) in zip(chunk, windows, outputs, strict=True):
+                    where = seen.observed if query is None else slice(None)
+                    out[t, where] = voltage
+                    if std is not None:
+                        std[t, where] = sigma
                 done += len(chunk)
                 if progress:
                     progress(done, len(targets))
         finally:
             self.train(was_training)
-        return out
+        return out, std
 
     def _predict_windows(
-        self, windows: list[Observation], query: QueryMap | None = None
-    ) -> list[NDArray[np.float32]]:
+        self, windows: list[Observation], query: QueryMap | None = None, *, with_std: bool = False
+    ) -> list[tuple[NDArray[np.float32], NDArray[np.float32] | None]]:
         """One network call on windows of ``config.window`` frames: the voltage at each
         window's observed points (or at the ``query`` points) in its last frame
         (:func:`~mech2ep.data.features.observation_inputs`, and for a model with a mask
@@ -274,5 +311,14 @@ class Mech2epModel(torch.nn.Module):
             len(windows),
         )
         voltage = self.network.head_kind.voltage(out).float().cpu().numpy()
-        parts = np.split(voltage, np.cumsum(sizes)[:-1])
-        return [part[at] for part, (_, _, at) in zip(parts, inputs, strict=True)]
+        cuts = np.cumsum(sizes)[:-1]
+        parts = np.split(voltage, cuts)
+        if with_std:  # the gaussian head's log-variance, calibrated
+            sigma = (0.5 * out[:, 1].float()).exp().cpu().numpy() * config.std_scale
+            spreads: list[NDArray[np.float32] | None] = list(np.split(sigma, cuts))
+        else:
+            spreads = [None] * len(parts)
+        return [
+            (part[at], None if spread is None else spread[at])
+            for part, spread, (_, _, at) in zip(parts, spreads, inputs, strict=True)
+        ]

@@ -8,6 +8,7 @@ simulation store (the format of ``mech2ep.data.store``) with one extra array:
 | array | shape | dtype | meaning |
 |---|---|---|---|
 | frames/voltage_pred | (T, N) | f32 | predicted normalised voltage; NaN before frame window − 1 |
+| frames/voltage_std | (T, N) | f32 | its standard deviation (``uncertainty``, gaussian head) |
 
 so every reader of stores (``mech2ep export``, ``open_store``) reads a prediction too.
 """
@@ -66,6 +67,7 @@ def predict_to_store(
     progress: Progress | None = None,
     align: str = "auto",
     points: str | Path | None = None,
+    uncertainty: bool = False,
 ) -> Path:
     """Predict the voltage of a motion with a checkpoint and write it as ``out_path`` (a store).
 
@@ -91,6 +93,8 @@ def predict_to_store(
         (:mod:`mech2ep.data.query`). Needs a model with a mask channel (trained with imaging
         augmentation). The store's points are then these points: their positions per frame
         are the followed ones, their voltage unknown (NaN)
+    uncertainty : also write ``frames/voltage_std``, the predicted standard deviation (a
+        model trained with the gaussian_nll loss; calibrated by its ``std_scale``)
 
     Returns
     -------
@@ -139,6 +143,7 @@ def predict_to_store(
         progress=progress,
         align=align,
         points=points,
+        uncertainty=uncertainty,
     ).path
 
 
@@ -154,6 +159,7 @@ def predict(
     backend: str = "auto",
     align: str = "auto",
     points: str | Path | None = None,
+    uncertainty: bool = False,
 ) -> PredictionResult:
     """``predict_to_store`` returning the summary numbers as well (for the CLI); ``backend``
     ``"sparse"``, ``"dense"`` (:attr:`~mech2ep.nn.model.Mech2epModel.backend`) or ``"auto"``
@@ -207,11 +213,24 @@ def predict(
             f"{model_path}: this model predicts at the tracked points only (no mask channel); "
             "--points needs a model trained with imaging augmentation (docs/imaging.md)"
         )
+    if uncertainty and model.network.head_kind.name != "gaussian":
+        raise Mech2epError(
+            f"{model_path}: this model predicts no uncertainty (its head is "
+            f"{model.network.head_kind.name}); --uncertainty needs a model trained with the "
+            "gaussian_nll loss (docs/imaging.md, Confidence)"
+        )
     observation = query.observation if query is not None else motion.observation()
     pose = align_points(observation.points[0], mode)
-    voltage_pred = model.predict_observation(
-        pose.apply_observation(observation), batch_size=batch_size, progress=progress
-    )
+    aligned_observation = pose.apply_observation(observation)
+    voltage_std = None
+    if uncertainty:
+        voltage_pred, voltage_std = model.predict_uncertainty(
+            aligned_observation, batch_size=batch_size, progress=progress
+        )
+    else:
+        voltage_pred = model.predict_observation(
+            aligned_observation, batch_size=batch_size, progress=progress
+        )
 
     n_frames, n = motion.n_frames, motion.n_points
     voltage = (
@@ -248,6 +267,8 @@ def predict(
         attrs["input_attrs"] = {k: v for k, v in motion.attrs.items() if k not in DESCRIBING}
     if mae is not None:
         attrs["mae"] = mae
+    if voltage_std is not None:
+        attrs["uncertainty"] = {"std_scale": model.config.std_scale}
     if query is not None:
         attrs["query"] = {"points": str(points), "tracked_points": query.tracked}
 
@@ -258,6 +279,8 @@ def predict(
         for k in range(n_frames):
             writer.frame(k, float(times[k]), voltage[k], motion.positions[k])
         writer.extra_frames("voltage_pred", voltage_pred.astype(np.float32))
+        if voltage_std is not None:
+            writer.extra_frames("voltage_std", voltage_std.astype(np.float32))
         wall = time.perf_counter() - started
         writer.finish(predict_wall_s=round(wall, 3))
     aligned = None if mode == "none" else pose
