@@ -233,3 +233,21 @@ def test_predict_at_points_refuses_bad_points_and_models_in_one_line(
         assert done.returncode == 1 and message in done.stderr, (points, done.stderr)
         assert len(done.stderr.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def test_a_model_without_a_mask_channel_starts_one_as_the_same_function(tmp_path: Path) -> None:
+    from mech2ep.nn.training import _widened, _with_mask_channel
+
+    torch.manual_seed(1)
+    config = ModelConfig(network=network_config("tiny"), voxel_size=2.0, feature_scale=0.5)
+    old = Mech2epModel(config, backend="dense").eval()
+    new = Mech2epModel(_with_mask_channel(config), backend="dense").eval()
+    new.load_state_dict(_widened(old.state_dict(), new))
+    rest = _lattice(side=6)
+    points = torch.from_numpy(rest.astype(np.float32))
+    d = torch.randn(len(rest), 15)
+    batch = torch.zeros(len(rest), dtype=torch.int64)
+    with torch.no_grad():
+        before = old(points, d, batch, 1)
+        after = new(points, torch.cat([d, torch.ones(len(rest), 1)], 1), batch, 1)
+    torch.testing.assert_close(after, before, rtol=1e-6, atol=1e-6)

@@ -242,14 +242,19 @@ def _check_init(payload: dict[str, Any], config: TrainConfig, stores: list[str])
     saved = ModelConfig.model_validate(payload["model_config"])
     voxel = config.voxel_size if config.voxel_size is not None else _dp_of(stores[0])
     network = _network(config)
+    # a model without a mask channel may start one (its input weights widened by zeros)
+    widened = config.imaging is not None and not saved.mask_channel
+    base = (
+        network.model_copy(update={"in_channels": network.in_channels - 1}) if widened else network
+    )
     pairs = [
-        ("network", _widths(saved.network), _widths(network)),
+        ("network", _widths(saved.network), _widths(base)),
         ("head", saved.network.head, network.head),
         ("voxel size", saved.voxel_size, voxel),
         ("window", saved.window, config.window),
         ("displacement", saved.displacement, config.displacement),
         ("displacement rates", saved.rate, config.rate),
-        ("mask channel", saved.mask_channel, config.imaging is not None),
+        ("mask channel", saved.mask_channel, saved.mask_channel and config.imaging is not None),
     ]
     differ = [f"{name} {old} (this run: {new})" for name, old, new in pairs if old != new]
     if differ:
@@ -257,6 +262,36 @@ def _check_init(payload: dict[str, Any], config: TrainConfig, stores: list[str])
             f"--init {config.init}: a different model ({'; '.join(differ)}); "
             "train with the checkpoint's settings or without --init"
         )
+
+
+def _with_mask_channel(config: ModelConfig) -> ModelConfig:
+    """``config`` with a mask channel (one more input channel), if it has none."""
+    if config.mask_channel:
+        return config
+    network = config.network.model_copy(update={"in_channels": config.network.in_channels + 1})
+    return config.model_copy(update={"network": network, "mask_channel": True})
+
+
+def _widened(state: dict[str, torch.Tensor], model: Mech2epModel) -> dict[str, torch.Tensor]:
+    """An ``--init`` state for ``model``: weights reading one input channel fewer (a model
+    without the mask channel) padded with zeros for the mask, so the network starts as the
+    same function of the displacements."""
+    own = model.state_dict()
+    out = dict(state)
+    for name, value in state.items():
+        target = own.get(name)
+        if target is None or target.shape == value.shape:
+            continue
+        grown = [
+            i for i, (a, b) in enumerate(zip(value.shape, target.shape, strict=True)) if a != b
+        ]
+        if len(grown) != 1 or target.shape[grown[0]] != value.shape[grown[0]] + 1:
+            raise Mech2epError(f"--init: {name} of shape {tuple(value.shape)} does not fit "
+                               f"{tuple(target.shape)}")  # fmt: skip
+        pad = torch.zeros_like(target)
+        pad.narrow(grown[0], 0, value.shape[grown[0]]).copy_(value)
+        out[name] = pad
+    return out
 
 
 def _widths(network: NetworkConfig) -> str:
@@ -398,9 +433,11 @@ def train(
     model_config, train_set, val_set = _model_and_data(
         config, stores, val_stores, None if source is None else source["model_config"]
     )
+    if initial is not None and saved is None and config.imaging is not None:
+        model_config = _with_mask_channel(model_config)
     model = Mech2epModel(model_config).to(dist.device)
     if initial is not None:
-        model.load_state_dict(initial["model"])
+        model.load_state_dict(_widened(initial["model"], model))
     steps = len(_epoch_batches(len(train_set), config, 0, dist))
     optimizer, scheduler = _optimiser(model, config, steps)
     history: list[dict[str, Any]] = []
