@@ -130,3 +130,18 @@ def test_the_confidence_benchmark_runs_on_a_tiny_case(gaussian_run: Path, tmp_pa
     rows = {r["row"]: r for r in result["summary"]["test"]}
     assert set(rows) == {"full", "walls", "all rows"} and rows["all rows"]["n"] == 2
     assert (tmp_path / "c.png").stat().st_size > 10_000
+
+
+def test_evaluate_scores_a_gaussian_models_calibration(gaussian_run: Path, tmp_path: Path) -> None:
+    from mech2ep.analysis.evaluate import evaluate
+    from mech2ep.analysis.metrics import aggregate
+
+    held = write_wave_store(tmp_path / "held.zarr", seed=6, side=6, frames=8)
+    row = evaluate(gaussian_run / "run" / "last.pt", [held], 0.5, backend="dense")[0]
+    assert 0 <= row["std_coverage_90"] <= 1 and row["std_mean_std"] > 0
+    assert len(row["std_reliability"]) == 11
+    assert aggregate([row], ())[0]["std_coverage_90"] == row["std_coverage_90"]
+    from mech2ep.analysis.evaluate import write_report
+
+    page = (write_report([row], tmp_path / "report") / "index.html").read_text()
+    assert "90 % interval coverage" in page and f"{row['std_coverage_90']:.3f}" in page

@@ -40,6 +40,12 @@ SUMMARY = (
     ("activation_rms_ms", "activation RMS ms", 0),
     ("origin_distance_mm", "origin mm", 1),
 )
+#: Columns added for a model that predicts an uncertainty (mech2ep.analysis.calibration).
+UNCERTAINTY = (
+    ("std_coverage_90", "90 % interval coverage", 3),
+    ("std_frame_spearman", "ρ(σ, frame MAE)", 2),
+    ("std_mean_std", "mean σ", 3),
+)
 #: Extra columns of the per-simulation table.
 PER_SIMULATION = (
     ("template", "template", 0),
@@ -128,6 +134,9 @@ def write_index(
     for row in simulations:
         row["simulation"] = Path(str(row.get("store", ""))).name
     by = summary["by"]
+    columns = SUMMARY
+    if any(r.get("std_coverage_90") is not None for r in simulations):
+        columns = SUMMARY + UNCERTAINTY
     parts = [
         "<!DOCTYPE html><html><head><meta charset='utf-8'>",
         "<title>mech2ep evaluation</title>",
@@ -144,9 +153,9 @@ def write_index(
         "above 0.5. Activation maps are compared per beat (first upstroke through 0.5 in "
         "each beat of the truth); origin: distance between the focal origins.</p>",
         "<h2>By ionic model, protocol and scar</h2>",
-        _table(_with_accuracy(by["model+protocol+scar"]), ("model", "protocol", "scar"), SUMMARY),
+        _table(_with_accuracy(by["model+protocol+scar"]), ("model", "protocol", "scar"), columns),
         "<h2>All simulations together</h2>",
-        _table(_with_accuracy(by["all"]), (), SUMMARY),
+        _table(_with_accuracy(by["all"]), (), columns),
         viewer_section(
             [
                 (
@@ -164,7 +173,7 @@ def write_index(
         _table(
             simulations,
             ("simulation", "model", "protocol", "scar"),
-            PER_SIMULATION + SUMMARY[1:],
+            PER_SIMULATION + columns[1:],
         ),
         "</body></html>",
     ]
