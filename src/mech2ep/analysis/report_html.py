@@ -134,7 +134,7 @@ def write_index(
     for row in simulations:
         row["simulation"] = Path(str(row.get("store", ""))).name
     by = summary["by"]
-    columns = SUMMARY
+    columns: tuple[tuple[str, str, int], ...] = SUMMARY
     if any(r.get("std_coverage_90") is not None for r in simulations):
         columns = SUMMARY + UNCERTAINTY
     parts = [
