@@ -104,6 +104,7 @@ CASES = (
     Case("export-input-missing", ("export", "{d}/nowhere.zarr", "--png", "{d}/x.png"), ("nowhere.zarr",), "x.png"),
     Case("geometry-template-unknown", ("geometry", "--template", "99", "--out", "{d}/h.vtu"), ("--template 99",), "h.vtu"),
     Case("model-ship-not-a-checkpoint", ("model", "ship", "{d}/afile.txt", "--out", "{d}/shipped.pt"), ("afile.txt",), "shipped.pt"),
+    Case("model-calibrate-no-uncertainty", ("model", "calibrate", "{d}/tiny.pt", "--data", "{d}/waves", "--out", "{d}/cal.pt"), ("tiny.pt", "predicts no uncertainty"), "cal.pt"),
     Case("model-init-size-unknown", ("model", "init", "--size", "huge", "--out", "{d}/init.pt"), ("--size", "huge"), "init.pt"),
     Case("model-summary-size-unknown", ("model", "summary", "--size", "huge"), ("--size", "huge"), None),
     Case("verify-ep-model-unknown", ("verify", "ep", "--model", "XX"), ("'XX'", "AP"), None),

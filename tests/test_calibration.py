@@ -19,7 +19,9 @@ from mech2ep.analysis.calibration import (
     std_scale,
     z_of,
 )
+from mech2ep.data.observation import Observation
 from mech2ep.data.store import open_store
+from mech2ep.errors import Mech2epError
 from mech2ep.nn.checkpoint import load, read_checkpoint
 from mech2ep.nn.training import TrainConfig, train
 from waves import write_wave_store
@@ -93,25 +95,22 @@ def test_calibrate_writes_the_scale_and_predict_writes_voltage_std(
     scale = payload["model_config"]["std_scale"]
     assert scale == pytest.approx(payload["calibration"]["scale"])
     assert payload["calibration"]["coverage_after"] == pytest.approx(0.9, abs=0.01)
-    out = tmp_path / "p.zarr"
-    args = ["predict", "--model", str(calibrated), "--input", str(held), "--out", str(out)]
-    assert mech2ep(*args, "--uncertainty", "--align", "none").returncode == 0
+    from mech2ep.nn.predict import predict_to_store
+
+    out = predict_to_store(calibrated, held, tmp_path / "p.zarr", align="none", uncertainty=True)
     std = np.asarray(open_store(out).group["frames/voltage_std"])
     mean = np.asarray(open_store(out).group["frames/voltage_pred"])
     assert std.shape == mean.shape and (std[5:] > 0).all() and np.isnan(std[:5]).all()
     model = load(calibrated, backend="dense")
     raw = load(gaussian_run / "run" / "last.pt", backend="dense")
-    from mech2ep.data.observation import Observation
-
     seen = Observation(open_store(held).positions(), np.asarray(open_store(held).time))
     np.testing.assert_allclose(
         model.predict_uncertainty(seen)[1][5:], raw.predict_uncertainty(seen)[1][5:] * scale,
         rtol=1e-5,
     )  # fmt: skip
-    refused = mech2ep("predict", "--input", str(held), "--out", str(tmp_path / "q.zarr"),
-                      "--uncertainty")  # fmt: skip
-    assert refused.returncode == 1 and "predicts no uncertainty" in refused.stderr
-    assert len(refused.stderr.strip().splitlines()) == 1
+    with pytest.raises(Mech2epError, match="predicts no uncertainty"):
+        predict_to_store("pretrained", held, tmp_path / "q.zarr", uncertainty=True)
+    assert not (tmp_path / "q.zarr").exists()
 
 
 def test_the_confidence_benchmark_runs_on_a_tiny_case(gaussian_run: Path, tmp_path: Path) -> None:

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import torch
 
-from cli_run import mech2ep, mech2ep_all
+from cli_run import mech2ep_all
 from mech2ep.data.imaging_augment import ImagingAugmentation
 from mech2ep.data.observation import Observation
 from mech2ep.data.query import QueryMap, masked_inputs
@@ -185,15 +185,16 @@ def mask_checkpoint(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_predict_at_points_from_motion_observed_at_the_walls(
     mask_checkpoint: Path, tmp_path: Path
 ) -> None:
+    from mech2ep.data.imaging import observe
+    from mech2ep.nn.predict import predict_to_store
+
     store = write_wave_store(tmp_path / "w.zarr", seed=5, side=6, frames=7)
     walls = tmp_path / "walls.npz"
-    assert mech2ep("export", str(store), "--observe", "walls", "--npz", str(walls)).returncode == 0
+    np.savez(walls, **observe(open_store(store), "walls").as_npz())  # what export writes
     rest = open_store(store).reference("positions")
     np.savez(tmp_path / "heart.npz", points=rest)
-    out = tmp_path / "pred.zarr"
-    args = ["predict", "--model", str(mask_checkpoint), "--input", str(walls), "--out", str(out)]
-    done = mech2ep(*args, "--points", str(tmp_path / "heart.npz"), "--align", "none")
-    assert done.returncode == 0, done.stderr
+    out = predict_to_store(mask_checkpoint, walls, tmp_path / "pred.zarr", align="none",
+                           points=tmp_path / "heart.npz")  # fmt: skip
     pred = open_store(out)
     assert pred.attrs["query"]["tracked_points"] == 6**3 - 4**3
     voltage = np.asarray(pred.group["frames/voltage_pred"])
@@ -229,7 +230,7 @@ def test_predict_at_points_refuses_bad_points_and_models_in_one_line(
          "--points", str(tmp_path / points)]
         for model, given, points, _ in cases
     ]  # fmt: skip
-    for (*_, points, message), done in zip(cases, mech2ep_all(commands, parallel=3), strict=True):
+    for (*_, points, message), done in zip(cases, mech2ep_all(commands, parallel=5), strict=True):
         assert done.returncode == 1 and message in done.stderr, (points, done.stderr)
         assert len(done.stderr.strip().splitlines()) == 1
     assert not out.exists()
