@@ -63,6 +63,11 @@ def _pairs(
     return np.abs(m[keep] - y[keep]), s[keep]
 
 
+def _within(error: NDArray[np.float64], sigma: NDArray[np.float64], level: float) -> float:
+    """The fraction of the points whose |error| is at most z(level)·σ."""
+    return float(np.mean(error <= z_of(level) * sigma))
+
+
 def coverage(
     truth: NDArray[np.floating],
     mean: NDArray[np.floating],
@@ -70,8 +75,7 @@ def coverage(
     level: float = 0.9,
 ) -> float:
     """The fraction of (finite) points whose truth lies within mean ± z(level)·std."""
-    error, sigma = _pairs(truth, mean, std)
-    return float(np.mean(error <= z_of(level) * sigma))
+    return _within(*_pairs(truth, mean, std), level)
 
 
 def reliability(
@@ -82,7 +86,7 @@ def reliability(
 ) -> list[tuple[float, float]]:
     """(level, observed coverage) at each of ``levels``."""
     error, sigma = _pairs(truth, mean, std)
-    return [(p, float(np.mean(error <= z_of(p) * sigma))) for p in levels]
+    return [(p, _within(error, sigma, p)) for p in levels]
 
 
 def std_scale(
@@ -160,8 +164,8 @@ def calibration_score(
         else float("nan")
     )
     return CalibrationScore(
-        coverage_90=float(np.mean(error <= z_of(0.9) * sigma)),
-        reliability=tuple(reliability(truth, mean, std)),
+        coverage_90=_within(error, sigma, 0.9),
+        reliability=tuple((p, _within(error, sigma, p)) for p in LEVELS),
         frame_spearman=frame_rank_correlation(truth, mean, std),
         point_spearman=rho,
         mean_std=float(sigma.mean()),

@@ -152,8 +152,8 @@ def _evaluate_store(model: Any, number: int, path: str, job: _Job) -> dict[str, 
     store = open_store(path)
     truth = store.voltage().astype(np.float32)
     positions = store.positions()
-    uncertain = model.network.head_kind.name == "gaussian"
-    if uncertain:  # the voltage and its σ in one pass
+    std = None
+    if model.has_uncertainty:  # the voltage and its σ in one pass
         seen = Observation(positions, np.asarray(store.time))
         prediction, std = model.predict_uncertainty(seen, batch_size=job.batch_size)
     else:
@@ -162,7 +162,7 @@ def _evaluate_store(model: Any, number: int, path: str, job: _Job) -> dict[str, 
         truth, prediction, store.time, store.reference("positions"), job.mean_value
     )
     row = {"store": path, **store_parameters(store.attrs, path), **score.as_dict()}
-    if uncertain:  # how honest the σ is (mech2ep.analysis.calibration)
+    if std is not None:  # how honest the σ is (mech2ep.analysis.calibration)
         calibration = calibration_score(truth, prediction, std).as_dict()
         row.update({f"std_{k}": v for k, v in calibration.items() if k != "mae"})
     name = f"sim{number:03d}"

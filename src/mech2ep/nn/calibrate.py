@@ -80,7 +80,7 @@ def calibrated_checkpoint(
     payload = read_checkpoint(checkpoint)
     model = model_from_checkpoint(payload, str(checkpoint))
     model.backend = "dense"
-    if model.network.head_kind.name != "gaussian":
+    if not model.has_uncertainty:
         raise Mech2epError(
             f"{checkpoint}: the model predicts no uncertainty (its head is "
             f"{model.network.head_kind.name}); train it with the gaussian_nll loss"

@@ -145,12 +145,17 @@ def _read_store(where: str) -> Motion:
     )
 
 
-def _read_npz(where: Path) -> Motion:
+def _npz_arrays(where: Path) -> dict[str, NDArray[Any]]:
+    """Every array of an .npz (no pickled objects), or a one-line error."""
     try:
         with np.load(where, allow_pickle=False) as npz:
-            arrays = {key: np.asarray(npz[key]) for key in npz.files}
+            return {key: np.asarray(npz[key]) for key in npz.files}
     except Exception as exc:  # zipfile, OSError, ValueError (pickled object arrays)
         raise Mech2epError(f"{where}: not a readable .npz ({type(exc).__name__})") from None
+
+
+def _read_npz(where: Path) -> Motion:
+    arrays = _npz_arrays(where)
     if "positions" not in arrays:
         found = ", ".join(sorted(arrays)) or "none"
         raise Mech2epError(
@@ -227,16 +232,11 @@ def read_points(path: str | Path) -> NDArray[np.float64]:
     if not where.is_file():
         raise Mech2epError(f"{where}: no such file (--points: a mesh or an .npz with points)")
     if where.suffix.lower() == ".npz":
-        try:
-            with np.load(where, allow_pickle=False) as npz:
-                if "points" not in npz.files:
-                    found = ", ".join(sorted(npz.files)) or "none"
-                    raise Mech2epError(f"{where}: no array 'points' (M, 3) mm (found: {found})")
-                points = np.asarray(npz["points"])
-        except Mech2epError:
-            raise
-        except Exception as exc:
-            raise Mech2epError(f"{where}: not a readable .npz ({type(exc).__name__})") from None
+        arrays = _npz_arrays(where)
+        if "points" not in arrays:
+            found = ", ".join(sorted(arrays)) or "none"
+            raise Mech2epError(f"{where}: no array 'points' (M, 3) mm (found: {found})")
+        points = arrays["points"]
     else:
         import pyvista as pv
 

@@ -124,6 +124,12 @@ class Mech2epModel(torch.nn.Module):
         self.backend = backend
 
     @property
+    def has_uncertainty(self) -> bool:
+        """Whether the network predicts a standard deviation beside the voltage (the
+        ``gaussian`` head, trained with the gaussian_nll loss)."""
+        return self.network.head_kind.name == "gaussian"
+
+    @property
     def backend(self) -> str:
         """``"sparse"`` (ocnn) or ``"dense"`` (conv3d grids; 2.8× faster for ``tiny`` on two CPU
         cores, docs/benchmarks.md): how :meth:`forward` runs; not part of the checkpoint."""
@@ -223,7 +229,7 @@ class Mech2epModel(torch.nn.Module):
         """The voltage (as :meth:`predict_observation`) and its standard deviation (the same
         shape, normalised voltage; the gaussian head's, × ``config.std_scale``). A model
         without the gaussian head has no uncertainty: a ValueError."""
-        if self.network.head_kind.name != "gaussian":
+        if not self.has_uncertainty:
             raise ValueError(
                 "this model predicts no uncertainty (its head is "
                 f"{self.network.head_kind.name}); train with loss gaussian_nll"

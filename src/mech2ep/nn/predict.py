@@ -16,6 +16,7 @@ so every reader of stores (``mech2ep export``, ``open_store``) reads a predictio
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -213,7 +214,7 @@ def predict(
             f"{model_path}: this model predicts at the tracked points only (no mask channel); "
             "--points needs a model trained with imaging augmentation (docs/imaging.md)"
         )
-    if uncertainty and model.network.head_kind.name != "gaussian":
+    if uncertainty and not model.has_uncertainty:
         raise Mech2epError(
             f"{model_path}: this model predicts no uncertainty (its head is "
             f"{model.network.head_kind.name}); --uncertainty needs a model trained with the "
@@ -287,13 +288,13 @@ def predict(
     return PredictionResult(out, n_frames, n, wall, mae, n_frames - window + 1, aligned)
 
 
+@dataclass(frozen=True)
 class _Query:
-    """Motion asked at other points: the observation with its query, and the motion of the
-    query points themselves (what the prediction store holds)."""
+    """Motion asked at other points: the observation holding the query points, and how many
+    points it tracks (the store's ``query`` attribute)."""
 
-    def __init__(self, observation: Observation, tracked: int) -> None:
-        self.observation = observation
-        self.tracked = tracked
+    observation: Observation
+    tracked: int
 
 
 def _at_points(motion: Motion, points: str | Path) -> tuple[Motion, _Query]:
