@@ -128,12 +128,12 @@ FACTORS: dict[str, dict[str, Any]] = {
 GEOMETRY_SPACING_MM = 6.0
 
 
-def sph_surface(root: Path, heart: int) -> Path:
+def sph_surface(root: Path, heart: int, spacing: float = GEOMETRY_SPACING_MM) -> Path:
     """The labelled surface of SPH reference heart ``heart`` (0-2, SPH_CASES) re-meshed to
-    GEOMETRY_SPACING_MM, made once: ``mech2ep geometry`` at dp 3, then remesh and repair."""
+    ``spacing`` mm, made once: ``mech2ep geometry`` at dp 3, then remesh and repair."""
     template, seed = SPH_CASES[heart]
     folder = root / "fem-factors" / "geometry" / "surfaces"
-    out = folder / f"t{template}-s{seed}-{GEOMETRY_SPACING_MM:g}mm.vtp"
+    out = folder / f"t{template}-s{seed}-{spacing:g}mm.vtp"
     if out.exists():
         return out
     folder.mkdir(parents=True, exist_ok=True)
@@ -143,7 +143,7 @@ def sph_surface(root: Path, heart: int) -> Path:
     subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
     from mech2ep.geometry.surface import read_surface, remesh, repair
 
-    coarse = repair(remesh(read_surface(vtu.with_suffix(".vtp")), GEOMETRY_SPACING_MM))
+    coarse = repair(remesh(read_surface(vtu.with_suffix(".vtp")), spacing))
     coarse.to_pyvista().save(out)
     return out
 
@@ -671,10 +671,11 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
         "--experiment",
-        choices=["fem", "fem-factors", "shapes", "shapes-training", "lomo"],
+        choices=["fem", "fem-factors", "fem-gap", "shapes", "shapes-training", "lomo"],
         required=True,
         help="fem: SPH → FEM (issue 33 part 1); fem-factors: one factor at a time towards "
-        "the SPH model on the very-low FEM cases; shapes: non-heart shapes (part 3, "
+        "the SPH model on the very-low FEM cases; fem-gap: what the gap is made of "
+        "(generalisation_fem_gap.py); shapes: non-heart shapes (part 3, "
         "generalisation_shapes.py); lomo: leave one ionic model out (part 2, "
         "generalisation_lomo.py)",
     )
@@ -767,6 +768,10 @@ def main(argv: list[str] | None = None) -> None:
         args.json = str(REPO / "docs" / "results" / f"generalisation_{name}.json")
     if args.experiment == "fem-factors":
         experiment_fem_factors(args)
+    elif args.experiment == "fem-gap":
+        from generalisation_fem_gap import experiment_fem_gap
+
+        experiment_fem_gap(args)
     elif args.experiment == "shapes":
         from generalisation_shapes import experiment_shapes
 

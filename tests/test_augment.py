@@ -126,6 +126,23 @@ def test_voxel_subsampling_keeps_one_point_per_cell() -> None:
     assert spacing.max() <= 7.0
 
 
+def test_subsampling_probability_subsamples_that_share_of_the_samples() -> None:
+    """At probability 0.3 about 30 % of 400 samples are thinned (binomial sd 2.3 %); at 1 the
+    every sample is thinned."""
+    x, d, v = sample()
+    config = replace(OFF, subsample="random", subsample_fraction=(0.5, 0.5))
+    rng = np.random.default_rng(8)
+    thinned = [
+        len(apply_augmentation(replace(config, subsample_probability=0.3), x, d, v, rng).index) < N
+        for _ in range(400)
+    ]
+    assert 0.23 <= np.mean(thinned) <= 0.37
+    always = apply_augmentation(config, x, d, v, np.random.default_rng(9)).index
+    assert len(always) == N // 2
+    with pytest.raises(Mech2epError, match="subsample_probability"):
+        Augmentation(subsample_probability=1.5)
+
+
 def test_noise_has_the_stated_sigma() -> None:
     x, d, v = np.zeros((N, 3)), np.zeros((N, 5, 3)), np.zeros(N)
     config = replace(OFF, noise_positions_mm=0.5, noise_displacements_mm=0.05)

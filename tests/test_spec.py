@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections import Counter
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 from typer.testing import CliRunner
@@ -247,6 +248,33 @@ def test_shape_fraction_draws_shapes_and_changes_nothing_else():
         shaped, next(draw(shaped, 5, i) for i in range(200) if draw(shaped, 5, i).shape)
     )
     assert config.geometry.shape == "blob"
+
+
+def test_a_drag_range_draws_log_uniformly_and_changes_nothing_else():
+    """``mechanics.drag`` draws the surroundings' drag log-uniformly in its range, after every
+    other draw: each scenario is the plain spec's plus its drag (a setting the SPH configuration
+    takes); the plain spec keeps its hash. Log-uniform on [0.01, 0.3]: the median is
+    √(0.01·0.3) = 0.055 and a quarter of the draws lie below 0.01·30^0.25 = 0.023."""
+    plain = parse_spec({"n": 200})
+    dragged = parse_spec({"n": 200, "mechanics": {"drag": [0.01, 0.3]}})
+    assert spec_hash(plain) == spec_hash(parse_spec({"n": 200, "mechanics": {"drag": None}}))
+    assert spec_hash(dragged) != spec_hash(plain)
+    drags = []
+    for i in range(200):
+        a, b = draw(plain, 5, i), draw(dragged, 5, i)
+        assert "mechanics.drag" not in a.settings
+        drags.append(b.settings.pop("mechanics.drag"))
+        assert a.model_dump() == b.model_dump()
+    drags = np.array(drags)
+    assert drags.min() >= 0.01 and drags.max() <= 0.3
+    assert 0.045 <= np.median(drags) <= 0.068  # ±2.5 sd of a 200-draw median, in log space
+    assert 0.17 <= np.mean(drags < 0.01 * 30**0.25) <= 0.33
+    assert configure(dragged, draw(dragged, 5, 0)).mechanics.drag == pytest.approx(
+        draw(dragged, 5, 0).settings["mechanics.drag"]
+    )
+    with pytest.raises(Mech2epError, match=r"mechanics\.drag") as info:
+        parse_spec({"mechanics": {"drag": [0.0, 0.3]}})
+    assert "\n" not in str(info.value)
 
 
 @pytest.mark.parametrize(

@@ -58,6 +58,8 @@ class Augmentation:
         random point per cell of a randomly offset voxel grid: a coarser resolution) or ``None``
     subsample_fraction : (low, high) of the uniform kept fraction for ``"random"``
     voxel_mm : (low, high) of the uniform voxel edge for ``"voxel"``, mm
+    subsample_probability : probability that a sample is subsampled at all (below 1, training
+        sees both the full and the coarser point cloud: docs/generalisation.md, section 1)
     noise_positions_mm : σ of Gaussian noise added to every position, mm (0 disables)
     noise_displacements_mm : σ of Gaussian noise added to every displacement component, mm
         (0 disables)
@@ -71,6 +73,7 @@ class Augmentation:
     subsample: Literal["random", "voxel"] | None = "random"
     subsample_fraction: tuple[float, float] = (0.5, 1.0)
     voxel_mm: tuple[float, float] = (2.0, 4.0)
+    subsample_probability: float = 1.0
     noise_positions_mm: float = 0.1
     noise_displacements_mm: float = 0.02
 
@@ -90,6 +93,8 @@ class Augmentation:
         low, high = self.subsample_fraction
         if not 0 < low <= high <= 1:
             raise Mech2epError(f"subsample_fraction {self.subsample_fraction}: need 0 < lo<=hi<=1")
+        if not 0 <= self.subsample_probability <= 1:
+            raise Mech2epError(f"subsample_probability {self.subsample_probability}: need 0..1")
         if not 0 < self.voxel_mm[0] <= self.voxel_mm[1]:
             raise Mech2epError(f"voxel_mm {self.voxel_mm}: need 0 < low <= high")
         if self.noise_positions_mm < 0 or self.noise_displacements_mm < 0:
@@ -214,7 +219,10 @@ def apply_augmentation(
     index = np.arange(len(x), dtype=np.int64)
     if config.crop is not None and rng.uniform() < config.crop_probability:
         index = index[_crop(config.crop, x[index], config.crop_min_fraction, rng)]
-    if config.subsample is not None:
+    # no draw at probability 1: a config from before the probability keeps its random stream
+    if config.subsample is not None and (
+        config.subsample_probability >= 1 or rng.uniform() < config.subsample_probability
+    ):
         index = index[_subsample(config, x[index], rng)]
     x, d = x[index], d[index]
     centre = x.mean(axis=0)

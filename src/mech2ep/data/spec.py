@@ -215,6 +215,12 @@ class MechanicsSpace(Strict):
     k_a: Pair = Field(default=(0.8, 1.2), description="passive stiffness scale")
     k_t: Pair = Field(default=(80.0, 120.0), description="active tension parameter k_T, kPa")
     young: Pair = Field(default=(5.0, 15.0), description="Young's modulus E, kPa")
+    drag: Pair | None = Field(
+        default=None,
+        description="drag of the surroundings c_d, kPa·ms/mm², drawn log-uniformly (not in "
+        "Table 3; None: the simulator's own, SPH 0.3). Less drag makes the motion less local: "
+        "docs/generalisation.md, section 1",
+    )
 
     @field_validator("materials", mode="before")
     @classmethod
@@ -227,6 +233,13 @@ class MechanicsSpace(Strict):
     @classmethod
     def _range(cls, value: Any) -> Any:
         return _ordered(value)
+
+    @field_validator("drag")
+    @classmethod
+    def _positive_range(cls, value: Any) -> Any:
+        if value is not None and not 0 < value[0]:
+            raise ValueError(f"a log-uniform range needs low > 0, got {list(value)}")
+        return value if value is None else _ordered(value)
 
 
 class DatasetSpec(Strict):
@@ -365,6 +378,9 @@ def draw(spec: DatasetSpec, dataset_seed: int, index: int) -> Scenario:
         on_shape = float(rng.random()) < g.shape_fraction
         family = g.shapes[int(rng.integers(len(g.shapes)))]
         shape = family if on_shape else None
+    drag = None
+    if m.drag is not None:  # drawn after the shape: a spec without drag draws as it did
+        drag = float(np.exp(rng.uniform(np.log(m.drag[0]), np.log(m.drag[1]))))
     values: dict[str, Any] = {
         "seed": seed,
         "duration": spec.duration[protocol],  # type: ignore[index]
@@ -390,6 +406,7 @@ def draw(spec: DatasetSpec, dataset_seed: int, index: int) -> Scenario:
         "mechanics.k_a": k_a,
         "mechanics.k_t": k_t,
         "mechanics.young": young,
+        **({"mechanics.drag": drag} if drag is not None else {}),
         **spec.fixed,
     }
     if (
@@ -437,6 +454,8 @@ def spec_hash(spec: DatasetSpec) -> str:
         del data["simulator"]  # a spec from before simulators were named keeps its hash
     if not data["geometry"]["shape_fraction"] and not data["geometry"]["shapes"]:
         del data["geometry"]["shapes"], data["geometry"]["shape_fraction"]  # likewise
+    if data["mechanics"]["drag"] is None:
+        del data["mechanics"]["drag"]  # likewise
     text = json.dumps(data, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()
 
