@@ -667,15 +667,19 @@ def _nan_none(v: Any) -> Any:
     raise TypeError(type(v))
 
 
+EXPERIMENTS = ("fem", "fem-factors", "fem-gap", "fem-training", "shapes", "shapes-training", "lomo")
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
         "--experiment",
-        choices=["fem", "fem-factors", "fem-gap", "shapes", "shapes-training", "lomo"],
+        choices=EXPERIMENTS,
         required=True,
         help="fem: SPH → FEM (issue 33 part 1); fem-factors: one factor at a time towards "
         "the SPH model on the very-low FEM cases; fem-gap: what the gap is made of "
-        "(generalisation_fem_gap.py); shapes: non-heart shapes (part 3, "
+        "(generalisation_fem_gap.py); fem-training: the SPH-only levers by their rule "
+        "(generalisation_fem_training.py); shapes: non-heart shapes (part 3, "
         "generalisation_shapes.py); lomo: leave one ionic model out (part 2, "
         "generalisation_lomo.py)",
     )
@@ -731,13 +735,16 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--protocols", default="S1,S1S2", help="shapes: which protocols")
     parser.add_argument(
         "--models",
-        default="pretrained,runs/shapes-blob-1/best.pt,runs/shapes-hearts-1/best.pt",
-        help="shapes-training: the shipped model first, then the candidates",
+        default=None,
+        help="shapes-training, fem-training: the shipped model first, then the candidate, "
+        "then the others [shapes-training: pretrained,runs/shapes-blob-1/best.pt,"
+        "runs/shapes-hearts-1/best.pt; fem-training: generalisation_fem_training.MODELS]",
     )
     parser.add_argument(
         "--heart-test",
         default="data/cpu-test-v2,data/cpu-test-reentry-c",
-        help="shapes-training: held-out heart datasets (the four AP hearts are added)",
+        help="shapes-training, fem-training: held-out heart datasets (the four AP hearts "
+        "are added)",
     )
     parser.add_argument(
         "--lomo-test",
@@ -768,6 +775,10 @@ def main(argv: list[str] | None = None) -> None:
         args.json = str(REPO / "docs" / "results" / f"generalisation_{name}.json")
     if args.experiment == "fem-factors":
         experiment_fem_factors(args)
+    elif args.experiment == "fem-training":
+        from generalisation_fem_training import experiment_fem_training
+
+        experiment_fem_training(args)
     elif args.experiment == "fem-gap":
         from generalisation_fem_gap import experiment_fem_gap
 
@@ -778,6 +789,9 @@ def main(argv: list[str] | None = None) -> None:
         experiment_shapes(args)
     elif args.experiment == "shapes-training":
         from generalisation_shapes import experiment_shapes_training
+
+        if args.models is None:
+            args.models = "pretrained,runs/shapes-blob-1/best.pt,runs/shapes-hearts-1/best.pt"
 
         experiment_shapes_training(args)
     elif args.experiment == "lomo":
