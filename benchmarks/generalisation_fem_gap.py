@@ -8,7 +8,8 @@ Two kinds of test, both with the shipped model and nothing trained:
   motion carried to the FEM's nodes and FEM motion to the SPH's particles (inverse-distance
   weights of the 4 nearest points at rest, truth carried alike);
 * **one physical setting changed** (``VARIANTS``): the FEM on SPH heart t9-s4201's own surface
-  (very-low 6 mm and low 3 mm, LV, 500 ms) with the SPH's elastic base, its drag of the
+  (very-low 6 mm and low 3 mm, LV, 500 ms; at 3 mm also RV, and LV on the FEM's generated
+  heart 0) with the SPH's elastic base, its drag of the
   surroundings and viscosity, or a tenfold drag; the SPH on the same heart with less drag.
 
 Every store is also described by the **locality of its motion**: per frame with at least 5 %
@@ -53,6 +54,13 @@ VARIANTS: tuple[tuple[str, str, str | None, tuple[str, ...]], ...] = (
      ("--boundary", "elastic", "--drag", "0.3", "--viscosity", "10")),
     ("fem-elastic+drag3", "fem", "low",
      ("--boundary", "elastic", "--drag", "3", "--viscosity", "10")),
+    # the finding checked on another site and on the FEM's own generated heart 0
+    ("fem-paper-RV", "fem", "low", ()),
+    ("fem-elastic+drag-RV", "fem", "low",
+     ("--boundary", "elastic", "--drag", "0.3", "--viscosity", "10")),
+    ("fem-paper-heart0", "fem", "low", ()),
+    ("fem-elastic+drag-heart0", "fem", "low",
+     ("--boundary", "elastic", "--drag", "0.3", "--viscosity", "10")),
     ("sph", "sph", None, ()),
     ("sph-drag0.1", "sph", None, ("mechanics.drag", "0.1")),
     ("sph-drag0.03", "sph", None, ("mechanics.drag", "0.03")),
@@ -76,9 +84,15 @@ def simulate_variant(root: Path, name: str, kind: str, resolution: str | None,
     template, seed = SPH_CASES[HEART]
     if kind == "fem":
         assert resolution is not None
-        surface = sph_surface(root, HEART, SPACING_MM[resolution])
-        command = [mech2ep(), "fem", "simulate", "--surface", str(surface), "--resolution",
-                   resolution, "--site", SITE, "--duration", f"{UNTIL_MS:g}", "--dt-save", "20",
+        # "-RV": paced from the RV; "-heart0": the FEM's own generated heart 0, not the surface
+        heart = (
+            ["--seed", "0"]
+            if name.endswith("-heart0")
+            else ["--surface", str(sph_surface(root, HEART, SPACING_MM[resolution]))]
+        )
+        site = "RV" if name.endswith("-RV") else SITE
+        command = [mech2ep(), "fem", "simulate", *heart, "--resolution", resolution,
+                   "--site", site, "--duration", f"{UNTIL_MS:g}", "--dt-save", "20",
                    *flags, "--out", str(out)]  # fmt: skip
     else:
         command = [mech2ep(), "simulate", "--template", str(template), "--seed", str(seed),
