@@ -571,9 +571,7 @@ def experiment_fem(args: argparse.Namespace) -> None:
     if args.figure:
         result["figures"] = figures(rows, Path(args.figure))
     if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(result, indent=1, default=_nan_none) + "\n")
-        print(f"wrote {args.json}")
+        write_result(result, args.json)
 
 
 #: Scored over the common window (frames ≤ --common-ms), since the paper variant's heart-1 and
@@ -656,9 +654,14 @@ def experiment_fem_factors(args: argparse.Namespace) -> None:
         "date": time.strftime("%Y-%m-%d"),
     }
     if args.json:
-        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(result, indent=1, default=_nan_none) + "\n")
-        print(f"wrote {args.json}")
+        write_result(result, args.json)
+
+
+def write_result(result: dict[str, Any], path: str | Path) -> None:
+    """An experiment's result as JSON at ``path`` (numpy scalars as numbers), said once."""
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    Path(path).write_text(json.dumps(result, indent=1, default=_nan_none) + "\n")
+    print(f"wrote {path}")
 
 
 def _nan_none(v: Any) -> Any:

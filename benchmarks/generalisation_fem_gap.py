@@ -23,49 +23,45 @@ study's (``score_simulation``; the mean predictor is the shipped model's trainin
 
 from __future__ import annotations
 
-import json
 import platform
 import subprocess
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.spatial import cKDTree
 
-from generalisation import MODEL, SPH_CASES, _nan_none, mech2ep, sph_surface
+from generalisation import MODEL, SPH_CASES, mech2ep, sph_surface, write_result
 
 #: frames scored (ms), as the factor study's common window
 UNTIL_MS = 500.0
 #: the SPH heart every variant runs on (template 9 seed 4201) and its site
 HEART = 0
 SITE = "LV"
-#: physical variants: (name, simulator, resolution or None, flags)
+#: the FEM's flags for the SPH's base, the SPH solid's drag and viscosity, and ten times the drag
+ELASTIC = ("--boundary", "elastic")
+SPH_DAMPING = ("--drag", "0.3", "--viscosity", "10")
+TENFOLD_DRAG = ("--drag", "3", "--viscosity", "10")
+#: physical variants: (name, simulator, resolution or None, flags); a FEM name ending "-RV" is
+#: paced from the RV, one ending "-heart0" runs on the FEM's own generated heart 0
 VARIANTS: tuple[tuple[str, str, str | None, tuple[str, ...]], ...] = (
     ("fem-paper", "fem", "very-low", ()),
-    ("fem-elastic", "fem", "very-low", ("--boundary", "elastic")),
-    ("fem-drag", "fem", "very-low", ("--drag", "0.3", "--viscosity", "10")),
-    ("fem-elastic+drag", "fem", "very-low",
-     ("--boundary", "elastic", "--drag", "0.3", "--viscosity", "10")),
-    ("fem-elastic+drag3", "fem", "very-low",
-     ("--boundary", "elastic", "--drag", "3", "--viscosity", "10")),
+    ("fem-elastic", "fem", "very-low", ELASTIC),
+    ("fem-drag", "fem", "very-low", SPH_DAMPING),
+    ("fem-elastic+drag", "fem", "very-low", ELASTIC + SPH_DAMPING),
+    ("fem-elastic+drag3", "fem", "very-low", ELASTIC + TENFOLD_DRAG),
     ("fem-paper", "fem", "low", ()),
-    ("fem-drag", "fem", "low", ("--drag", "0.3", "--viscosity", "10")),
-    ("fem-elastic+drag", "fem", "low",
-     ("--boundary", "elastic", "--drag", "0.3", "--viscosity", "10")),
-    ("fem-elastic+drag3", "fem", "low",
-     ("--boundary", "elastic", "--drag", "3", "--viscosity", "10")),
-    # the finding checked on another site and on the FEM's own generated heart 0
+    ("fem-drag", "fem", "low", SPH_DAMPING),
+    ("fem-elastic+drag", "fem", "low", ELASTIC + SPH_DAMPING),
+    ("fem-elastic+drag3", "fem", "low", ELASTIC + TENFOLD_DRAG),
     ("fem-paper-RV", "fem", "low", ()),
-    ("fem-elastic+drag-RV", "fem", "low",
-     ("--boundary", "elastic", "--drag", "0.3", "--viscosity", "10")),
+    ("fem-elastic+drag-RV", "fem", "low", ELASTIC + SPH_DAMPING),
     ("fem-paper-heart0", "fem", "low", ()),
-    ("fem-elastic+drag-heart0", "fem", "low",
-     ("--boundary", "elastic", "--drag", "0.3", "--viscosity", "10")),
+    ("fem-elastic+drag-heart0", "fem", "low", ELASTIC + SPH_DAMPING),
     ("sph", "sph", None, ()),
     ("sph-drag0.1", "sph", None, ("mechanics.drag", "0.1")),
     ("sph-drag0.03", "sph", None, ("mechanics.drag", "0.03")),
     ("sph-drag0.01", "sph", None, ("mechanics.drag", "0.01")),
-)  # fmt: skip
+)
 #: spacing of the FEM's surface per resolution, mm
 SPACING_MM = {"very-low": 6.0, "low": 3.0}
 
@@ -145,13 +141,17 @@ def without_rigid(positions: np.ndarray, rest: np.ndarray) -> np.ndarray:
 
 def carry(rest: np.ndarray, positions: np.ndarray, voltage: np.ndarray,
           to: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
-    """Motion and voltage carried to the points ``to`` (at rest), by inverse-distance weights
-    of the 4 nearest points at rest."""
-    distance, index = cKDTree(rest).query(to, k=4)
-    w = 1.0 / np.maximum(distance, 1e-6) ** 2
-    w /= w.sum(axis=1, keepdims=True)
-    moved = to[None] + np.einsum("pk,tpkc->tpc", w, (positions - rest[None])[:, index])
-    return moved, np.einsum("pk,tpk->tp", w, voltage[:, index])
+    """Motion and voltage carried to the points ``to`` (at rest) as ``predict --points`` carries
+    motion (:class:`~mech2ep.data.query.QueryMap`, its 4 nearest points at rest), the voltage
+    by the same weights."""
+    from mech2ep.data.query import QueryMap
+
+    follow = QueryMap.build(to, rest, neighbours=4, check_outside=False)
+    moved = np.stack([follow.positions(rest, frame) for frame in positions])
+    carried = np.einsum("pk,tpk->tp", follow.weights, voltage[:, follow.neighbours])
+    hit = follow.same >= 0
+    carried[:, hit] = voltage[:, follow.same[hit]]
+    return moved, carried
 
 
 def thinned(rest: np.ndarray, spacing: float) -> np.ndarray:
@@ -269,9 +269,7 @@ def experiment_fem_gap(args: Any) -> None:
         "machine": platform.processor() or platform.machine(),
     }
     print(variant_table(variants))
-    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.json).write_text(json.dumps(result, indent=1, default=_nan_none) + "\n")
-    print(f"wrote {args.json}")
+    write_result(result, args.json)
 
 
 def variant_table(rows: list[dict[str, Any]]) -> str:

@@ -13,7 +13,6 @@ Every FEM and SPH reference case is predicted with ``mech2ep predict`` at its de
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -21,15 +20,21 @@ import numpy as np
 
 from generalisation import (
     Case,
-    _nan_none,
     factor_cases,
     fem_cases,
     mech2ep,
     score,
     sph_cases,
     store_path,
+    write_result,
 )
-from generalisation_shapes import heart_test, model_tag, predict_with, shape_cases
+from generalisation_shapes import (
+    heart_test,
+    hearts_over,
+    model_tag,
+    predict_with,
+    shape_cases,
+)
 
 #: the models of the rule: the shipped first, the candidate second
 MODELS = (
@@ -103,10 +108,7 @@ def experiment_fem_training(args: Any) -> None:
     shipped = result["models"][models[0]]
     for model in models[1:]:
         m = result["models"][model]
-        same = sorted(set(m["hearts"]) & set(shipped["hearts"]))
-        m["hearts_over_shipped"] = float(
-            np.mean([m["hearts"][s] for s in same]) / np.mean([shipped["hearts"][s] for s in same])
-        )
+        m["hearts_over_shipped"] = hearts_over(m["hearts"], shipped["hearts"])
         m["fem_paper_ratio_over_shipped"] = (
             m["fem_paper_mean"]["ratio"] / shipped["fem_paper_mean"]["ratio"]
         )
@@ -119,9 +121,7 @@ def experiment_fem_training(args: Any) -> None:
         candidate["ships"] = all(candidate["rule"].values())
         result["candidate"] = models[1]
     print(training_table(result))
-    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.json).write_text(json.dumps(result, indent=1, default=_nan_none) + "\n")
-    print(f"wrote {args.json}")
+    write_result(result, args.json)
 
 
 def training_table(result: dict[str, Any]) -> str:

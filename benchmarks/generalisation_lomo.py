@@ -20,14 +20,13 @@ Nothing is tuned; test stores are never trained on. Resumable: evaluate reports 
 
 from __future__ import annotations
 
-import json
 import platform
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from generalisation import REPO, _f, _finite_mean, _nan_none
+from generalisation import REPO, _f, _finite_mean, write_result
 from generalisation_shapes import evaluate_rows, model_tag
 
 #: The left-out ionic model → its run's scored weights.
@@ -173,9 +172,7 @@ def experiment_lomo(args: Any) -> None:
         }
     result["waves"] = describe_waves(reference, args)
     print(lomo_table(result))
-    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.json).write_text(json.dumps(result, indent=1, default=_nan_none) + "\n")
-    print(f"wrote {args.json}")
+    write_result(result, args.json)
 
 
 def by_parameter(per_store: dict[str, Any], model: str) -> dict[str, Any]:

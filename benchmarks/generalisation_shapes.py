@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from generalisation import MODEL, REPO, Case, _f, _nan_none, mech2ep, score, simulate, store_path
+from generalisation import MODEL, REPO, Case, _f, mech2ep, score, simulate, store_path, write_result
 
 SHAPES = ("teapot", "ring", "bent-tube")
 #: (template, seed, protocol) of the held-out heart references.
@@ -273,9 +273,7 @@ def experiment_shapes(args: Any) -> None:
     }
     if args.figure_dir:
         result["figures"] = figures(rows, Path(args.figure_dir))
-    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.json).write_text(json.dumps(result, indent=1, default=_nan_none) + "\n")
-    print(f"wrote {args.json}")
+    write_result(result, args.json)
 
 
 def figures(rows: list[dict[str, Any]], folder: Path) -> list[str]:
@@ -328,6 +326,13 @@ def heart_test(model: str, data: list[str], folder: Path) -> dict[str, float]:
     return {store: float(r["mae"]) for store, r in evaluate_rows(model, data, folder).items()}
 
 
+def hearts_over(hearts: dict[str, float], shipped: dict[str, float]) -> float:
+    """Mean MAE over the held-out heart stores both models were scored on, over the shipped
+    model's on the same stores (``heart_test`` rows)."""
+    same = sorted(set(hearts) & set(shipped))
+    return float(np.mean([hearts[s] for s in same]) / np.mean([shipped[s] for s in same]))
+
+
 def experiment_shapes_training(args: Any) -> None:
     """The shipped model and the shape-diversity runs on the six shape cases and the held-out
     hearts, and the ship rule of docs/generalisation.md section 3 (models: the shipped first)."""
@@ -359,19 +364,14 @@ def experiment_shapes_training(args: Any) -> None:
     shipped = result["models"][models[0]]
     for model in models[1:]:
         m = result["models"][model]
-        same = sorted(set(m["hearts"]) & set(shipped["hearts"]))
-        m["hearts_over_shipped"] = float(
-            np.mean([m["hearts"][s] for s in same]) / np.mean([shipped["hearts"][s] for s in same])
-        )
+        m["hearts_over_shipped"] = hearts_over(m["hearts"], shipped["hearts"])
         m["rule"] = {
             "a_shapes_ratio_le_0.5": m["shapes_ratio_best_constant"] <= 0.5,
             "b_hearts_le_1.05x_shipped": m["hearts_over_shipped"] <= 1.05,
         }
         m["ships"] = all(m["rule"].values())
     print(training_table(result))
-    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.json).write_text(json.dumps(result, indent=1, default=_nan_none) + "\n")
-    print(f"wrote {args.json}")
+    write_result(result, args.json)
 
 
 def training_table(result: dict[str, Any]) -> str:
